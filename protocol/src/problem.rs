@@ -187,9 +187,9 @@ pub struct Problem {
     pub simulation: SimulationSettings,
 }
 
-/// Most steps one simulation may take (an hour of motion at 1 ms), so that a
+/// Most steps one simulation may take (1000 s of motion at 1 ms; the common random numbers take 128 MB then), so that a
 /// typo in `dt` cannot ask for gigabytes of commanded torque.
-pub const MAX_STEPS: usize = 3_600_000;
+pub const MAX_STEPS: usize = 1_000_000;
 
 impl Problem {
     /// Reads and validates a TOML problem file.

@@ -1,0 +1,100 @@
+//! Whether a design may be simulated at all (SPEC §2 "Constraints"): inside
+//! its bounds, both task points reachable, and the end-point joint angles
+//! within the joint limits. The total violation orders infeasible designs
+//! (Deb's rules); it is never turned into a made-up cost.
+
+use robopt_protocol::{Design, Problem};
+
+use crate::kinematics::{inverse_kinematics, reach_violation};
+
+/// The outcome of the constraint check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Feasibility {
+    /// Sum of the violations: bound excess as a fraction of the bound's
+    /// width (per parameter), reach excess in m, joint-limit excess in rad.
+    /// Zero exactly when the design is feasible.
+    pub violation: f64,
+    /// One line per broken constraint, for people.
+    pub reasons: Vec<String>,
+}
+
+impl Feasibility {
+    pub fn is_feasible(&self) -> bool {
+        self.violation == 0.0 && self.reasons.is_empty()
+    }
+}
+
+pub fn check(problem: &Problem, design: Design) -> Feasibility {
+    let mut violation = 0.0;
+    let mut reasons = Vec::new();
+    let (lower, upper) = problem.bounds.as_box();
+    for (i, value) in design.to_array().into_iter().enumerate() {
+        let (name, unit) = robopt_protocol::design::PARAMETERS[i];
+        let excess = (lower[i] - value).max(0.0) + (value - upper[i]).max(0.0);
+        if excess > 0.0 || !value.is_finite() {
+            let width = (upper[i] - lower[i]).max(f64::EPSILON);
+            violation += if value.is_finite() { excess / width } else { f64::MAX };
+            reasons.push(format!("{name} = {value} {unit} is outside its bounds [{}, {}]", lower[i], upper[i]));
+        }
+    }
+    let task = &problem.task;
+    for (label, point) in [("start", task.start), ("destination", task.destination)] {
+        let reach = reach_violation(design.l1, design.l2, point);
+        if reach > 0.0 {
+            violation += reach;
+            reasons.push(format!(
+                "the {label} ({}, {}) is {reach:.6} m outside the reach of l1 = {}, l2 = {}",
+                point[0], point[1], design.l1, design.l2
+            ));
+            continue;
+        }
+        let Some(q) = inverse_kinematics(design.l1, design.l2, point, task.elbow_sign) else { continue };
+        for (j, limits) in problem.bounds.joint_limits.iter().enumerate() {
+            let excess = (limits[0] - q[j]).max(0.0) + (q[j] - limits[1]).max(0.0);
+            if excess > 0.0 {
+                violation += excess;
+                reasons.push(format!(
+                    "at the {label}, θ{} = {:.6} rad is outside its joint limits [{}, {}]",
+                    j + 1,
+                    q[j],
+                    limits[0],
+                    limits[1]
+                ));
+            }
+        }
+    }
+    Feasibility { violation, reasons }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_design_inside_the_box_that_reaches_both_points_is_feasible() {
+        let f = check(&Problem::default(), Design::new(0.4, 0.4, 2.0, 2.0));
+        assert!(f.is_feasible(), "{:?}", f.reasons);
+    }
+
+    #[test]
+    fn violations_add_up_and_grow_with_distance() {
+        let p = Problem::default();
+        let near = check(&p, Design::new(0.61, 0.4, 2.0, 2.0));
+        let far = check(&p, Design::new(0.65, 0.4, 2.0, 5.5));
+        assert!(!near.is_feasible() && !far.is_feasible());
+        assert!(far.violation > near.violation);
+        assert_eq!(far.reasons.len(), 2);
+        // Too short to reach (0.45, 0.15): |p| = 0.474 > 0.2 + 0.2.
+        let short = check(&p, Design::new(0.2, 0.2, 2.0, 2.0));
+        assert!(short.violation > 0.07 && short.reasons[0].contains("start"), "{:?}", short);
+    }
+
+    #[test]
+    fn joint_limits_at_the_end_points_are_enforced() {
+        let mut p = Problem::default();
+        p.bounds.joint_limits[1] = [-0.5, 0.5];
+        let f = check(&p, Design::new(0.4, 0.4, 2.0, 2.0));
+        assert!(!f.is_feasible());
+        assert!(f.reasons.iter().all(|r| r.contains("θ2")), "{:?}", f.reasons);
+    }
+}

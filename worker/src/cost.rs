@@ -1,0 +1,201 @@
+//! The cost of one design (SPEC §2 "Robust cost"): the mean final error over
+//! the 8 L8 tolerance corners, each with its own torque-disturbance
+//! realisation; or, in the deterministic case, the error of one simulation
+//! of the nominal arm without disturbance.
+
+use robopt_protocol::{Design, Problem};
+
+use crate::constraints::{self, Feasibility};
+use crate::corners::{corner_designs, CORNERS};
+use crate::disturbance;
+use crate::dynamics::Arm;
+use crate::simulation::{simulate, CommandPlan, Unreachable};
+
+/// The costed design, as `robopt cost` reports it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub feasibility: Feasibility,
+    /// The designs simulated, in L8 row order (one in the deterministic case).
+    pub corner_designs: Vec<Design>,
+    /// Their final errors, m; empty when a task point is out of reach.
+    pub corner_errors_m: Vec<f64>,
+    /// Mean of `corner_errors_m`, m; None when nothing could be simulated.
+    pub mean_error_m: Option<f64>,
+}
+
+/// The mean of corner errors, summed in corner order: the one reduction used
+/// in-process and by the pool, so both give the same bits.
+pub fn mean_error(corner_errors_m: &[f64]) -> f64 {
+    corner_errors_m.iter().sum::<f64>() / corner_errors_m.len() as f64
+}
+
+/// Costs designs of one problem under one seed. Holds the common random
+/// numbers and a reusable command-plan buffer, so costing allocates nothing
+/// per time step.
+#[derive(Debug, Clone)]
+pub struct CostModel {
+    problem: Problem,
+    seed: u64,
+    /// Per corner, the common realisation; empty when the disturbance is
+    /// off or each evaluation draws its own.
+    common_noise: Vec<Vec<[f64; 2]>>,
+    fresh_noise: Vec<[f64; 2]>,
+    plan: CommandPlan,
+}
+
+impl CostModel {
+    /// `problem` must have passed `Problem::validate`.
+    pub fn new(problem: &Problem, seed: u64) -> CostModel {
+        let mut model = CostModel {
+            problem: problem.clone(),
+            seed,
+            common_noise: Vec::new(),
+            fresh_noise: Vec::new(),
+            plan: CommandPlan::default(),
+        };
+        let d = &problem.disturbance;
+        if !d.is_off() && d.common_random_numbers {
+            model.common_noise = (0..model.corner_count())
+                .map(|corner| disturbance::realisation(seed, corner as u32, 0, d.torque_sigma, d.phi, problem.steps()))
+                .collect();
+        }
+        model
+    }
+
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// 8 corners, or 1 in the deterministic case.
+    pub fn corner_count(&self) -> usize {
+        if self.problem.is_deterministic() {
+            1
+        } else {
+            CORNERS
+        }
+    }
+
+    /// The designs the corners simulate, in L8 row order.
+    pub fn corner_designs(&self, nominal: Design) -> Vec<Design> {
+        if self.problem.is_deterministic() {
+            vec![nominal]
+        } else {
+            corner_designs(nominal, self.problem.tolerance.as_array()).to_vec()
+        }
+    }
+
+    pub fn feasibility(&self, design: Design) -> Feasibility {
+        constraints::check(&self.problem, design)
+    }
+
+    /// The final errors of corners `corners` of `nominal`, written to `out`
+    /// in the same order. The command plan is built once for all of them.
+    /// `replicate` picks the disturbance realisation when each evaluation
+    /// draws its own; with common random numbers it is ignored.
+    pub fn corner_errors(
+        &mut self,
+        nominal: Design,
+        replicate: u32,
+        corners: &[usize],
+        out: &mut [f64],
+    ) -> Result<(), Unreachable> {
+        self.plan.prepare(&self.problem, nominal)?;
+        let designs = self.corner_designs(nominal);
+        let d = &self.problem.disturbance;
+        for (&corner, slot) in corners.iter().zip(out.iter_mut()) {
+            let arm = Arm::new(designs[corner], &self.problem.simulation);
+            let noise = if d.is_off() {
+                None
+            } else if d.common_random_numbers {
+                Some(self.common_noise[corner].as_slice())
+            } else {
+                self.fresh_noise.resize(self.plan.steps(), [0.0; 2]);
+                let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
+                disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_noise);
+                Some(self.fresh_noise.as_slice())
+            };
+            *slot = simulate(&self.plan, &arm, noise).final_error_m;
+        }
+        Ok(())
+    }
+
+    /// Checks feasibility, then simulates every corner that can be
+    /// simulated. An out-of-bounds design whose task is reachable is still
+    /// simulated here (so a user can see its cost) but reported infeasible.
+    pub fn evaluate(&mut self, nominal: Design, replicate: u32) -> Evaluation {
+        let feasibility = self.feasibility(nominal);
+        let corner_designs = self.corner_designs(nominal);
+        let corners: Vec<usize> = (0..corner_designs.len()).collect();
+        let mut errors = vec![0.0; corners.len()];
+        match self.corner_errors(nominal, replicate, &corners, &mut errors) {
+            Ok(()) => Evaluation {
+                feasibility,
+                corner_designs,
+                mean_error_m: Some(mean_error(&errors)),
+                corner_errors_m: errors,
+            },
+            Err(_) => Evaluation { feasibility, corner_designs, corner_errors_m: Vec::new(), mean_error_m: None },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_deterministic_cost_is_one_noise_free_nominal_simulation() {
+        let problem = robopt_protocol::paper::case("paper:det-cubic").unwrap();
+        let design = Design::new(0.4, 0.4, 2.0, 2.0);
+        let mut model = CostModel::new(&problem, 1);
+        let evaluation = model.evaluate(design, 0);
+        assert_eq!(evaluation.corner_designs, vec![design]);
+        let plan = CommandPlan::new(&problem, design).unwrap();
+        let single = simulate(&plan, &Arm::new(design, &problem.simulation), None).final_error_m;
+        assert_eq!(evaluation.mean_error_m, Some(single));
+    }
+
+    #[test]
+    fn corners_computed_in_any_order_or_split_give_the_same_errors() {
+        let problem = Problem::default();
+        let design = Design::new(0.42, 0.37, 2.5, 1.5);
+        let mut model = CostModel::new(&problem, 9);
+        let whole = model.evaluate(design, 0).corner_errors_m;
+        let reversed: Vec<usize> = (0..8).rev().collect();
+        let mut out = vec![0.0; 8];
+        CostModel::new(&problem, 9).corner_errors(design, 0, &reversed, &mut out).unwrap();
+        out.reverse();
+        assert_eq!(out, whole);
+        let mut single = [0.0];
+        model.corner_errors(design, 0, &[5], &mut single).unwrap();
+        assert_eq!(single[0], whole[5]);
+    }
+
+    #[test]
+    fn common_random_numbers_make_the_cost_a_function_of_design_and_seed() {
+        let problem = Problem::default();
+        let design = Design::new(0.42, 0.37, 2.5, 1.5);
+        let a = CostModel::new(&problem, 3).evaluate(design, 0).mean_error_m;
+        let b = CostModel::new(&problem, 3).evaluate(design, 17).mean_error_m;
+        let c = CostModel::new(&problem, 4).evaluate(design, 0).mean_error_m;
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        let mut fresh = problem.clone();
+        fresh.disturbance.common_random_numbers = false;
+        let mut model = CostModel::new(&fresh, 3);
+        assert_eq!(model.evaluate(design, 0).mean_error_m, a, "replicate 0 is the common realisation");
+        assert_ne!(model.evaluate(design, 1).mean_error_m, a);
+    }
+
+    #[test]
+    fn an_unreachable_design_is_infeasible_and_not_simulated() {
+        let mut model = CostModel::new(&Problem::default(), 1);
+        let evaluation = model.evaluate(Design::new(0.2, 0.2, 2.0, 2.0), 0);
+        assert!(!evaluation.feasibility.is_feasible());
+        assert!(evaluation.corner_errors_m.is_empty() && evaluation.mean_error_m.is_none());
+    }
+}

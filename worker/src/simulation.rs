@@ -1,0 +1,188 @@
+//! One experiment (SPEC §2 "One simulation"): the commanded torque of the
+//! nominal design along the nominal trajectory, plus the disturbance, drives
+//! the arm as actually built; explicit Euler with step dt.
+
+use nalgebra::Vector2;
+use robopt_protocol::{Design, Problem};
+
+use crate::dynamics::Arm;
+use crate::kinematics::{forward_kinematics, inverse_kinematics};
+use crate::trajectory::JointTrajectory;
+
+/// What the controller commands for one nominal design: computed once per
+/// candidate and shared by all its corners.
+#[derive(Debug, Clone, Default)]
+pub struct CommandPlan {
+    /// qs = IK(nominal lengths; start), rad.
+    pub start_q: Vector2<f64>,
+    /// The task's destination, m.
+    pub destination: [f64; 2],
+    /// Euler step, s.
+    pub dt: f64,
+    /// τc at t = k·dt for k = 0 … N−1, N·m.
+    pub commanded_torque: Vec<Vector2<f64>>,
+}
+
+/// A task point the nominal design cannot reach, so no trajectory exists.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the {label} ({x}, {y}) is out of reach of l1 = {l1} m, l2 = {l2} m: it needs (l1-l2)² <= x²+y² <= (l1+l2)²")]
+pub struct Unreachable {
+    pub label: &'static str,
+    pub x: f64,
+    pub y: f64,
+    pub l1: f64,
+    pub l2: f64,
+}
+
+impl CommandPlan {
+    pub fn new(problem: &Problem, nominal: Design) -> Result<CommandPlan, Unreachable> {
+        let mut plan = CommandPlan::default();
+        plan.prepare(problem, nominal)?;
+        Ok(plan)
+    }
+
+    /// Refills this plan for another nominal design, reusing its buffer.
+    /// `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))`, `t = k·dt`, along
+    /// `q(t) = qs + (qf − qs) r(t/Tg)`, qs and qf by IK with nominal lengths.
+    pub fn prepare(&mut self, problem: &Problem, nominal: Design) -> Result<(), Unreachable> {
+        let task = &problem.task;
+        let ik = |label, point: [f64; 2]| {
+            inverse_kinematics(nominal.l1, nominal.l2, point, task.elbow_sign).ok_or(Unreachable {
+                label,
+                x: point[0],
+                y: point[1],
+                l1: nominal.l1,
+                l2: nominal.l2,
+            })
+        };
+        let trajectory = JointTrajectory {
+            start: ik("start", task.start)?,
+            end: ik("destination", task.destination)?,
+            duration_s: task.duration,
+            law: task.trajectory,
+        };
+        let arm = Arm::new(nominal, &problem.simulation);
+        let dt = problem.simulation.dt;
+        self.start_q = trajectory.start;
+        self.destination = task.destination;
+        self.dt = dt;
+        self.commanded_torque.clear();
+        self.commanded_torque.extend((0..problem.steps()).map(|k| {
+            let (q, qd, qdd) = trajectory.sample(k as f64 * dt);
+            arm.inverse_dynamics(q, qd, qdd)
+        }));
+        Ok(())
+    }
+
+    /// N = round(Tg/dt).
+    pub fn steps(&self) -> usize {
+        self.commanded_torque.len()
+    }
+}
+
+/// Where one experiment ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// q_N, rad.
+    pub final_q: Vector2<f64>,
+    /// q̇_N, rad/s.
+    pub final_qd: Vector2<f64>,
+    /// FK(actual lengths; q_N), m.
+    pub final_position: [f64; 2],
+    /// ‖final_position − destination‖, m.
+    pub final_error_m: f64,
+}
+
+/// The state before step k and the torque the drives deliver during it.
+#[derive(Debug, Clone, Copy)]
+pub struct StepRecord {
+    pub step: usize,
+    pub q: Vector2<f64>,
+    pub qd: Vector2<f64>,
+    /// τa = τc + n_k, N·m.
+    pub applied_torque: Vector2<f64>,
+}
+
+/// Runs one experiment. `noise` is the torque disturbance n_k, one entry per
+/// step, or None for none.
+///
+/// # Panics
+/// If `noise` is given and is not `plan.steps()` long (a caller's bug: user
+/// files are checked on load).
+#[inline]
+pub fn simulate(plan: &CommandPlan, actual: &Arm, noise: Option<&[[f64; 2]]>) -> Outcome {
+    simulate_observed(plan, actual, noise, |_| {})
+}
+
+/// [`simulate`], calling `observe` before every step.
+/// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
+/// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈`.
+#[inline]
+pub fn simulate_observed(
+    plan: &CommandPlan,
+    actual: &Arm,
+    noise: Option<&[[f64; 2]]>,
+    mut observe: impl FnMut(StepRecord),
+) -> Outcome {
+    let dt = plan.dt;
+    let mut q = plan.start_q;
+    let mut qd = Vector2::zeros();
+    let mut step = |k: usize, applied_torque: Vector2<f64>| {
+        observe(StepRecord { step: k, q, qd, applied_torque });
+        let qdd = actual.forward_dynamics(q, qd, applied_torque);
+        q += dt * qd;
+        qd += dt * qdd;
+    };
+    match noise {
+        Some(noise) => {
+            assert_eq!(noise.len(), plan.steps(), "a disturbance must have one entry per step");
+            for (k, (tau, n)) in plan.commanded_torque.iter().zip(noise).enumerate() {
+                step(k, tau + Vector2::new(n[0], n[1]));
+            }
+        }
+        None => {
+            for (k, tau) in plan.commanded_torque.iter().enumerate() {
+                step(k, *tau);
+            }
+        }
+    }
+    let final_position = forward_kinematics(actual.l1, actual.l2, q);
+    let final_error_m = (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
+    Outcome { final_q: q, final_qd: qd, final_position, final_error_m }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_nominal_arm_without_noise_lands_within_the_integration_error() {
+        let problem = Problem::default();
+        let design = Design::new(0.4, 0.4, 2.0, 2.0);
+        let plan = CommandPlan::new(&problem, design).unwrap();
+        assert_eq!(plan.steps(), 1000);
+        let outcome = simulate(&plan, &Arm::new(design, &problem.simulation), None);
+        // SPEC §2: pure integration error, about 1e-3 m.
+        assert!(outcome.final_error_m > 1e-5 && outcome.final_error_m < 1e-2, "{}", outcome.final_error_m);
+    }
+
+    #[test]
+    fn a_finer_step_shrinks_the_integration_error_like_euler() {
+        let design = Design::new(0.4, 0.4, 2.0, 2.0);
+        let error = |dt: f64| {
+            let mut problem = Problem::default();
+            problem.simulation.dt = dt;
+            let plan = CommandPlan::new(&problem, design).unwrap();
+            simulate(&plan, &Arm::new(design, &problem.simulation), None).final_error_m
+        };
+        // Explicit Euler is first order: 10× smaller dt, about 10× smaller error.
+        let ratio = error(1e-3) / error(1e-4);
+        assert!((5.0..20.0).contains(&ratio), "ratio {ratio}");
+    }
+
+    #[test]
+    fn an_unreachable_task_has_no_plan() {
+        let e = CommandPlan::new(&Problem::default(), Design::new(0.2, 0.2, 2.0, 2.0)).unwrap_err();
+        assert_eq!(e.label, "start");
+    }
+}

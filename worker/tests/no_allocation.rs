@@ -1,0 +1,55 @@
+//! The time-step loop allocates nothing, and costing a candidate allocates a
+//! fixed amount however long the motion is (SPEC, issue 2 "fast enough").
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use robopt_protocol::{Design, Problem};
+use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+// One test function, so no other test allocates while this one counts.
+#[test]
+fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
+    let problem = Problem::default();
+    let design = Design::new(0.4, 0.4, 2.0, 2.0);
+    let plan = CommandPlan::new(&problem, design).unwrap();
+    let arm = Arm::new(design, &problem.simulation);
+    let noise = vec![[0.001, -0.002]; plan.steps()];
+    assert_eq!(allocations_during(|| { simulate(&plan, &arm, Some(&noise)); }), 0);
+    assert_eq!(allocations_during(|| { simulate(&plan, &arm, None); }), 0);
+
+    let per_evaluation = |duration: f64| {
+        let mut p = problem.clone();
+        p.task.duration = duration;
+        let mut model = CostModel::new(&p, 1);
+        model.evaluate(design, 0); // warm the plan buffer
+        allocations_during(|| { model.evaluate(design, 0); })
+    };
+    let short = per_evaluation(0.5);
+    let long = per_evaluation(2.0);
+    assert_eq!(short, long, "allocations must not grow with the number of steps");
+    assert!(short < 20, "{short} allocations per evaluation");
+}
