@@ -24,9 +24,19 @@ pub enum DesignError {
     #[error("{text:?}: a design is four comma-separated numbers l1,l2,m1,m2 (m, m, kg, kg), e.g. 0.4,0.4,2,2 (in {source_name})")]
     Shape { text: String, source_name: String },
     #[error("{name} = {text:?}: not a number (in {source_name})")]
-    NotANumber { name: &'static str, text: String, source_name: String },
+    NotANumber {
+        name: &'static str,
+        text: String,
+        source_name: String,
+    },
     #[error("{name} = {value} {unit}: a link {what} must be a positive finite number (in {source_name})")]
-    NotPositive { name: &'static str, value: f64, unit: &'static str, what: &'static str, source_name: String },
+    NotPositive {
+        name: &'static str,
+        value: f64,
+        unit: &'static str,
+        what: &'static str,
+        source_name: String,
+    },
 }
 
 impl Design {
@@ -39,7 +49,12 @@ impl Design {
     }
 
     pub fn from_array(v: [f64; 4]) -> Self {
-        Design { l1: v[0], l2: v[1], m1: v[2], m2: v[3] }
+        Design {
+            l1: v[0],
+            l2: v[1],
+            m1: v[2],
+            m2: v[3],
+        }
     }
 
     /// Parses `l1,l2,m1,m2` as given on a command line; `source_name` names
@@ -47,7 +62,10 @@ impl Design {
     pub fn parse(text: &str, source_name: &str) -> Result<Self, DesignError> {
         let parts: Vec<&str> = text.split(',').map(str::trim).collect();
         if parts.len() != 4 {
-            return Err(DesignError::Shape { text: text.to_string(), source_name: source_name.to_string() });
+            return Err(DesignError::Shape {
+                text: text.to_string(),
+                source_name: source_name.to_string(),
+            });
         }
         let mut values = [0.0; 4];
         for (i, part) in parts.iter().enumerate() {
@@ -103,15 +121,23 @@ mod tests {
 
     #[test]
     fn refuses_a_negative_mass_naming_field_value_and_flag() {
-        let e = Design::parse("0.4,0.4,-2,2", "--design").unwrap_err().to_string();
+        let e = Design::parse("0.4,0.4,-2,2", "--design")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("m1 = -2 kg") && e.contains("--design"), "{e}");
     }
 
     #[test]
     fn refuses_nan_zero_and_wrong_count() {
-        assert!(Design::parse("0.4,NaN,2,2", "--actual").unwrap_err().to_string().contains("l2 = NaN"));
+        assert!(Design::parse("0.4,NaN,2,2", "--actual")
+            .unwrap_err()
+            .to_string()
+            .contains("l2 = NaN"));
         assert!(Design::parse("0,0.4,2,2", "--design").is_err());
         assert!(Design::parse("0.4,0.4,2", "--design").is_err());
-        assert!(Design::parse("0.4,x,2,2", "--design").unwrap_err().to_string().contains("l2 = \"x\""));
+        assert!(Design::parse("0.4,x,2,2", "--design")
+            .unwrap_err()
+            .to_string()
+            .contains("l2 = \"x\""));
     }
 }

@@ -5,17 +5,32 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
     #[error("cannot read problem file {path}: {source}")]
-    Unreadable { path: PathBuf, source: std::io::Error },
+    Unreadable {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("problem file {path} is not a valid problem definition: {message}")]
     Syntax { path: PathBuf, message: String },
     #[error("unknown task {name:?}: the built-in tasks are {known}")]
     UnknownTask { name: String, known: String },
     #[error("{field} = {value}: {reason}")]
-    Invalid { field: String, value: String, reason: String },
+    Invalid {
+        field: String,
+        value: String,
+        reason: String,
+    },
 }
 
 impl ProblemError {
-    pub fn invalid(field: impl Into<String>, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
-        ProblemError::Invalid { field: field.into(), value: value.to_string(), reason: reason.into() }
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
+        ProblemError::Invalid {
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
 }

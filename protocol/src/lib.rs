@@ -9,6 +9,4 @@ pub mod problem;
 
 pub use design::{Design, DesignError};
 pub use error::ProblemError;
-pub use problem::{
-    Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory,
-};
+pub use problem::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};

@@ -7,7 +7,8 @@ use crate::problem::{Disturbance, Problem, Task, Tolerance, Trajectory};
 use crate::ProblemError;
 
 /// Stated by every output that rests on the §3 defaults.
-pub const RECONSTRUCTED_NOTE: &str = "bounds, tolerances and torque disturbance are reconstructed defaults \
+pub const RECONSTRUCTED_NOTE: &str =
+    "bounds, tolerances and torque disturbance are reconstructed defaults \
 (SPEC §3: the study's tables are lost), chosen to match its reported magnitudes (about 1e-3 m)";
 
 /// The robust tasks i–vi: (numeral, start, destination, Tg).
@@ -34,15 +35,30 @@ pub fn case(name: &str) -> Result<Problem, ProblemError> {
     let short = name.strip_prefix("paper:").unwrap_or(name);
     let unknown = || ProblemError::UnknownTask {
         name: name.to_string(),
-        known: case_names().iter().map(|n| format!("paper:{n}")).collect::<Vec<_>>().join(", "),
+        known: case_names()
+            .iter()
+            .map(|n| format!("paper:{n}"))
+            .collect::<Vec<_>>()
+            .join(", "),
     };
     let (kind, numeral) = short.split_once('-').ok_or_else(unknown)?;
     let mut problem = Problem::default();
     match (kind, numeral) {
         ("det", law) => {
-            problem.task = Task { trajectory: parse_law(law).ok_or_else(unknown)?, ..Task::default() };
-            problem.tolerance = Tolerance { l1: 0.0, l2: 0.0, m1: 0.0, m2: 0.0 };
-            problem.disturbance = Disturbance { torque_sigma: [0.0, 0.0], ..Disturbance::default() };
+            problem.task = Task {
+                trajectory: parse_law(law).ok_or_else(unknown)?,
+                ..Task::default()
+            };
+            problem.tolerance = Tolerance {
+                l1: 0.0,
+                l2: 0.0,
+                m1: 0.0,
+                m2: 0.0,
+            };
+            problem.disturbance = Disturbance {
+                torque_sigma: [0.0, 0.0],
+                ..Disturbance::default()
+            };
         }
         (law, numeral) => {
             let trajectory = parse_law(law).ok_or_else(unknown)?;
@@ -50,7 +66,13 @@ pub fn case(name: &str) -> Result<Problem, ProblemError> {
                 .iter()
                 .find(|t| t.0 == numeral && (trajectory == Trajectory::Quintic || t.0 != "vi"))
                 .ok_or_else(unknown)?;
-            problem.task = Task { trajectory, start, destination, duration, elbow_sign: 1 };
+            problem.task = Task {
+                trajectory,
+                start,
+                destination,
+                duration,
+                elbow_sign: 1,
+            };
         }
     }
     Ok(problem)
@@ -90,7 +112,12 @@ mod tests {
 
     #[test]
     fn unknown_cases_are_refused_with_the_list() {
-        for bad in ["paper:cubic-vi", "paper:cubic-vii", "paper:foo", "paper:det-septic"] {
+        for bad in [
+            "paper:cubic-vi",
+            "paper:cubic-vii",
+            "paper:foo",
+            "paper:det-septic",
+        ] {
             let e = case(bad).unwrap_err().to_string();
             assert!(e.contains(bad) && e.contains("paper:quintic-vi"), "{e}");
         }

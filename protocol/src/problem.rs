@@ -118,7 +118,12 @@ pub struct Tolerance {
 
 impl Default for Tolerance {
     fn default() -> Self {
-        Tolerance { l1: 1e-4, l2: 1e-4, m1: 1e-3, m2: 1e-3 }
+        Tolerance {
+            l1: 1e-4,
+            l2: 1e-4,
+            m1: 1e-3,
+            m2: 1e-3,
+        }
     }
 }
 
@@ -148,7 +153,11 @@ pub struct Disturbance {
 
 impl Default for Disturbance {
     fn default() -> Self {
-        Disturbance { torque_sigma: [0.01, 0.01], phi: 0.8, common_random_numbers: true }
+        Disturbance {
+            torque_sigma: [0.01, 0.01],
+            phi: 0.8,
+            common_random_numbers: true,
+        }
     }
 }
 
@@ -172,7 +181,11 @@ pub struct SimulationSettings {
 
 impl Default for SimulationSettings {
     fn default() -> Self {
-        SimulationSettings { dt: 0.001, friction: [2.0, 3.5], gravity: 9.81 }
+        SimulationSettings {
+            dt: 0.001,
+            friction: [2.0, 3.5],
+            gravity: 9.81,
+        }
     }
 }
 
@@ -194,10 +207,15 @@ pub const MAX_STEPS: usize = 1_000_000;
 impl Problem {
     /// Reads and validates a TOML problem file.
     pub fn from_file(path: &Path) -> Result<Problem, ProblemError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ProblemError::Unreadable { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ProblemError::Unreadable {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let problem = Problem::from_toml(&text).map_err(|e| match e {
-            ProblemError::Syntax { message, .. } => ProblemError::Syntax { path: path.to_path_buf(), message },
+            ProblemError::Syntax { message, .. } => ProblemError::Syntax {
+                path: path.to_path_buf(),
+                message,
+            },
             other => other,
         })?;
         Ok(problem)
@@ -233,14 +251,25 @@ impl Problem {
     /// mean anything. The error names the field and the value.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let task = &self.task;
-        for (name, point) in [("task.start", task.start), ("task.destination", task.destination)] {
+        for (name, point) in [
+            ("task.start", task.start),
+            ("task.destination", task.destination),
+        ] {
             if !point.iter().all(|v| v.is_finite()) {
-                return Err(ProblemError::invalid(name, fmt_pair(point), "a task point must be finite (m)"));
+                return Err(ProblemError::invalid(
+                    name,
+                    fmt_pair(point),
+                    "a task point must be finite (m)",
+                ));
             }
         }
         positive_finite("task.duration", task.duration, "s")?;
         if task.elbow_sign != 1 && task.elbow_sign != -1 {
-            return Err(ProblemError::invalid("task.elbow_sign", task.elbow_sign, "must be 1 or -1"));
+            return Err(ProblemError::invalid(
+                "task.elbow_sign",
+                task.elbow_sign,
+                "must be 1 or -1",
+            ));
         }
 
         let bounds = &self.bounds;
@@ -251,10 +280,18 @@ impl Problem {
             ("bounds.m2", bounds.m2, "kg"),
         ] {
             if !(pair[0].is_finite() && pair[1].is_finite()) {
-                return Err(ProblemError::invalid(name, fmt_pair(pair), format!("bounds must be finite ({unit})")));
+                return Err(ProblemError::invalid(
+                    name,
+                    fmt_pair(pair),
+                    format!("bounds must be finite ({unit})"),
+                ));
             }
             if pair[0] > pair[1] {
-                return Err(ProblemError::invalid(name, fmt_pair(pair), "min must not exceed max"));
+                return Err(ProblemError::invalid(
+                    name,
+                    fmt_pair(pair),
+                    "min must not exceed max",
+                ));
             }
             if pair[0] <= 0.0 {
                 return Err(ProblemError::invalid(
@@ -267,19 +304,38 @@ impl Problem {
         for (j, pair) in bounds.joint_limits.iter().enumerate() {
             let name = format!("bounds.joint_limits[{j}]");
             if !(pair[0].is_finite() && pair[1].is_finite()) {
-                return Err(ProblemError::invalid(name, fmt_pair(*pair), "joint limits must be finite (rad)"));
+                return Err(ProblemError::invalid(
+                    name,
+                    fmt_pair(*pair),
+                    "joint limits must be finite (rad)",
+                ));
             }
             if pair[0] > pair[1] {
-                return Err(ProblemError::invalid(name, fmt_pair(*pair), "min must not exceed max"));
+                return Err(ProblemError::invalid(
+                    name,
+                    fmt_pair(*pair),
+                    "min must not exceed max",
+                ));
             }
         }
 
         let (lower, _) = bounds.as_box();
-        for (i, (name, tol)) in
-            ["tolerance.l1", "tolerance.l2", "tolerance.m1", "tolerance.m2"].iter().zip(self.tolerance.as_array()).enumerate()
+        for (i, (name, tol)) in [
+            "tolerance.l1",
+            "tolerance.l2",
+            "tolerance.m1",
+            "tolerance.m2",
+        ]
+        .iter()
+        .zip(self.tolerance.as_array())
+        .enumerate()
         {
             if !(tol.is_finite() && tol >= 0.0) {
-                return Err(ProblemError::invalid(*name, tol, "a tolerance must be a finite number >= 0"));
+                return Err(ProblemError::invalid(
+                    *name,
+                    tol,
+                    "a tolerance must be a finite number >= 0",
+                ));
             }
             if tol >= lower[i] {
                 return Err(ProblemError::invalid(
@@ -301,7 +357,11 @@ impl Problem {
             }
         }
         if !(disturbance.phi.is_finite() && disturbance.phi.abs() < 1.0) {
-            return Err(ProblemError::invalid("disturbance.phi", disturbance.phi, "an AR(1) weight must satisfy |phi| < 1"));
+            return Err(ProblemError::invalid(
+                "disturbance.phi",
+                disturbance.phi,
+                "an AR(1) weight must satisfy |phi| < 1",
+            ));
         }
 
         let sim = &self.simulation;
@@ -316,14 +376,21 @@ impl Problem {
             }
         }
         if !sim.gravity.is_finite() {
-            return Err(ProblemError::invalid("simulation.gravity", sim.gravity, "must be finite (m/s²)"));
+            return Err(ProblemError::invalid(
+                "simulation.gravity",
+                sim.gravity,
+                "must be finite (m/s²)",
+            ));
         }
         let steps = self.steps();
         if steps == 0 {
             return Err(ProblemError::invalid(
                 "simulation.dt",
                 sim.dt,
-                format!("the task duration {} s is less than half a step: round(Tg/dt) = 0", task.duration),
+                format!(
+                    "the task duration {} s is less than half a step: round(Tg/dt) = 0",
+                    task.duration
+                ),
             ));
         }
         if steps > MAX_STEPS {
@@ -360,7 +427,13 @@ impl Problem {
         let [lo1, hi1] = self.bounds.l1;
         let [lo2, hi2] = self.bounds.l2;
         // Lines l2 = a·l1 + b.
-        let lines = [(0.0, lo2), (1.0, -r_min), (-1.0, r_max), (0.0, hi2), (1.0, r_min)];
+        let lines = [
+            (0.0, lo2),
+            (1.0, -r_min),
+            (-1.0, r_max),
+            (0.0, hi2),
+            (1.0, r_min),
+        ];
         let width = |l1: f64| {
             let lower = lo2.max(l1 - r_min).max(r_max - l1);
             let upper = hi2.min(l1 + r_min);
@@ -387,7 +460,11 @@ fn positive_finite(field: &str, value: f64, unit: &str) -> Result<(), ProblemErr
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ProblemError::invalid(field, value, format!("must be a positive finite number ({unit})")))
+        Err(ProblemError::invalid(
+            field,
+            value,
+            format!("must be a positive finite number ({unit})"),
+        ))
     }
 }
 
@@ -452,13 +529,22 @@ mod tests {
             ("[simulation]\ndt = -0.001\n", "simulation.dt = -0.001"),
             ("[task]\nelbow_sign = 0\n", "task.elbow_sign = 0"),
             ("[disturbance]\nphi = 1.0\n", "disturbance.phi = 1"),
-            ("[disturbance]\ntorque_sigma = [0.01, -0.01]\n", "disturbance.torque_sigma[1] = -0.01"),
+            (
+                "[disturbance]\ntorque_sigma = [0.01, -0.01]\n",
+                "disturbance.torque_sigma[1] = -0.01",
+            ),
             ("[tolerance]\nm1 = -0.001\n", "tolerance.m1 = -0.001"),
-            ("[task]\ndestination = [2.0, 0.0]\n", "no design within the bounds can reach the task"),
+            (
+                "[task]\ndestination = [2.0, 0.0]\n",
+                "no design within the bounds can reach the task",
+            ),
         ];
         for (text, expected) in cases {
             let e = refusal(text);
-            assert!(e.contains(expected), "{text:?} gave {e:?}, expected it to contain {expected:?}");
+            assert!(
+                e.contains(expected),
+                "{text:?} gave {e:?}, expected it to contain {expected:?}"
+            );
         }
     }
 

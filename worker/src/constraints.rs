@@ -33,8 +33,15 @@ pub fn check(problem: &Problem, design: Design) -> Feasibility {
         let excess = (lower[i] - value).max(0.0) + (value - upper[i]).max(0.0);
         if excess > 0.0 || !value.is_finite() {
             let width = (upper[i] - lower[i]).max(f64::EPSILON);
-            violation += if value.is_finite() { excess / width } else { f64::MAX };
-            reasons.push(format!("{name} = {value} {unit} is outside its bounds [{}, {}]", lower[i], upper[i]));
+            violation += if value.is_finite() {
+                excess / width
+            } else {
+                f64::MAX
+            };
+            reasons.push(format!(
+                "{name} = {value} {unit} is outside its bounds [{}, {}]",
+                lower[i], upper[i]
+            ));
         }
     }
     let task = &problem.task;
@@ -48,7 +55,9 @@ pub fn check(problem: &Problem, design: Design) -> Feasibility {
             ));
             continue;
         }
-        let Some(q) = inverse_kinematics(design.l1, design.l2, point, task.elbow_sign) else { continue };
+        let Some(q) = inverse_kinematics(design.l1, design.l2, point, task.elbow_sign) else {
+            continue;
+        };
         for (j, limits) in problem.bounds.joint_limits.iter().enumerate() {
             let excess = (limits[0] - q[j]).max(0.0) + (q[j] - limits[1]).max(0.0);
             if excess > 0.0 {
@@ -86,7 +95,11 @@ mod tests {
         assert_eq!(far.reasons.len(), 2);
         // Too short to reach (0.45, 0.15): |p| = 0.474 > 0.2 + 0.2.
         let short = check(&p, Design::new(0.2, 0.2, 2.0, 2.0));
-        assert!(short.violation > 0.07 && short.reasons[0].contains("start"), "{:?}", short);
+        assert!(
+            short.violation > 0.07 && short.reasons[0].contains("start"),
+            "{:?}",
+            short
+        );
     }
 
     #[test]
@@ -95,6 +108,10 @@ mod tests {
         p.bounds.joint_limits[1] = [-0.5, 0.5];
         let f = check(&p, Design::new(0.4, 0.4, 2.0, 2.0));
         assert!(!f.is_feasible());
-        assert!(f.reasons.iter().all(|r| r.contains("θ2")), "{:?}", f.reasons);
+        assert!(
+            f.reasons.iter().all(|r| r.contains("θ2")),
+            "{:?}",
+            f.reasons
+        );
     }
 }

@@ -56,7 +56,16 @@ impl CostModel {
         let d = &problem.disturbance;
         if !d.is_off() && d.common_random_numbers {
             model.common_noise = (0..model.corner_count())
-                .map(|corner| disturbance::realisation(seed, corner as u32, 0, d.torque_sigma, d.phi, problem.steps()))
+                .map(|corner| {
+                    disturbance::realisation(
+                        seed,
+                        corner as u32,
+                        0,
+                        d.torque_sigma,
+                        d.phi,
+                        problem.steps(),
+                    )
+                })
                 .collect();
         }
         model
@@ -138,7 +147,12 @@ impl CostModel {
                 mean_error_m: Some(mean_error(&errors)),
                 corner_errors_m: errors,
             },
-            Err(_) => Evaluation { feasibility, corner_designs, corner_errors_m: Vec::new(), mean_error_m: None },
+            Err(_) => Evaluation {
+                feasibility,
+                corner_designs,
+                corner_errors_m: Vec::new(),
+                mean_error_m: None,
+            },
         }
     }
 }
@@ -167,7 +181,9 @@ mod tests {
         let whole = model.evaluate(design, 0).corner_errors_m;
         let reversed: Vec<usize> = (0..8).rev().collect();
         let mut out = vec![0.0; 8];
-        CostModel::new(&problem, 9).corner_errors(design, 0, &reversed, &mut out).unwrap();
+        CostModel::new(&problem, 9)
+            .corner_errors(design, 0, &reversed, &mut out)
+            .unwrap();
         out.reverse();
         assert_eq!(out, whole);
         let mut single = [0.0];
@@ -180,14 +196,20 @@ mod tests {
         let problem = Problem::default();
         let design = Design::new(0.42, 0.37, 2.5, 1.5);
         let a = CostModel::new(&problem, 3).evaluate(design, 0).mean_error_m;
-        let b = CostModel::new(&problem, 3).evaluate(design, 17).mean_error_m;
+        let b = CostModel::new(&problem, 3)
+            .evaluate(design, 17)
+            .mean_error_m;
         let c = CostModel::new(&problem, 4).evaluate(design, 0).mean_error_m;
         assert_eq!(a, b);
         assert_ne!(a, c);
         let mut fresh = problem.clone();
         fresh.disturbance.common_random_numbers = false;
         let mut model = CostModel::new(&fresh, 3);
-        assert_eq!(model.evaluate(design, 0).mean_error_m, a, "replicate 0 is the common realisation");
+        assert_eq!(
+            model.evaluate(design, 0).mean_error_m,
+            a,
+            "replicate 0 is the common realisation"
+        );
         assert_ne!(model.evaluate(design, 1).mean_error_m, a);
     }
 

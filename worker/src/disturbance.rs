@@ -43,9 +43,21 @@ pub fn fill_ar1(rng: &mut ChaCha8Rng, torque_sigma: [f64; 2], phi: f64, out: &mu
 }
 
 /// The realisation of `(seed, corner, replicate)`, `steps` long.
-pub fn realisation(seed: u64, corner: u32, replicate: u32, torque_sigma: [f64; 2], phi: f64, steps: usize) -> Vec<[f64; 2]> {
+pub fn realisation(
+    seed: u64,
+    corner: u32,
+    replicate: u32,
+    torque_sigma: [f64; 2],
+    phi: f64,
+    steps: usize,
+) -> Vec<[f64; 2]> {
     let mut out = vec![[0.0; 2]; steps];
-    fill_ar1(&mut stream(seed, corner, replicate), torque_sigma, phi, &mut out);
+    fill_ar1(
+        &mut stream(seed, corner, replicate),
+        torque_sigma,
+        phi,
+        &mut out,
+    );
     out
 }
 
@@ -88,8 +100,14 @@ mod tests {
         for j in 0..2 {
             let (mean, sd, rho, n) = statistics(sigma, phi, j);
             assert_eq!(n, 200_000);
-            assert!(mean.abs() < 5.0 * 0.0067 * sigma[j], "joint {j}: mean {mean}");
-            assert!((sd / sigma[j] - 1.0).abs() < 5.0 * 0.003, "joint {j}: sd {sd}");
+            assert!(
+                mean.abs() < 5.0 * 0.0067 * sigma[j],
+                "joint {j}: mean {mean}"
+            );
+            assert!(
+                (sd / sigma[j] - 1.0).abs() < 5.0 * 0.003,
+                "joint {j}: sd {sd}"
+            );
             assert!((rho - phi).abs() < 5.0 * 0.0013, "joint {j}: rho {rho}");
         }
     }
@@ -97,20 +115,36 @@ mod tests {
     #[test]
     fn a_realisation_depends_only_on_seed_corner_and_replicate() {
         let sigma = [0.01, 0.01];
-        let forward: Vec<_> = (0..8).map(|c| realisation(7, c, 0, sigma, 0.8, 500)).collect();
-        let backward: Vec<_> = (0..8).rev().map(|c| realisation(7, c, 0, sigma, 0.8, 500)).collect();
+        let forward: Vec<_> = (0..8)
+            .map(|c| realisation(7, c, 0, sigma, 0.8, 500))
+            .collect();
+        let backward: Vec<_> = (0..8)
+            .rev()
+            .map(|c| realisation(7, c, 0, sigma, 0.8, 500))
+            .collect();
         for c in 0..8 {
             assert_eq!(forward[c], backward[7 - c]);
         }
         assert_ne!(forward[0], forward[1]);
-        assert_ne!(realisation(7, 0, 0, sigma, 0.8, 500), realisation(7, 0, 1, sigma, 0.8, 500));
-        assert_ne!(realisation(7, 0, 0, sigma, 0.8, 500), realisation(8, 0, 0, sigma, 0.8, 500));
+        assert_ne!(
+            realisation(7, 0, 0, sigma, 0.8, 500),
+            realisation(7, 0, 1, sigma, 0.8, 500)
+        );
+        assert_ne!(
+            realisation(7, 0, 0, sigma, 0.8, 500),
+            realisation(8, 0, 0, sigma, 0.8, 500)
+        );
         // A shorter realisation is a prefix of a longer one.
-        assert_eq!(realisation(7, 3, 0, sigma, 0.8, 100)[..], realisation(7, 3, 0, sigma, 0.8, 500)[..100]);
+        assert_eq!(
+            realisation(7, 3, 0, sigma, 0.8, 100)[..],
+            realisation(7, 3, 0, sigma, 0.8, 500)[..100]
+        );
     }
 
     #[test]
     fn zero_sigma_gives_no_disturbance() {
-        assert!(realisation(1, 0, 0, [0.0, 0.0], 0.8, 100).iter().all(|n| *n == [0.0, 0.0]));
+        assert!(realisation(1, 0, 0, [0.0, 0.0], 0.8, 100)
+            .iter()
+            .all(|n| *n == [0.0, 0.0]));
     }
 }

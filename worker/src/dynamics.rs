@@ -75,7 +75,12 @@ impl Arm {
 
     /// Inverse dynamics: `τ = M(q) q̈ + c(q, q̇)`.
     #[inline]
-    pub fn inverse_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, qdd: Vector2<f64>) -> Vector2<f64> {
+    pub fn inverse_dynamics(
+        &self,
+        q: Vector2<f64>,
+        qd: Vector2<f64>,
+        qdd: Vector2<f64>,
+    ) -> Vector2<f64> {
         let (sin_theta2, cos_theta2) = q[1].sin_cos();
         self.mass_matrix(cos_theta2) * qdd + self.bias_torque(q, qd, sin_theta2)
     }
@@ -83,7 +88,12 @@ impl Arm {
     /// Forward dynamics: solves `M(q) q̈ = τ − c(q, q̇)` by Cramer's rule
     /// (M is symmetric positive definite for positive lengths and masses).
     #[inline]
-    pub fn forward_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>) -> Vector2<f64> {
+    pub fn forward_dynamics(
+        &self,
+        q: Vector2<f64>,
+        qd: Vector2<f64>,
+        tau: Vector2<f64>,
+    ) -> Vector2<f64> {
         let (sin_theta2, cos_theta2) = q[1].sin_cos();
         let m = self.mass_matrix(cos_theta2);
         let rhs = tau - self.bias_torque(q, qd, sin_theta2);
@@ -134,7 +144,10 @@ mod tests {
             let (arm, q, qd, qdd) = random_state(&mut rng);
             let tau = arm.inverse_dynamics(q, qd, qdd);
             let back = arm.forward_dynamics(q, qd, tau);
-            assert!((back - qdd).norm() <= 1e-10 * (1.0 + qdd.norm()), "{qdd} -> {tau} -> {back}");
+            assert!(
+                (back - qdd).norm() <= 1e-10 * (1.0 + qdd.norm()),
+                "{qdd} -> {tau} -> {back}"
+            );
         }
     }
 
@@ -163,7 +176,10 @@ mod tests {
                 work += 0.5 * dt * (p0 + power(qd));
             }
             let change = arm.energy(q, qd) - e0;
-            assert!((change - work).abs() <= 1e-6 * (1.0 + work.abs()), "ΔE = {change}, work = {work}");
+            assert!(
+                (change - work).abs() <= 1e-6 * (1.0 + work.abs()),
+                "ΔE = {change}, work = {work}"
+            );
         }
     }
 

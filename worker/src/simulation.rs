@@ -128,14 +128,23 @@ pub fn simulate_observed(
     let mut q = plan.start_q;
     let mut qd = Vector2::zeros();
     let mut step = |k: usize, applied_torque: Vector2<f64>| {
-        observe(StepRecord { step: k, q, qd, applied_torque });
+        observe(StepRecord {
+            step: k,
+            q,
+            qd,
+            applied_torque,
+        });
         let qdd = actual.forward_dynamics(q, qd, applied_torque);
         q += dt * qd;
         qd += dt * qdd;
     };
     match noise {
         Some(noise) => {
-            assert_eq!(noise.len(), plan.steps(), "a disturbance must have one entry per step");
+            assert_eq!(
+                noise.len(),
+                plan.steps(),
+                "a disturbance must have one entry per step"
+            );
             for (k, (tau, n)) in plan.commanded_torque.iter().zip(noise).enumerate() {
                 step(k, tau + Vector2::new(n[0], n[1]));
             }
@@ -147,8 +156,14 @@ pub fn simulate_observed(
         }
     }
     let final_position = forward_kinematics(actual.l1, actual.l2, q);
-    let final_error_m = (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
-    Outcome { final_q: q, final_qd: qd, final_position, final_error_m }
+    let final_error_m =
+        (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
+    Outcome {
+        final_q: q,
+        final_qd: qd,
+        final_position,
+        final_error_m,
+    }
 }
 
 #[cfg(test)]
@@ -163,7 +178,11 @@ mod tests {
         assert_eq!(plan.steps(), 1000);
         let outcome = simulate(&plan, &Arm::new(design, &problem.simulation), None);
         // SPEC §2: pure integration error, about 1e-3 m.
-        assert!(outcome.final_error_m > 1e-5 && outcome.final_error_m < 1e-2, "{}", outcome.final_error_m);
+        assert!(
+            outcome.final_error_m > 1e-5 && outcome.final_error_m < 1e-2,
+            "{}",
+            outcome.final_error_m
+        );
     }
 
     #[test]

@@ -41,7 +41,11 @@ impl JointTrajectory {
         let [r, dr, ddr] = time_law(self.law, t / self.duration_s);
         let delta = self.end - self.start;
         let inv_t = 1.0 / self.duration_s;
-        (self.start + delta * r, delta * (dr * inv_t), delta * (ddr * inv_t * inv_t))
+        (
+            self.start + delta * r,
+            delta * (dr * inv_t),
+            delta * (ddr * inv_t * inv_t),
+        )
     }
 }
 
@@ -75,8 +79,14 @@ mod tests {
                 let [_, dr, ddr] = time_law(law, s);
                 let rp = time_law(law, s + h);
                 let rm = time_law(law, s - h);
-                assert!(((rp[0] - rm[0]) / (2.0 * h) - dr).abs() < 1e-8, "{law} r' at {s}");
-                assert!(((rp[1] - rm[1]) / (2.0 * h) - ddr).abs() < 1e-7, "{law} r'' at {s}");
+                assert!(
+                    ((rp[0] - rm[0]) / (2.0 * h) - dr).abs() < 1e-8,
+                    "{law} r' at {s}"
+                );
+                assert!(
+                    ((rp[1] - rm[1]) / (2.0 * h) - ddr).abs() < 1e-7,
+                    "{law} r'' at {s}"
+                );
             }
         }
     }

@@ -38,18 +38,33 @@ fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
     let plan = CommandPlan::new(&problem, design).unwrap();
     let arm = Arm::new(design, &problem.simulation);
     let noise = vec![[0.001, -0.002]; plan.steps()];
-    assert_eq!(allocations_during(|| { simulate(&plan, &arm, Some(&noise)); }), 0);
-    assert_eq!(allocations_during(|| { simulate(&plan, &arm, None); }), 0);
+    assert_eq!(
+        allocations_during(|| {
+            simulate(&plan, &arm, Some(&noise));
+        }),
+        0
+    );
+    assert_eq!(
+        allocations_during(|| {
+            simulate(&plan, &arm, None);
+        }),
+        0
+    );
 
     let per_evaluation = |duration: f64| {
         let mut p = problem.clone();
         p.task.duration = duration;
         let mut model = CostModel::new(&p, 1);
         model.evaluate(design, 0); // warm the plan buffer
-        allocations_during(|| { model.evaluate(design, 0); })
+        allocations_during(|| {
+            model.evaluate(design, 0);
+        })
     };
     let short = per_evaluation(0.5);
     let long = per_evaluation(2.0);
-    assert_eq!(short, long, "allocations must not grow with the number of steps");
+    assert_eq!(
+        short, long,
+        "allocations must not grow with the number of steps"
+    );
     assert!(short < 20, "{short} allocations per evaluation");
 }

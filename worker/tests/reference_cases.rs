@@ -25,7 +25,11 @@ fn reference_cases() -> Value {
 }
 
 fn numbers(v: &Value) -> Vec<f64> {
-    v.as_array().expect("an array").iter().map(|x| x.as_f64().expect("a number")).collect()
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
 }
 
 fn vec2(v: &Value) -> Vector2<f64> {
@@ -58,7 +62,11 @@ fn task(v: &Value) -> Task {
 }
 
 fn assert_close(what: &str, got: f64, want: f64, tolerance: f64) {
-    assert!((got - want).abs() <= tolerance, "{what}: got {got:e}, reference {want:e}, |diff| {:e} > {tolerance:e}", (got - want).abs());
+    assert!(
+        (got - want).abs() <= tolerance,
+        "{what}: got {got:e}, reference {want:e}, |diff| {:e} > {tolerance:e}",
+        (got - want).abs()
+    );
 }
 
 #[test]
@@ -75,8 +83,18 @@ fn dynamics_agree_with_the_reference_to_1e12_relative() {
         let qdd = arm.forward_dynamics(q, qd, vec2(&case["tau_applied"]));
         let want_qdd = vec2(&case["qdd_from_tau_applied"]);
         for j in 0..2 {
-            assert_close(&format!("case {i} tau[{j}]"), tau[j], want[j], 1e-12 * want.amax());
-            assert_close(&format!("case {i} qdd[{j}]"), qdd[j], want_qdd[j], 1e-12 * want_qdd.amax());
+            assert_close(
+                &format!("case {i} tau[{j}]"),
+                tau[j],
+                want[j],
+                1e-12 * want.amax(),
+            );
+            assert_close(
+                &format!("case {i} qdd[{j}]"),
+                qdd[j],
+                want_qdd[j],
+                1e-12 * want_qdd.amax(),
+            );
         }
     }
 }
@@ -88,14 +106,28 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
     assert!(cases.len() >= 12);
     let mut with_noise = 0;
     for (i, case) in cases.iter().enumerate() {
-        let problem = Problem { task: task(&case["task"]), ..Problem::default() };
+        let problem = Problem {
+            task: task(&case["task"]),
+            ..Problem::default()
+        };
         let plan = CommandPlan::new(&problem, design(&case["nominal"])).unwrap();
         let arm = Arm::new(design(&case["actual"]), &problem.simulation);
         let noise: Option<Vec<[f64; 2]>> = case.get("torque_noise").map(|rows| {
-            rows.as_array().unwrap().iter().map(|r| { let n = numbers(r); [n[0], n[1]] }).collect()
+            rows.as_array()
+                .unwrap()
+                .iter()
+                .map(|r| {
+                    let n = numbers(r);
+                    [n[0], n[1]]
+                })
+                .collect()
         });
         if let Some(noise) = &noise {
-            assert_eq!(noise.len(), problem.steps(), "case {i}: one disturbance row per step");
+            assert_eq!(
+                noise.len(),
+                problem.steps(),
+                "case {i}: one disturbance row per step"
+            );
             with_noise += 1;
         }
         let outcome = simulate(&plan, &arm, noise.as_deref());
@@ -103,26 +135,56 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
         let qd_want = vec2(&case["final_qd"]);
         let p_want = vec2(&case["final_position"]);
         for j in 0..2 {
-            assert_close(&format!("case {i} final_q[{j}]"), outcome.final_q[j], q_want[j], 1e-9);
-            assert_close(&format!("case {i} final_qd[{j}]"), outcome.final_qd[j], qd_want[j], 1e-9);
-            assert_close(&format!("case {i} final_position[{j}]"), outcome.final_position[j], p_want[j], 1e-9);
+            assert_close(
+                &format!("case {i} final_q[{j}]"),
+                outcome.final_q[j],
+                q_want[j],
+                1e-9,
+            );
+            assert_close(
+                &format!("case {i} final_qd[{j}]"),
+                outcome.final_qd[j],
+                qd_want[j],
+                1e-9,
+            );
+            assert_close(
+                &format!("case {i} final_position[{j}]"),
+                outcome.final_position[j],
+                p_want[j],
+                1e-9,
+            );
         }
-        assert_close(&format!("case {i} final_error_m"), outcome.final_error_m, case["final_error_m"].as_f64().unwrap(), 1e-9);
+        assert_close(
+            &format!("case {i} final_error_m"),
+            outcome.final_error_m,
+            case["final_error_m"].as_f64().unwrap(),
+            1e-9,
+        );
     }
-    assert!(with_noise > 0, "the reference holds cases with a given torque disturbance");
+    assert!(
+        with_noise > 0,
+        "the reference holds cases with a given torque disturbance"
+    );
 }
 
 #[test]
 fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
     let cases = reference_cases();
-    let cases = cases["robust_cost_without_torque_noise"].as_array().unwrap();
+    let cases = cases["robust_cost_without_torque_noise"]
+        .as_array()
+        .unwrap();
     assert!(cases.len() >= 6);
     for (i, case) in cases.iter().enumerate() {
         assert_eq!(numbers(&case["l8_columns"]), vec![1.0, 2.0, 4.0, 7.0]);
         let tol = numbers(&case["tolerance"]);
         let mut problem = Problem {
             task: task(&case["task"]),
-            tolerance: Tolerance { l1: tol[0], l2: tol[1], m1: tol[2], m2: tol[3] },
+            tolerance: Tolerance {
+                l1: tol[0],
+                l2: tol[1],
+                m1: tol[2],
+                m2: tol[3],
+            },
             ..Problem::default()
         };
         problem.disturbance.torque_sigma = [0.0, 0.0];
@@ -130,12 +192,27 @@ fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
         let want_designs = case["corner_designs"].as_array().unwrap();
         let want_errors = numbers(&case["corner_errors_m"]);
         assert_eq!(evaluation.corner_designs.len(), 8);
-        for (r, (got, want)) in evaluation.corner_designs.iter().zip(want_designs).enumerate() {
+        for (r, (got, want)) in evaluation
+            .corner_designs
+            .iter()
+            .zip(want_designs)
+            .enumerate()
+        {
             for (p, (g, w)) in got.to_array().iter().zip(numbers(want)).enumerate() {
                 assert_close(&format!("case {i} corner {r} parameter {p}"), *g, w, 1e-15);
             }
-            assert_close(&format!("case {i} corner {r} error"), evaluation.corner_errors_m[r], want_errors[r], 1e-9);
+            assert_close(
+                &format!("case {i} corner {r} error"),
+                evaluation.corner_errors_m[r],
+                want_errors[r],
+                1e-9,
+            );
         }
-        assert_close(&format!("case {i} mean"), evaluation.mean_error_m.unwrap(), case["mean_error_m"].as_f64().unwrap(), 1e-9);
+        assert_close(
+            &format!("case {i} mean"),
+            evaluation.mean_error_m.unwrap(),
+            case["mean_error_m"].as_f64().unwrap(),
+            1e-9,
+        );
     }
 }

@@ -1,0 +1,104 @@
+//! The command line (clap).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::optimizer::OptimizerKind;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "robopt",
+    version,
+    about = "Robust parameter design of robot manipulators: differential evolution over L8 tolerance corners"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Optimise a design (DE or GA) and write result.json, history.csv, history.svg.
+    Run(RunArgs),
+    /// Simulate one experiment: the commanded design driving the arm as built.
+    Simulate(SimulateArgs),
+    /// The robust cost of one design: its 8 L8 corners, their errors and the mean.
+    Cost(CostArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ProblemArgs {
+    /// A TOML problem file (SPEC §5); every section optional.
+    #[arg(long, value_name = "FILE", conflicts_with = "task")]
+    pub problem: Option<PathBuf>,
+    /// A built-in case: paper:cubic-i … paper:cubic-v, paper:quintic-i … paper:quintic-vi, paper:det-cubic, paper:det-quintic.
+    #[arg(long, value_name = "NAME")]
+    pub task: Option<String>,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// The commanded (nominal) design l1,l2,m1,m2 in m, m, kg, kg.
+    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    pub design: String,
+    /// The arm as actually built (default: the design).
+    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    pub actual: Option<String>,
+    /// CSV of the torque disturbance, one row τ1,τ2 (N·m) per step; replaces the problem's.
+    #[arg(long, value_name = "CSV")]
+    pub torque_noise_file: Option<PathBuf>,
+    /// Seed of the disturbance stream (seed, corner 0, replicate 0).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write t, θ1, θ2, θ̇1, θ̇2, τ1, τ2, x, y per step to this CSV.
+    #[arg(long, value_name = "OUT")]
+    pub trajectory_csv: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct CostArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// The design l1,l2,m1,m2 in m, m, kg, kg.
+    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    pub design: String,
+    /// Seed of the disturbance streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// The optimizer.
+    #[arg(long, value_enum, default_value_t = OptimizerKind::De)]
+    pub optimizer: OptimizerKind,
+    /// Population size NP.
+    #[arg(long, default_value_t = 40)]
+    pub population: usize,
+    /// Generations after the initial population.
+    #[arg(long, default_value_t = 50)]
+    pub generations: usize,
+    /// Seed of the optimizer and of the disturbance streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder (default runs/<task>-<optimizer>-s<seed>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Overwrite a finished result in the output folder.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker processes; 0 costs in this process.
+    #[arg(long, default_value_t = 0)]
+    pub workers: usize,
+}

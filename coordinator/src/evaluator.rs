@@ -1,0 +1,70 @@
+//! Who costs the designs: in this process, or (with the pool) workers. The
+//! run loop hands over the feasible candidates of a generation and gets
+//! their costs back in the same order; it does not know where they ran.
+
+use robopt_protocol::{Design, Problem};
+use robopt_worker::{mean_error, CostModel};
+
+use crate::RunError;
+
+/// One candidate to cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Job {
+    pub design: Design,
+    /// Which disturbance realisation, when each evaluation draws its own.
+    pub replicate: u32,
+}
+
+pub trait Evaluator {
+    /// Mean corner errors (m) of `jobs`, in order. Every job is feasible.
+    fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError>;
+    /// Simulations per job: 8, or 1 in the deterministic case.
+    fn corner_count(&self) -> usize;
+    /// Worker processes used (0: in-process).
+    fn workers(&self) -> usize;
+}
+
+/// Costs in this process, through the same library the workers use.
+pub struct InProcess {
+    model: CostModel,
+    corners: Vec<usize>,
+    errors: Vec<f64>,
+}
+
+impl InProcess {
+    pub fn new(problem: &Problem, seed: u64) -> InProcess {
+        let model = CostModel::new(problem, seed);
+        let corners: Vec<usize> = (0..model.corner_count()).collect();
+        let errors = vec![0.0; corners.len()];
+        InProcess {
+            model,
+            corners,
+            errors,
+        }
+    }
+}
+
+impl Evaluator for InProcess {
+    fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
+        jobs.iter()
+            .map(|job| {
+                self.model
+                    .corner_errors(job.design, job.replicate, &self.corners, &mut self.errors)
+                    .map_err(|e| {
+                        RunError::failed(format!(
+                            "a design passed as feasible cannot be simulated: {e}"
+                        ))
+                    })?;
+                Ok(mean_error(&self.errors))
+            })
+            .collect()
+    }
+
+    fn corner_count(&self) -> usize {
+        self.corners.len()
+    }
+
+    fn workers(&self) -> usize {
+        0
+    }
+}

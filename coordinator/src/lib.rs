@@ -1,0 +1,14 @@
+//! Which designs to cost: the optimizers, the run loop, results and plots.
+//! Knows nothing about physics beyond the worker library's interface.
+
+pub mod cli;
+pub mod commands;
+pub mod error;
+pub mod evaluator;
+pub mod input;
+pub mod optimizer;
+pub mod plot;
+pub mod report;
+pub mod run;
+
+pub use error::RunError;

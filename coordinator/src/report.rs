@@ -1,0 +1,170 @@
+//! What a run leaves in its output folder: `result.json` (SPEC §5 keys),
+//! `history.csv` and `history.svg`. `result.json` is written last and
+//! atomically, so its presence means a finished run.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use robopt_protocol::{paper::RECONSTRUCTED_NOTE, Design, Problem};
+use serde::Serialize;
+
+use crate::input::write_atomically;
+use crate::plot;
+use crate::run::{GenerationRecord, RunOutcome, RunSettings};
+use crate::RunError;
+
+pub const RESULT_FILE: &str = "result.json";
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    pub version: &'static str,
+    pub task: String,
+    pub source: String,
+    pub optimizer: String,
+    pub seed: u64,
+    pub population: usize,
+    pub generations: usize,
+    pub workers: usize,
+    pub best_design: Design,
+    pub best_cost_m: f64,
+    pub best_replicate: u32,
+    pub nof: u64,
+    pub corner_simulations: u64,
+    pub infeasible_candidates: u64,
+    pub wall_s: f64,
+    pub cpu_s: f64,
+    pub evaluations_per_s: f64,
+    pub history: Vec<GenerationRecord>,
+    pub problem: Problem,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<&'static str>,
+}
+
+/// Whether an output rests on the reconstructed defaults of SPEC §3.
+pub fn reconstructed_note(problem: &Problem) -> Option<&'static str> {
+    let defaults = Problem::default();
+    let rests = problem.bounds == defaults.bounds
+        || problem.tolerance == defaults.tolerance
+        || problem.disturbance.torque_sigma == defaults.disturbance.torque_sigma;
+    rests.then_some(RECONSTRUCTED_NOTE)
+}
+
+impl RunReport {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        label: &str,
+        source: &str,
+        problem: &Problem,
+        settings: &RunSettings,
+        workers: usize,
+        outcome: RunOutcome,
+        wall_s: f64,
+        cpu_s: f64,
+    ) -> RunReport {
+        RunReport {
+            version: env!("CARGO_PKG_VERSION"),
+            task: label.to_string(),
+            source: source.to_string(),
+            optimizer: settings.optimizer.name().to_string(),
+            seed: settings.seed,
+            population: settings.population,
+            generations: settings.generations,
+            workers,
+            best_design: outcome.best_design,
+            best_cost_m: outcome.best_cost_m,
+            best_replicate: outcome.best_replicate,
+            nof: outcome.nof,
+            corner_simulations: outcome.corner_simulations,
+            infeasible_candidates: outcome.infeasible_candidates,
+            wall_s,
+            cpu_s,
+            evaluations_per_s: if wall_s > 0.0 {
+                outcome.nof as f64 / wall_s
+            } else {
+                0.0
+            },
+            history: outcome.history,
+            problem: problem.clone(),
+            note: reconstructed_note(problem),
+        }
+    }
+}
+
+/// Makes sure `dir` can take a result before any work starts: refuses a
+/// finished result unless `force`, and proves the folder writable.
+pub fn prepare_output(dir: &Path, force: bool) -> Result<(), RunError> {
+    let result = dir.join(RESULT_FILE);
+    if result.exists() && !force {
+        return Err(RunError::bad_input(format!(
+            "--out {}: it already holds a finished result ({}); pass --force to overwrite it or choose another folder",
+            dir.display(),
+            result.display()
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| {
+        RunError::bad_input(format!(
+            "--out {}: cannot create the folder: {e}",
+            dir.display()
+        ))
+    })?;
+    let probe = dir.join(".robopt-write-probe");
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| {
+            RunError::bad_input(format!(
+                "--out {}: the folder is not writable: {e}",
+                dir.display()
+            ))
+        })
+}
+
+pub fn history_csv(history: &[GenerationRecord]) -> String {
+    let mut csv = String::from("generation,best_cost_m,mean_cost_m,worst_cost_m,feasible,nof\n");
+    for r in history {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{}",
+            r.generation, r.best_cost_m, r.mean_cost_m, r.worst_cost_m, r.feasible, r.nof
+        );
+    }
+    csv
+}
+
+/// Writes the history files, then `result.json`. Returns the result path.
+pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
+    let io = |what: &str, e: std::io::Error| {
+        RunError::failed(format!("cannot write {what} in {}: {e}", dir.display()))
+    };
+    write_atomically(
+        &dir.join("history.csv"),
+        history_csv(&report.history).as_bytes(),
+    )
+    .map_err(|e| io("history.csv", e))?;
+    let title = format!(
+        "{} — {}, seed {}",
+        report.task,
+        report.optimizer.to_uppercase(),
+        report.seed
+    );
+    let svg = dir.join("history.svg");
+    plot::run_history(&svg, &title, &report.history)?;
+    let json = serde_json::to_string_pretty(report)
+        .map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
+    let path = dir.join(RESULT_FILE);
+    write_atomically(&path, json.as_bytes()).map_err(|e| io(RESULT_FILE, e))?;
+    Ok(path)
+}
+
+/// CPU time of this process and its waited-for children, s.
+pub fn cpu_seconds() -> f64 {
+    let usage = |who| {
+        // SAFETY: getrusage only writes into the struct we hand it.
+        let mut r: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(who, &mut r) } != 0 {
+            return 0.0;
+        }
+        let t = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 * 1e-6;
+        t(r.ru_utime) + t(r.ru_stime)
+    };
+    usage(libc::RUSAGE_SELF) + usage(libc::RUSAGE_CHILDREN)
+}

@@ -1,0 +1,407 @@
+//! The run loop: generation-synchronous ask → check → cost → tell. It knows
+//! no algorithm (that is the [`Optimizer`]'s) and no transport (that is the
+//! [`Evaluator`]'s); progress and history hook in through [`RunObserver`].
+
+use robopt_protocol::{Design, Problem};
+use robopt_worker::constraints;
+use serde::{Deserialize, Serialize};
+
+use crate::evaluator::{Evaluator, Job};
+use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, Point, SearchBox};
+use crate::RunError;
+
+/// Most uniform draws spent looking for one feasible initial member.
+pub const INITIAL_DRAWS_PER_MEMBER: usize = 100_000;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunSettings {
+    pub optimizer: OptimizerKind,
+    /// NP; default 40.
+    pub population: usize,
+    /// Generations after the initial one; default 50.
+    pub generations: usize,
+    pub seed: u64,
+}
+
+/// One line of the history: the population after a generation's selection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRecord {
+    /// 0 is the initial population.
+    pub generation: usize,
+    /// Best cost found so far, m.
+    pub best_cost_m: f64,
+    /// Mean cost of the feasible members, m.
+    pub mean_cost_m: f64,
+    /// Worst cost of the feasible members, m.
+    pub worst_cost_m: f64,
+    /// Feasible members of the population.
+    pub feasible: usize,
+    /// Function evaluations so far (every candidate asked for, costed or
+    /// rejected as infeasible).
+    pub nof: u64,
+}
+
+/// What a finished optimisation found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutcome {
+    pub best_design: Design,
+    pub best_cost_m: f64,
+    /// The realisation the best cost was measured with (0 under common
+    /// random numbers).
+    pub best_replicate: u32,
+    pub nof: u64,
+    pub corner_simulations: u64,
+    /// Candidates rejected as infeasible without simulation.
+    pub infeasible_candidates: u64,
+    pub history: Vec<GenerationRecord>,
+}
+
+pub trait RunObserver {
+    fn generation_done(&mut self, _record: &GenerationRecord, _settings: &RunSettings) {}
+}
+
+/// Observes nothing.
+pub struct Silent;
+impl RunObserver for Silent {}
+
+/// The search box of a problem, in design-vector order.
+pub fn search_box(problem: &Problem) -> SearchBox {
+    let (lower, upper) = problem.bounds.as_box();
+    SearchBox {
+        lower: lower.to_vec(),
+        upper: upper.to_vec(),
+    }
+}
+
+fn design_of(point: &[f64]) -> Design {
+    Design::new(point[0], point[1], point[2], point[3])
+}
+
+/// Uniform in the box, each member re-drawn until feasible; refused if a
+/// member finds no feasible design in [`INITIAL_DRAWS_PER_MEMBER`] draws.
+pub fn initial_population(
+    problem: &Problem,
+    bounds: &SearchBox,
+    population: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<Vec<Point>, RunError> {
+    (0..population)
+        .map(|_| {
+            (0..INITIAL_DRAWS_PER_MEMBER)
+                .map(|_| bounds.sample(rng))
+                .find(|p| constraints::check(problem, design_of(p)).is_feasible())
+                .ok_or_else(|| {
+                    RunError::bad_input(format!(
+                        "no design within the bounds can reach the task: {INITIAL_DRAWS_PER_MEMBER} uniform draws in \
+                         l1 {:?}, l2 {:?} found none that reaches both task points within the joint limits",
+                        problem.bounds.l1, problem.bounds.l2
+                    ))
+                })
+        })
+        .collect()
+}
+
+/// Checks the settings before any work.
+pub fn check_settings(settings: &RunSettings) -> Result<(), RunError> {
+    let minimum = settings.optimizer.minimum_population();
+    if settings.population < minimum {
+        return Err(RunError::bad_input(format!(
+            "--population {}: {} needs a population of at least {minimum}",
+            settings.population,
+            settings.optimizer.name()
+        )));
+    }
+    if settings.generations == 0 {
+        return Err(RunError::bad_input(
+            "--generations 0: a run needs at least one generation after the initial population",
+        ));
+    }
+    Ok(())
+}
+
+/// Runs one optimisation to the end.
+pub fn optimise(
+    problem: &Problem,
+    settings: &RunSettings,
+    evaluator: &mut dyn Evaluator,
+    observer: &mut dyn RunObserver,
+) -> Result<RunOutcome, RunError> {
+    check_settings(settings)?;
+    let bounds = search_box(problem);
+    let mut rng = optimizer_rng(settings.seed);
+    let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;
+    let mut optimizer = settings.optimizer.build(bounds, initial, rng);
+
+    let fresh_noise = !problem.disturbance.common_random_numbers;
+    let corners = evaluator.corner_count() as u64;
+    let mut best: Option<(Design, f64, u32)> = None;
+    let mut nof: u64 = 0;
+    let mut infeasible_candidates = 0;
+    let mut history = Vec::with_capacity(settings.generations + 1);
+
+    for generation in 0..=settings.generations {
+        let points = optimizer.ask();
+        let mut fitness: Vec<Fitness> = Vec::with_capacity(points.len());
+        let mut jobs = Vec::new();
+        let mut job_slots = Vec::new();
+        for (i, point) in points.iter().enumerate() {
+            let design = design_of(point);
+            let check = constraints::check(problem, design);
+            if check.is_feasible() {
+                // Each evaluation's own realisation is numbered by its place
+                // in the run (1, 2, …), never by where or when it ran.
+                let replicate = if fresh_noise {
+                    u32::try_from(nof + i as u64 + 1).unwrap_or(u32::MAX)
+                } else {
+                    0
+                };
+                jobs.push(Job { design, replicate });
+                job_slots.push(i);
+                fitness.push(Fitness::infeasible(f64::NAN)); // filled below
+            } else {
+                infeasible_candidates += 1;
+                fitness.push(Fitness::infeasible(check.violation));
+            }
+        }
+        let costs = evaluator.evaluate(&jobs)?;
+        if costs.len() != jobs.len() {
+            return Err(RunError::failed(format!(
+                "{} costs came back for {} jobs",
+                costs.len(),
+                jobs.len()
+            )));
+        }
+        for ((&slot, job), &cost) in job_slots.iter().zip(&jobs).zip(&costs) {
+            if !cost.is_finite() {
+                return Err(RunError::failed(format!(
+                    "the cost of {} is {cost}: the simulation diverged",
+                    job.design
+                )));
+            }
+            fitness[slot] = Fitness::feasible(cost);
+            if best.is_none_or(|(_, c, _)| cost < c) {
+                best = Some((job.design, cost, job.replicate));
+            }
+        }
+        nof += points.len() as u64;
+        optimizer.tell(&fitness);
+
+        let feasible: Vec<f64> = optimizer
+            .population()
+            .iter()
+            .filter(|m| m.fitness.is_feasible())
+            .map(|m| m.fitness.cost)
+            .collect();
+        let record = GenerationRecord {
+            generation,
+            best_cost_m: best.map_or(f64::NAN, |b| b.1),
+            mean_cost_m: feasible.iter().sum::<f64>() / feasible.len() as f64,
+            worst_cost_m: feasible.iter().copied().fold(f64::NAN, f64::max),
+            feasible: feasible.len(),
+            nof,
+        };
+        observer.generation_done(&record, settings);
+        history.push(record);
+    }
+
+    let (best_design, best_cost_m, best_replicate) =
+        best.ok_or_else(|| RunError::failed("no feasible design was costed"))?;
+    let costed = nof - infeasible_candidates;
+    Ok(RunOutcome {
+        best_design,
+        best_cost_m,
+        best_replicate,
+        nof,
+        corner_simulations: costed * corners,
+        infeasible_candidates,
+        history,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluator::InProcess;
+
+    fn quick(problem: &Problem, optimizer: OptimizerKind, seed: u64) -> RunOutcome {
+        let settings = RunSettings {
+            optimizer,
+            population: 12,
+            generations: 8,
+            seed,
+        };
+        optimise(
+            problem,
+            &settings,
+            &mut InProcess::new(problem, seed),
+            &mut Silent,
+        )
+        .unwrap()
+    }
+
+    fn short_task() -> Problem {
+        let mut problem = Problem::default();
+        problem.task.duration = 0.3;
+        problem
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_run_bit_for_bit() {
+        let problem = short_task();
+        for kind in [OptimizerKind::De, OptimizerKind::Ga] {
+            let a = quick(&problem, kind, 3);
+            let b = quick(&problem, kind, 3);
+            assert_eq!(a, b);
+            assert_ne!(a.best_cost_m, quick(&problem, kind, 4).best_cost_m);
+        }
+    }
+
+    #[test]
+    fn the_best_cost_never_rises_and_nof_counts_every_candidate() {
+        let problem = short_task();
+        for kind in [OptimizerKind::De, OptimizerKind::Ga] {
+            let outcome = quick(&problem, kind, 1);
+            assert_eq!(outcome.history.len(), 9);
+            assert_eq!(outcome.nof, 12 * 9);
+            assert_eq!(
+                outcome.corner_simulations,
+                (outcome.nof - outcome.infeasible_candidates) * 8
+            );
+            for pair in outcome.history.windows(2) {
+                assert!(pair[1].best_cost_m <= pair[0].best_cost_m);
+            }
+            assert_eq!(
+                outcome.history.last().unwrap().best_cost_m,
+                outcome.best_cost_m
+            );
+        }
+    }
+
+    #[test]
+    fn de_with_np_40_over_50_generations_reports_2040_evaluations() {
+        let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
+        problem.task.duration = 0.05; // the count, not the physics, is under test
+        let settings = RunSettings {
+            optimizer: OptimizerKind::De,
+            population: 40,
+            generations: 50,
+            seed: 1,
+        };
+        let outcome = optimise(
+            &problem,
+            &settings,
+            &mut InProcess::new(&problem, 1),
+            &mut Silent,
+        )
+        .unwrap();
+        assert_eq!(outcome.nof, 2040);
+        assert_eq!(
+            outcome.corner_simulations,
+            2040 - outcome.infeasible_candidates
+        );
+    }
+
+    #[test]
+    fn the_best_cost_is_what_costing_the_best_design_gives() {
+        let problem = short_task();
+        let outcome = quick(&problem, OptimizerKind::De, 2);
+        let again = robopt_worker::CostModel::new(&problem, 2).evaluate(outcome.best_design, 0);
+        assert_eq!(again.mean_error_m, Some(outcome.best_cost_m));
+    }
+
+    /// On a problem without disturbance, DE and GA each end below the best
+    /// of as many uniformly random feasible designs.
+    #[test]
+    fn de_and_ga_beat_random_search_at_the_same_budget() {
+        let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
+        problem.task.duration = 0.5;
+        let settings = |optimizer| RunSettings {
+            optimizer,
+            population: 20,
+            generations: 20,
+            seed: 5,
+        };
+        let budget = 20 * 21;
+        let bounds = search_box(&problem);
+        let mut rng = optimizer_rng(99);
+        let mut model = robopt_worker::CostModel::new(&problem, 5);
+        let random_best = initial_population(&problem, &bounds, budget, &mut rng)
+            .unwrap()
+            .iter()
+            .map(|p| model.evaluate(design_of(p), 0).mean_error_m.unwrap())
+            .fold(f64::INFINITY, f64::min);
+        for kind in [OptimizerKind::De, OptimizerKind::Ga] {
+            let outcome = optimise(
+                &problem,
+                &settings(kind),
+                &mut InProcess::new(&problem, 5),
+                &mut Silent,
+            )
+            .unwrap();
+            assert!(
+                outcome.best_cost_m < random_best,
+                "{kind}: {} vs random {random_best}",
+                outcome.best_cost_m
+            );
+        }
+    }
+
+    #[test]
+    fn too_small_a_population_or_no_generations_is_refused() {
+        let problem = short_task();
+        let bad = [
+            RunSettings {
+                optimizer: OptimizerKind::De,
+                population: 3,
+                generations: 5,
+                seed: 1,
+            },
+            RunSettings {
+                optimizer: OptimizerKind::Ga,
+                population: 1,
+                generations: 5,
+                seed: 1,
+            },
+            RunSettings {
+                optimizer: OptimizerKind::De,
+                population: 10,
+                generations: 0,
+                seed: 1,
+            },
+        ];
+        for settings in bad {
+            let e = optimise(
+                &problem,
+                &settings,
+                &mut InProcess::new(&problem, 1),
+                &mut Silent,
+            )
+            .unwrap_err();
+            assert!(matches!(e, RunError::BadInput(_)), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_box_with_no_feasible_design_is_refused() {
+        let mut problem = short_task();
+        problem.bounds.joint_limits[1] = [3.0, 3.1]; // no elbow angle reaches the task
+        let settings = RunSettings {
+            optimizer: OptimizerKind::De,
+            population: 4,
+            generations: 1,
+            seed: 1,
+        };
+        let e = optimise(
+            &problem,
+            &settings,
+            &mut InProcess::new(&problem, 1),
+            &mut Silent,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("no design within the bounds can reach the task"),
+            "{e}"
+        );
+    }
+}
