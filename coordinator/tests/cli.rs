@@ -1,0 +1,416 @@
+//! The `robopt` binary as a user meets it: bad input refused with exit code
+//! 2, a message naming field and value, and nothing written; runs that
+//! reproduce bit for bit; `cost` reproducing a run's best cost; `simulate`
+//! agreeing with the reference cases through its file interface.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn robopt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_robopt"))
+        .args(args)
+        .output()
+        .expect("robopt starts")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("robopt-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn json(output: &Output) -> Value {
+    assert!(output.status.success(), "robopt failed: {}", stderr(output));
+    serde_json::from_slice(&output.stdout).expect("stdout is JSON")
+}
+
+#[track_caller]
+fn assert_refused(output: &Output, expected: &str) {
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "exit code; stderr: {}",
+        stderr(output)
+    );
+    assert!(
+        output.stdout.is_empty(),
+        "no output on refusal, got {:?}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    let message = stderr(output);
+    assert!(
+        message.contains(expected),
+        "stderr {message:?} should contain {expected:?}"
+    );
+    assert!(!message.contains("panicked"), "{message}");
+}
+
+#[test]
+fn bad_designs_are_refused_naming_field_value_and_flag() {
+    let t = "paper:cubic-i";
+    assert_refused(
+        &robopt(&["simulate", "--task", t, "--design", "0.4,0.4,-2,2"]),
+        "m1 = -2 kg",
+    );
+    assert_refused(
+        &robopt(&["cost", "--task", t, "--design", "0,0.4,2,2"]),
+        "l1 = 0 m",
+    );
+    assert_refused(
+        &robopt(&[
+            "simulate",
+            "--task",
+            t,
+            "--design",
+            "0.4,0.4,2,2",
+            "--actual",
+            "0.4,NaN,2,2",
+        ]),
+        "l2 = NaN m",
+    );
+    assert_refused(
+        &robopt(&["simulate", "--task", t, "--design", "0.4,0.4,2,inf"]),
+        "m2 = inf kg",
+    );
+    assert_refused(
+        &robopt(&["cost", "--task", t, "--design", "0.4,0.4,2"]),
+        "four comma-separated numbers",
+    );
+    assert_refused(
+        &robopt(&[
+            "cost",
+            "--task",
+            "paper:cubic-ix",
+            "--design",
+            "0.4,0.4,2,2",
+        ]),
+        "unknown task \"paper:cubic-ix\"",
+    );
+}
+
+#[test]
+fn bad_problem_files_are_refused_before_any_work() {
+    let dir = scratch("problems");
+    let cases = [
+        ("[bounds]\nl1 = [0.6, 0.2]\n", "bounds.l1 = [0.6, 0.2]"),
+        ("[bounds]\nm1 = [-1.0, 5.0]\n", "bounds.m1 = [-1, 5]"),
+        ("[task]\nduration = 0.0\n", "task.duration = 0"),
+        ("[simulation]\ndt = -0.001\n", "simulation.dt = -0.001"),
+        ("[task]\ntrajectory = \"septic\"\n", "septic"),
+        ("[tolerance]\nl1 = 1e-4\nl3 = 1e-4\n", "l3"),
+        ("[task\nstart = [", "not a valid problem definition"),
+        (
+            "[task]\ndestination = [3.0, 0.0]\n",
+            "no design within the bounds can reach the task",
+        ),
+    ];
+    for (i, (text, expected)) in cases.iter().enumerate() {
+        let file = write(&dir, &format!("p{i}.toml"), text);
+        let out = dir.join(format!("run{i}"));
+        let csv = dir.join(format!("trajectory{i}.csv"));
+        assert_refused(
+            &robopt(&["cost", "--problem", &file, "--design", "0.4,0.4,2,2"]),
+            expected,
+        );
+        assert_refused(
+            &robopt(&[
+                "simulate",
+                "--problem",
+                &file,
+                "--design",
+                "0.4,0.4,2,2",
+                "--trajectory-csv",
+                csv.to_str().unwrap(),
+            ]),
+            expected,
+        );
+        assert_refused(
+            &robopt(&["run", "--problem", &file, "--out", out.to_str().unwrap()]),
+            expected,
+        );
+        assert!(
+            !out.exists() && !csv.exists(),
+            "nothing may be written for {text:?}"
+        );
+    }
+    let missing = dir.join("missing.toml");
+    assert_refused(
+        &robopt(&[
+            "cost",
+            "--problem",
+            missing.to_str().unwrap(),
+            "--design",
+            "0.4,0.4,2,2",
+        ]),
+        "cannot read problem file",
+    );
+    assert_refused(
+        &robopt(&[
+            "cost",
+            "--problem",
+            dir.to_str().unwrap(),
+            "--design",
+            "0.4,0.4,2,2",
+        ]),
+        "cannot read problem file",
+    );
+}
+
+#[test]
+fn an_unreachable_design_is_refused_by_simulate_and_infeasible_for_cost() {
+    let design = ["--design", "0.2,0.2,2,2"];
+    let sim = robopt(&[&["simulate", "--task", "paper:cubic-i"][..], &design[..]].concat());
+    assert_refused(&sim, "out of reach");
+    let cost = json(&robopt(
+        &[
+            &["cost", "--task", "paper:cubic-i", "--json"][..],
+            &design[..],
+        ]
+        .concat(),
+    ));
+    assert_eq!(cost["feasible"], Value::Bool(false));
+    assert!(cost["mean_error_m"].is_null());
+    assert_eq!(cost["corner_designs"].as_array().unwrap().len(), 8);
+}
+
+#[test]
+fn bad_torque_noise_files_are_refused() {
+    let dir = scratch("noise");
+    let short = write(&dir, "short.csv", "tau1,tau2\n0.0,0.0\n");
+    let rows: String = (0..1000)
+        .map(|k| {
+            if k == 500 {
+                "0.1,x\n".to_string()
+            } else {
+                "0.0,0.0\n".to_string()
+            }
+        })
+        .collect();
+    let word = write(&dir, "word.csv", &rows);
+    let base = [
+        "simulate",
+        "--task",
+        "paper:cubic-i",
+        "--design",
+        "0.4,0.4,2,2",
+        "--torque-noise-file",
+    ];
+    assert_refused(
+        &robopt(&[&base[..], &[short.as_str()]].concat()),
+        "round(Tg/dt) = 1000",
+    );
+    assert_refused(&robopt(&[&base[..], &[word.as_str()]].concat()), "line 501");
+}
+
+#[test]
+fn bad_run_settings_are_refused_and_leave_no_result() {
+    let dir = scratch("settings");
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    let t = ["run", "--task", "paper:det-cubic", "--out", o];
+    assert_refused(&robopt(&[&t[..], &["--optimizer", "pso"]].concat()), "pso");
+    assert_refused(
+        &robopt(&[&t[..], &["--population", "3"]].concat()),
+        "--population 3",
+    );
+    assert_refused(
+        &robopt(&[&t[..], &["--generations", "0"]].concat()),
+        "--generations 0",
+    );
+    assert!(!out.join("result.json").exists());
+    let blocker = write(&dir, "file", "");
+    let under_file = format!("{blocker}/sub");
+    assert_refused(
+        &robopt(&["run", "--task", "paper:det-cubic", "--out", &under_file]),
+        "--out",
+    );
+}
+
+fn numbers_of(result: &Value) -> Value {
+    let mut v = result.clone();
+    for timing in ["wall_s", "cpu_s", "evaluations_per_s"] {
+        v.as_object_mut().unwrap().remove(timing);
+    }
+    v
+}
+
+#[test]
+fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
+    let dir = scratch("runs");
+    let problem = write(&dir, "short.toml", "[task]\nduration = 0.4\n");
+    let run = |name: &str, optimizer: &str| -> Value {
+        let out = dir.join(name);
+        let output = robopt(&[
+            "run",
+            "--problem",
+            &problem,
+            "--optimizer",
+            optimizer,
+            "--population",
+            "16",
+            "--generations",
+            "10",
+            "--seed",
+            "7",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        for file in ["history.csv", "history.svg"] {
+            assert!(out.join(file).is_file(), "{file}");
+        }
+        let csv = std::fs::read_to_string(out.join("history.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 12, "header + generations 0..=10");
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+    };
+    for optimizer in ["de", "ga"] {
+        let a = run(&format!("{optimizer}-a"), optimizer);
+        let b = run(&format!("{optimizer}-b"), optimizer);
+        assert_eq!(
+            numbers_of(&a),
+            numbers_of(&b),
+            "{optimizer}: same seed, same numbers"
+        );
+        assert_eq!(a["nof"], 16 * 11);
+        for key in [
+            "best_design",
+            "best_cost_m",
+            "nof",
+            "corner_simulations",
+            "generations",
+            "optimizer",
+            "seed",
+            "workers",
+            "wall_s",
+            "cpu_s",
+            "history",
+            "problem",
+            "version",
+        ] {
+            assert!(a.get(key).is_some(), "result.json lacks {key}");
+        }
+        let d = &a["best_design"];
+        let design = format!("{},{},{},{}", d["l1"], d["l2"], d["m1"], d["m2"]);
+        let cost = json(&robopt(&[
+            "cost",
+            "--problem",
+            &problem,
+            "--design",
+            &design,
+            "--seed",
+            "7",
+            "--json",
+        ]));
+        assert_eq!(
+            cost["mean_error_m"], a["best_cost_m"],
+            "{optimizer}: robopt cost reproduces best_cost_m"
+        );
+        let history = a["history"].as_array().unwrap();
+        for pair in history.windows(2) {
+            assert!(pair[1]["best_cost_m"].as_f64() <= pair[0]["best_cost_m"].as_f64());
+        }
+    }
+    // A finished result is not overwritten without --force.
+    let out = dir.join("de-a");
+    let again = robopt(&[
+        "run",
+        "--problem",
+        &problem,
+        "--population",
+        "16",
+        "--generations",
+        "10",
+        "--seed",
+        "7",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&again, "--force");
+}
+
+/// The reference simulations with a given disturbance, through the file
+/// interface a user has: a problem file, `--actual`, `--torque-noise-file`.
+#[test]
+fn simulate_with_a_noise_file_agrees_with_the_reference() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .map(|d| d.join("shared/oracle/reference_cases.json"))
+        .find(|p| p.is_file())
+        .expect("shared/oracle/reference_cases.json beside the repository");
+    let reference: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let dir = scratch("oracle");
+    let mut checked = 0;
+    for (i, case) in reference["simulate"].as_array().unwrap().iter().enumerate() {
+        let Some(noise) = case.get("torque_noise") else {
+            continue;
+        };
+        let t = &case["task"];
+        let problem = write(
+            &dir,
+            &format!("case{i}.toml"),
+            &format!(
+                "[task]\ntrajectory = {}\nstart = {}\ndestination = {}\nduration = {}\nelbow_sign = {}\n[bounds]\nl1 = [0.01, 2.0]\nl2 = [0.01, 2.0]\n",
+                t["trajectory"], t["start"], t["destination"], t["duration"], t["elbow_sign"]
+            ),
+        );
+        let rows: String = noise
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| format!("{},{}\n", r[0], r[1]))
+            .collect();
+        let noise_file = write(
+            &dir,
+            &format!("noise{i}.csv"),
+            &format!("tau1_nm,tau2_nm\n{rows}"),
+        );
+        let d = |key: &str| {
+            case[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let csv = dir.join(format!("trajectory{i}.csv"));
+        let out = json(&robopt(&[
+            "simulate",
+            "--problem",
+            &problem,
+            "--design",
+            &d("nominal"),
+            "--actual",
+            &d("actual"),
+            "--torque-noise-file",
+            &noise_file,
+            "--trajectory-csv",
+            csv.to_str().unwrap(),
+            "--json",
+        ]));
+        let got = out["final_error_m"].as_f64().unwrap();
+        let want = case["final_error_m"].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-9, "case {i}: {got} vs {want}");
+        let lines = std::fs::read_to_string(&csv).unwrap().lines().count();
+        assert_eq!(
+            lines,
+            1 + noise.as_array().unwrap().len() + 1,
+            "header, one row per step, the final state"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3);
+}
