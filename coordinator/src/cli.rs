@@ -25,6 +25,9 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// The robust cost of one design: its 8 L8 corners, their errors and the mean.
     Cost(CostArgs),
+    /// Serve as a pool worker (what robopt-worker does; used when that binary is absent).
+    #[command(hide = true)]
+    Worker(robopt_worker::serve::WorkerArgs),
 }
 
 #[derive(Debug, Clone, Args)]
@@ -98,7 +101,16 @@ pub struct RunArgs {
     /// Overwrite a finished result in the output folder.
     #[arg(long)]
     pub force: bool,
-    /// Worker processes; 0 costs in this process.
-    #[arg(long, default_value_t = 0)]
-    pub workers: usize,
+    /// Worker processes to start (default: one per available core); 0 costs in this process.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Name of the worker pool (default: a fresh one for this run).
+    #[arg(long, value_name = "NAME")]
+    pub pool: Option<String>,
+    /// Start no workers: use those started separately with `robopt-worker --pool NAME`.
+    #[arg(long, requires = "pool")]
+    pub no_spawn: bool,
+    /// Seconds to wait for workers to join (and, with none left, to come back).
+    #[arg(long, default_value_t = 60.0)]
+    pub join_timeout_s: f64,
 }

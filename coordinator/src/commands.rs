@@ -16,9 +16,12 @@ use crate::evaluator::InProcess;
 use crate::input::{
     load_problem, parse_design, read_torque_noise, write_atomically, LoadedProblem,
 };
+use crate::pool::{PoolEvaluator, PoolOptions};
 use crate::report::{self, reconstructed_note, RunReport};
 use crate::run::{check_settings, optimise, GenerationRecord, RunObserver, RunSettings};
 use crate::RunError;
+use robopt_protocol::services::PoolName;
+use std::time::Duration;
 
 fn problem_of(args: &ProblemArgs) -> Result<LoadedProblem, RunError> {
     load_problem(args.problem.as_deref(), args.task.as_deref())
@@ -309,12 +312,33 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         seed: args.seed,
     };
     check_settings(&settings)?;
-    if args.workers != 0 {
+    let workers = match (args.workers, args.no_spawn) {
+        (Some(n), true) if n > 0 => {
+            return Err(RunError::bad_input(format!("--workers {n} with --no-spawn: the workers of an external pool are started separately")));
+        }
+        (_, true) => 0,
+        (Some(n), false) => n,
+        (None, false) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if workers > robopt_protocol::services::MAX_WORKERS {
         return Err(RunError::bad_input(format!(
-            "--workers {}: the worker pool is not built yet; only --workers 0 (in-process) is available",
-            args.workers
+            "--workers {workers}: a pool takes at most {}",
+            robopt_protocol::services::MAX_WORKERS
         )));
     }
+    let pool_name = args
+        .pool
+        .as_deref()
+        .map(PoolName::parse)
+        .transpose()
+        .map_err(RunError::bad_input)?;
+    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
+        return Err(RunError::bad_input(format!(
+            "--join-timeout-s {}: must be a positive number of seconds",
+            args.join_timeout_s
+        )));
+    }
+    let use_pool = workers > 0 || args.no_spawn;
     let out_dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
             "{}-{}-s{}",
@@ -325,22 +349,39 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
 
     let started = Instant::now();
     let cpu_start = report::cpu_seconds();
-    let mut evaluator = InProcess::new(problem, settings.seed);
     let mut progress = Progress::new(&settings);
-    let outcome = optimise(problem, &settings, &mut evaluator, &mut progress)?;
+    let (outcome, pool_report) = if use_pool {
+        let options = PoolOptions {
+            pool: pool_name,
+            workers,
+            spawn: !args.no_spawn,
+            join_timeout: Duration::from_secs_f64(args.join_timeout_s),
+        };
+        let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
+        let outcome = optimise(problem, &settings, &mut evaluator, &mut progress);
+        let pool_report = evaluator.finish();
+        (outcome?, Some(pool_report))
+    } else {
+        let mut evaluator = InProcess::new(problem, settings.seed);
+        (
+            optimise(problem, &settings, &mut evaluator, &mut progress)?,
+            None,
+        )
+    };
     progress.bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
     let cpu_s = report::cpu_seconds() - cpu_start;
-    let report = RunReport::new(
+    let mut report = RunReport::new(
         &loaded.label,
         &loaded.source,
         problem,
         &settings,
-        0,
+        workers,
         outcome,
         wall_s,
         cpu_s,
     );
+    report.pool = pool_report;
     let path = report::write_run(&out_dir, &report)?;
 
     let mut out = String::new();

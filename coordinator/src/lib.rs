@@ -8,6 +8,7 @@ pub mod evaluator;
 pub mod input;
 pub mod optimizer;
 pub mod plot;
+pub mod pool;
 pub mod report;
 pub mod run;
 

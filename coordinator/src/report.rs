@@ -38,6 +38,9 @@ pub struct RunReport {
     pub problem: Problem,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<&'static str>,
+    /// What the worker pool did (absent with --workers 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pool: Option<crate::pool::PoolReport>,
 }
 
 /// Whether an output rests on the reconstructed defaults of SPEC §3.
@@ -86,6 +89,7 @@ impl RunReport {
             history: outcome.history,
             problem: problem.clone(),
             note: reconstructed_note(problem),
+            pool: None,
         }
     }
 }

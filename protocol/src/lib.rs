@@ -1,12 +1,16 @@
 //! What crosses a robopt process boundary: the problem definition (task,
 //! bounds, tolerances, disturbance, simulation settings), the design vector,
-//! and (with the worker pool) the fixed-layout messages and service names.
+//! the fixed-layout messages of the worker pool, its service names and the
+//! one function that opens them.
 
 pub mod design;
 pub mod error;
+pub mod messages;
 pub mod paper;
 pub mod problem;
+pub mod services;
 
 pub use design::{Design, DesignError};
 pub use error::ProblemError;
 pub use problem::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};
+pub use services::PROTOCOL_VERSION;

@@ -8,6 +8,7 @@ pub mod cost;
 pub mod disturbance;
 pub mod dynamics;
 pub mod kinematics;
+pub mod serve;
 pub mod simulation;
 pub mod trajectory;
 

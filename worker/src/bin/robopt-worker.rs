@@ -1,8 +1,22 @@
-//! The robopt worker process. Until the pool exists it only tells its version.
+//! `robopt-worker`: joins a robopt pool and costs designs for its
+//! coordinator. Exit codes: 0 orderly end, 1 failure, 2 bad input or refused.
 
-fn main() {
-    println!(
-        "robopt-worker {} (the worker pool is not built yet; use `robopt ... --workers 0`)",
-        env!("CARGO_PKG_VERSION")
-    );
+use std::process::ExitCode;
+
+use clap::Parser;
+use robopt_worker::serve::{run_cli, WorkerArgs};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "robopt-worker",
+    version,
+    about = "Costs robot designs for a robopt coordinator over shared memory"
+)]
+struct Cli {
+    #[command(flatten)]
+    args: WorkerArgs,
+}
+
+fn main() -> ExitCode {
+    ExitCode::from(run_cli(&Cli::parse().args))
 }

@@ -1,0 +1,238 @@
+//! The worker pool: `robopt-worker` processes that cost designs for this
+//! coordinator over iceoryx2 shared memory. [`PoolEvaluator`] is an
+//! [`Evaluator`] like the in-process one; the run loop cannot tell them
+//! apart, and the numbers are the same bit for bit.
+
+pub mod dispatcher;
+pub mod shm;
+pub mod spawn;
+
+use std::process::Child;
+use std::time::{Duration, Instant};
+
+use robopt_protocol::messages::{WireProblem, WorkItem};
+use robopt_protocol::services::PoolName;
+use robopt_protocol::Problem;
+use robopt_worker::{mean_error, CostModel};
+use serde::Serialize;
+
+use crate::evaluator::{Evaluator, Job};
+use crate::RunError;
+use dispatcher::{DispatchStats, Dispatcher, Transport};
+use shm::ShmTransport;
+
+/// How the pool is formed.
+#[derive(Debug, Clone)]
+pub struct PoolOptions {
+    /// `None`: a fresh pool name for this run.
+    pub pool: Option<PoolName>,
+    /// Workers to start; with `spawn` false, workers started separately join.
+    pub workers: usize,
+    pub spawn: bool,
+    /// How long to wait for workers to join, and with none left, to return.
+    pub join_timeout: Duration,
+}
+
+/// What the pool did, for result.json.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct PoolReport {
+    pub pool: String,
+    pub spawned_workers: usize,
+    /// Pids of the workers this run started (all stopped and reaped at its end).
+    pub spawned_pids: Vec<u32>,
+    pub workers_joined: u64,
+    pub items_sent: u64,
+    pub results_used: u64,
+    pub duplicate_results: u64,
+    pub stray_results: u64,
+    pub redispatched_items: u64,
+    pub worker_failures: u64,
+    pub refused_workers: u64,
+    pub dropped_messages: u64,
+    /// What the workers report having costed (from their goodbyes).
+    pub items_costed_by_workers: u64,
+    pub worker_goodbyes: u64,
+    /// Generations dispatched to the pool.
+    pub generations: u64,
+}
+
+pub struct PoolEvaluator {
+    transport: Option<ShmTransport>,
+    dispatcher: Dispatcher,
+    children: Vec<Child>,
+    corner_mask: u32,
+    corner_count: usize,
+    join_timeout: Duration,
+    report: PoolReport,
+}
+
+fn fresh_pool_name() -> PoolName {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    // Unique per run on this machine: pid and start time.
+    PoolName::parse(&format!(
+        "run-{}-{:x}",
+        std::process::id(),
+        nanos & 0xffff_ffff_ffff
+    ))
+    .unwrap_or_else(|_| {
+        PoolName::parse("run").unwrap_or_else(|_| unreachable!("a constant pool name is valid"))
+    })
+}
+
+impl PoolEvaluator {
+    pub fn start(
+        problem: &Problem,
+        seed: u64,
+        options: &PoolOptions,
+    ) -> Result<PoolEvaluator, RunError> {
+        let pool = options.pool.clone().unwrap_or_else(fresh_pool_name);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(1);
+        let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
+        let corner_count = CostModel::new(problem, seed).corner_count();
+        let transport = ShmTransport::open(pool.clone(), run_id, seed, WireProblem::from(problem))?;
+        let mut evaluator = PoolEvaluator {
+            transport: Some(transport),
+            dispatcher: Dispatcher::new(),
+            children: Vec::new(),
+            corner_mask: (1u32 << corner_count) - 1,
+            corner_count,
+            join_timeout: options.join_timeout,
+            report: PoolReport {
+                pool: pool.as_str().to_string(),
+                ..PoolReport::default()
+            },
+        };
+        if options.spawn {
+            evaluator.children = spawn::spawn_workers(&pool, options.workers)?;
+            evaluator.report.spawned_workers = options.workers;
+            evaluator.report.spawned_pids = evaluator.children.iter().map(|c| c.id()).collect();
+            evaluator.wait_for_workers(options.workers)?;
+        } else {
+            eprintln!(
+                "robopt: waiting for workers to join pool {} (robopt-worker --pool {})",
+                pool.as_str(),
+                pool.as_str()
+            );
+            evaluator.wait_for_workers(1)?;
+        }
+        Ok(evaluator)
+    }
+
+    fn transport(&mut self) -> Result<&mut ShmTransport, RunError> {
+        self.transport
+            .as_mut()
+            .ok_or_else(|| RunError::failed("the pool is already shut down"))
+    }
+
+    fn wait_for_workers(&mut self, count: usize) -> Result<(), RunError> {
+        let started = Instant::now();
+        while self.dispatcher.worker_count() < count {
+            let exited = spawn::exited(&mut self.children);
+            if !exited.is_empty() {
+                return Err(RunError::failed(format!(
+                    "{} worker process(es) exited before joining the pool",
+                    exited.len()
+                )));
+            }
+            if started.elapsed() > self.join_timeout {
+                return Err(RunError::failed(format!(
+                    "only {} of {count} workers joined pool {} within {:.0} s",
+                    self.dispatcher.worker_count(),
+                    self.report.pool,
+                    self.join_timeout.as_secs_f64()
+                )));
+            }
+            let events = self.transport()?.poll(Duration::from_millis(50))?;
+            for event in &events {
+                self.dispatcher.observe(event);
+            }
+        }
+        Ok(())
+    }
+
+    /// Stops the workers, waits for them, removes the pool's files, and
+    /// returns what the pool did. Also runs on drop.
+    pub fn finish(&mut self) -> PoolReport {
+        if let Some(mut transport) = self.transport.take() {
+            transport.stop_all();
+            // Collect goodbyes for a little while, so the workers' own counts
+            // reach the report.
+            let deadline = Instant::now() + Duration::from_secs(3);
+            while transport.worker_count() > 0 && Instant::now() < deadline {
+                transport.exited_pids = spawn::exited(&mut self.children);
+                if transport.poll(Duration::from_millis(20)).is_err() {
+                    break;
+                }
+            }
+            spawn::stop_children(&mut self.children, Duration::from_secs(2));
+            let pool = transport.pool.clone();
+            let t = transport.stats;
+            let d: DispatchStats = self.dispatcher.stats;
+            self.report = PoolReport {
+                workers_joined: d.workers_joined,
+                items_sent: d.items_sent,
+                results_used: d.results_used,
+                duplicate_results: d.duplicate_results,
+                stray_results: d.stray_results,
+                redispatched_items: d.redispatched_items,
+                worker_failures: d.worker_failures,
+                refused_workers: t.refused_workers,
+                dropped_messages: t.dropped_messages,
+                items_costed_by_workers: t.items_costed_by_workers,
+                worker_goodbyes: t.goodbyes,
+                ..self.report.clone()
+            };
+            drop(transport);
+            robopt_worker::serve::remove_pool_files_if_last(&pool);
+        }
+        self.report.clone()
+    }
+}
+
+impl Drop for PoolEvaluator {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+impl Evaluator for PoolEvaluator {
+    fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
+        let mut items: Vec<WorkItem> = jobs
+            .iter()
+            .map(|job| WorkItem {
+                design: job.design.to_array(),
+                replicate: job.replicate,
+                corner_mask: self.corner_mask,
+                ..WorkItem::EMPTY
+            })
+            .collect();
+        let idle_limit = self.join_timeout;
+        let children = &mut self.children;
+        let transport = self
+            .transport
+            .as_mut()
+            .ok_or_else(|| RunError::failed("the pool is already shut down"))?;
+        transport.exited_pids = spawn::exited(children);
+        let results = self.dispatcher.run(transport, &mut items, idle_limit)?;
+        self.report.generations += 1;
+        let n = self.corner_count;
+        Ok(results
+            .iter()
+            .map(|r| mean_error(&r.errors_m[..n]))
+            .collect())
+    }
+
+    fn corner_count(&self) -> usize {
+        self.corner_count
+    }
+
+    fn workers(&self) -> usize {
+        self.dispatcher.worker_count()
+    }
+}

@@ -1,0 +1,360 @@
+//! The dispatcher's transport over iceoryx2 shared memory: one work topic
+//! per worker, one shared results topic, hellos and goodbyes for joins and
+//! leaves, and iceoryx2's node list (plus the exit of spawned children) for
+//! deaths.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use robopt_protocol::messages::{
+    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage,
+    WorkerHello, MAX_BATCH_ITEMS,
+};
+use robopt_protocol::services::{
+    self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS,
+};
+use robopt_protocol::PROTOCOL_VERSION;
+
+use super::dispatcher::{Transport, TransportEvent, WorkerId};
+use crate::RunError;
+
+type Ipc = ipc::Service;
+
+struct WorkerPorts {
+    pid: u32,
+    work: Publisher<Ipc, WorkMessage, ()>,
+    wakeup: Notifier<Ipc>,
+    // Keeps the worker's services open from this side too.
+    _channel: services::WorkerChannel,
+}
+
+/// What the transport saw besides work, for the run's report.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct TransportStats {
+    pub refused_workers: u64,
+    pub dropped_messages: u64,
+    /// Sum of the items the workers that said goodbye report having costed.
+    pub items_costed_by_workers: u64,
+    pub goodbyes: u64,
+}
+
+pub struct ShmTransport {
+    pub pool: PoolName,
+    run_id: u64,
+    seed: u64,
+    problem: WireProblem,
+    workers: BTreeMap<WorkerId, WorkerPorts>,
+    hello: Subscriber<Ipc, WorkerHello, ()>,
+    control: Publisher<Ipc, PoolControl, ()>,
+    control_wakeup: Notifier<Ipc>,
+    results: Subscriber<Ipc, ResultMessage, ()>,
+    listener: Listener<Ipc>,
+    waitset: WaitSet<Ipc>,
+    last_liveness: Instant,
+    /// Pids of spawned children that exited, reported by the pool.
+    pub exited_pids: Vec<u32>,
+    pub stats: TransportStats,
+    _services: PoolServices,
+    node: Node<Ipc>,
+}
+
+fn port_error(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> RunError + '_ {
+    move |e| {
+        RunError::failed(format!(
+            "cannot create the coordinator's {what} port: {e:?}"
+        ))
+    }
+}
+
+impl ShmTransport {
+    /// Joins `pool` as its coordinator; refused when the pool has a living
+    /// coordinator. Clears what dead members of the pool left behind.
+    pub fn open(
+        pool: PoolName,
+        run_id: u64,
+        seed: u64,
+        problem: WireProblem,
+    ) -> Result<ShmTransport, RunError> {
+        let nodes = services::pool_nodes(&pool).map_err(RunError::failed)?;
+        if let Some(other) = nodes.iter().find(|n| n.alive && n.name == COORDINATOR_NODE) {
+            return Err(RunError::bad_input(format!(
+                "--pool {}: the pool already has a coordinator (pid {}); pick another pool name",
+                pool.as_str(),
+                other.pid
+            )));
+        }
+        let node = services::create_node(&pool, COORDINATOR_NODE).map_err(RunError::failed)?;
+        node.try_cleanup_dead_nodes();
+        let shared = services::open_pool(&node).map_err(RunError::failed)?;
+        let hello = shared
+            .hello
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_error("hello")(&e))?;
+        let control = shared
+            .control
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error("control")(&e))?;
+        let control_wakeup = shared
+            .control_events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error("control event")(&e))?;
+        let results = shared
+            .results
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_error("results")(&e))?;
+        let listener = shared
+            .coordinator_events
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error("event")(&e))?;
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Ipc>()
+            .map_err(|e| {
+                RunError::failed(format!("cannot create the coordinator's wait set: {e:?}"))
+            })?;
+        Ok(ShmTransport {
+            pool,
+            run_id,
+            seed,
+            problem,
+            workers: BTreeMap::new(),
+            hello,
+            control,
+            control_wakeup,
+            results,
+            listener,
+            waitset,
+            last_liveness: Instant::now(),
+            exited_pids: Vec::new(),
+            stats: TransportStats::default(),
+            _services: shared,
+            node,
+        })
+    }
+
+    fn publish_control(&self, kind: ControlKind, worker_id: u64) {
+        let message = PoolControl {
+            protocol_version: PROTOCOL_VERSION,
+            kind: kind as u32,
+            worker_id,
+            run_id: self.run_id,
+            coordinator_pid: std::process::id(),
+            _reserved: 0,
+        };
+        if let Ok(sample) = self.control.loan_uninit() {
+            let _ = sample.write_payload(message).send();
+        }
+        let _ = self
+            .control_wakeup
+            .notify_with_custom_event_id(PoolEvent::Control.into());
+    }
+
+    /// Tells every worker the run is over.
+    pub fn stop_all(&self) {
+        self.publish_control(ControlKind::Stop, 0);
+    }
+
+    pub fn worker_count(&self) -> usize {
+        self.workers.len()
+    }
+
+    pub fn worker_pids(&self) -> Vec<u32> {
+        self.workers.values().map(|w| w.pid).collect()
+    }
+
+    fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
+        if hello.protocol_version != PROTOCOL_VERSION {
+            eprintln!(
+                "robopt: refused a worker (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
+                hello.pid, hello.protocol_version
+            );
+            self.stats.refused_workers += 1;
+            self.publish_control(ControlKind::Refuse, hello.worker_id);
+            return Ok(None);
+        }
+        if hello.worker_id == 0 {
+            self.stats.dropped_messages += 1;
+            return Ok(None);
+        }
+        if !self.workers.contains_key(&hello.worker_id) {
+            if self.workers.len() >= MAX_WORKERS {
+                self.stats.dropped_messages += 1;
+                return Ok(None);
+            }
+            let channel = services::open_worker_channel(&self.node, hello.worker_id)
+                .map_err(RunError::failed)?;
+            let work = channel
+                .work
+                .publisher_builder()
+                .create()
+                .map_err(|e| port_error("work")(&e))?;
+            let wakeup = channel
+                .events
+                .notifier_builder()
+                .create()
+                .map_err(|e| port_error("work event")(&e))?;
+            self.workers.insert(
+                hello.worker_id,
+                WorkerPorts {
+                    pid: hello.pid,
+                    work,
+                    wakeup,
+                    _channel: channel,
+                },
+            );
+        }
+        // Welcome again on a repeated hello: the first welcome may have been
+        // sent before the worker's control subscriber saw it.
+        self.publish_control(ControlKind::Welcome, hello.worker_id);
+        Ok(Some(TransportEvent::Joined {
+            worker: hello.worker_id,
+            pid: hello.pid,
+            cores: hello.cores.clamp(1, 1024),
+        }))
+    }
+
+    fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
+        let mut events = Vec::new();
+        let _ = self.listener.try_wait(|_| {});
+        loop {
+            let hello = match self.hello.receive() {
+                Ok(Some(sample)) => *sample.payload(),
+                Ok(None) => break,
+                Err(e) => return Err(RunError::failed(format!("cannot receive hellos: {e:?}"))),
+            };
+            match hello.kind() {
+                Some(HelloKind::Hello) => events.extend(self.admit(&hello)?),
+                Some(HelloKind::Goodbye) if hello.protocol_version == PROTOCOL_VERSION => {
+                    if self.workers.remove(&hello.worker_id).is_some() {
+                        self.stats.goodbyes += 1;
+                        self.stats.items_costed_by_workers += hello.items_costed;
+                        events.push(TransportEvent::Left {
+                            worker: hello.worker_id,
+                            died: false,
+                        });
+                    }
+                }
+                _ => self.stats.dropped_messages += 1,
+            }
+        }
+        loop {
+            let sample = match self.results.receive() {
+                Ok(Some(sample)) => sample,
+                Ok(None) => break,
+                Err(e) => return Err(RunError::failed(format!("cannot receive results: {e:?}"))),
+            };
+            let message: &ResultMessage = sample.payload();
+            if message.run_id != self.run_id || !self.workers.contains_key(&message.worker_id) {
+                self.stats.dropped_messages += 1;
+                continue;
+            }
+            events.push(TransportEvent::Results {
+                worker: message.worker_id,
+                items: message.items().to_vec(),
+            });
+        }
+        Ok(events)
+    }
+
+    /// Workers whose node died or vanished, or whose process exited.
+    fn check_liveness(&mut self) -> Vec<TransportEvent> {
+        self.last_liveness = Instant::now();
+        let Ok(nodes) = services::pool_nodes(&self.pool) else {
+            return Vec::new();
+        };
+        let mut gone = Vec::new();
+        for (&id, ports) in &self.workers {
+            let name = services::worker_node_name(id);
+            let alive = nodes.iter().any(|n| n.alive && n.name == name)
+                && !self.exited_pids.contains(&ports.pid);
+            if !alive {
+                gone.push(id);
+            }
+        }
+        if nodes.iter().any(|n| !n.alive) {
+            self.node.try_cleanup_dead_nodes();
+        }
+        gone.into_iter()
+            .map(|id| {
+                self.workers.remove(&id);
+                TransportEvent::Left {
+                    worker: id,
+                    died: true,
+                }
+            })
+            .collect()
+    }
+}
+
+impl Transport for ShmTransport {
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+        let Some(ports) = self.workers.get(&worker) else {
+            return Ok(()); // it left; the dispatcher re-sends its items
+        };
+        for chunk in items.chunks(MAX_BATCH_ITEMS) {
+            let mut message = WorkMessage {
+                run_id: self.run_id,
+                seed: self.seed,
+                problem: self.problem,
+                count: chunk.len() as u32,
+                _reserved: 0,
+                items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
+            };
+            message.items[..chunk.len()].copy_from_slice(chunk);
+            let sample = ports
+                .work
+                .loan_uninit()
+                .map_err(|e| format!("cannot send work: {e:?}"))?;
+            sample
+                .write_payload(message)
+                .send()
+                .map_err(|e| format!("cannot send work: {e:?}"))?;
+        }
+        let _ = ports
+            .wakeup
+            .notify_with_custom_event_id(PoolEvent::Work.into());
+        Ok(())
+    }
+
+    fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
+        let mut events = self.drain()?;
+        if events.is_empty() {
+            let guard = self
+                .waitset
+                .attach_notification(&self.listener)
+                .map_err(|e| RunError::failed(format!("cannot wait for workers: {e:?}")))?;
+            let waited = self
+                .waitset
+                .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
+            drop(guard);
+            match waited {
+                Ok(WaitSetRunResult::TerminationRequest) => {
+                    return Err(RunError::failed("stopped by SIGTERM"))
+                }
+                Ok(WaitSetRunResult::Interrupt) => {
+                    return Err(RunError::failed("interrupted by SIGINT"))
+                }
+                Ok(_) => {}
+                Err(e) => return Err(RunError::failed(format!("cannot wait for workers: {e:?}"))),
+            }
+            events = self.drain()?;
+        }
+        if self.last_liveness.elapsed() >= Duration::from_millis(100)
+            || !self.exited_pids.is_empty()
+        {
+            events.extend(self.check_liveness());
+        }
+        Ok(events)
+    }
+}

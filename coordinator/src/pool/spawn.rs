@@ -1,0 +1,88 @@
+//! Starting and stopping the worker processes of a run.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use robopt_protocol::services::PoolName;
+
+use crate::RunError;
+
+/// The worker executable: `robopt-worker` beside this executable, else on
+/// PATH, else this executable's own `worker` subcommand (the same library
+/// and code, so `cargo run -- run` works without building the worker
+/// binary first).
+pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
+    let me = std::env::current_exe()
+        .map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
+    let beside = me.with_file_name("robopt-worker");
+    if beside.is_file() {
+        return Ok((beside, Vec::new()));
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        for dir in std::env::split_paths(&path) {
+            let candidate = dir.join("robopt-worker");
+            if candidate.is_file() {
+                return Ok((candidate, Vec::new()));
+            }
+        }
+    }
+    if me.is_file() {
+        return Ok((me, vec!["worker".to_string()]));
+    }
+    Err(RunError::failed("robopt-worker was found neither beside robopt nor on PATH; build it with `cargo build --release --workspace`"))
+}
+
+/// Starts `count` workers on `pool`.
+pub fn spawn_workers(pool: &PoolName, count: usize) -> Result<Vec<Child>, RunError> {
+    let (program, leading) = worker_command()?;
+    let mut children = Vec::with_capacity(count);
+    for _ in 0..count {
+        let child = Command::new(&program)
+            .args(&leading)
+            .args(["--pool", pool.as_str(), "--join-timeout-s", "30"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn();
+        match child {
+            Ok(child) => children.push(child),
+            Err(e) => {
+                stop_children(&mut children, Duration::ZERO);
+                return Err(RunError::failed(format!(
+                    "cannot start {}: {e}",
+                    program.display()
+                )));
+            }
+        }
+    }
+    Ok(children)
+}
+
+/// Pids of children that have exited (reaped).
+pub fn exited(children: &mut [Child]) -> Vec<u32> {
+    children
+        .iter_mut()
+        .filter_map(|c| matches!(c.try_wait(), Ok(Some(_))).then(|| c.id()))
+        .collect()
+}
+
+/// Waits up to `grace` for every child to exit, then kills the rest; every
+/// child is reaped.
+pub fn stop_children(children: &mut Vec<Child>, grace: Duration) {
+    let deadline = Instant::now() + grace;
+    while Instant::now() < deadline
+        && children
+            .iter_mut()
+            .any(|c| matches!(c.try_wait(), Ok(None)))
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for child in children.iter_mut() {
+        if matches!(child.try_wait(), Ok(None)) {
+            let _ = child.kill();
+        }
+        let _ = child.wait();
+    }
+    children.clear();
+}

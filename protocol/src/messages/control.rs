@@ -1,0 +1,46 @@
+//! Coordinator → workers: admission and shutdown.
+
+use iceoryx2::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum ControlKind {
+    /// The worker is admitted; work follows on its own topic.
+    Welcome = 1,
+    /// The worker is refused (another protocol version); it must exit.
+    Refuse = 2,
+    /// The run is over: the worker (or every worker, for id 0) must exit.
+    Stop = 3,
+}
+
+/// Layout frozen across protocol versions: never reorder or resize.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("robopt.PoolControl")]
+#[repr(C)]
+pub struct PoolControl {
+    /// The coordinator's [`crate::PROTOCOL_VERSION`].
+    pub protocol_version: u32,
+    /// A [`ControlKind`] as u32.
+    pub kind: u32,
+    /// The worker addressed; 0 addresses every worker.
+    pub worker_id: u64,
+    /// The run the coordinator is serving.
+    pub run_id: u64,
+    pub coordinator_pid: u32,
+    pub _reserved: u32,
+}
+
+impl PoolControl {
+    pub fn kind(&self) -> Option<ControlKind> {
+        match self.kind {
+            1 => Some(ControlKind::Welcome),
+            2 => Some(ControlKind::Refuse),
+            3 => Some(ControlKind::Stop),
+            _ => None,
+        }
+    }
+
+    pub fn addresses(&self, worker_id: u64) -> bool {
+        self.worker_id == 0 || self.worker_id == worker_id
+    }
+}

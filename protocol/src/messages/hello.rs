@@ -1,0 +1,40 @@
+//! Worker → coordinator: joining, staying alive, leaving.
+
+use iceoryx2::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum HelloKind {
+    /// A worker asks to join the pool.
+    Hello = 1,
+    /// A worker leaves on its own (signal, stop, lost coordinator).
+    Goodbye = 2,
+}
+
+/// Layout frozen across protocol versions: never reorder or resize.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("robopt.WorkerHello")]
+#[repr(C)]
+pub struct WorkerHello {
+    /// The sender's [`crate::PROTOCOL_VERSION`].
+    pub protocol_version: u32,
+    /// A [`HelloKind`] as u32.
+    pub kind: u32,
+    /// Chosen by the worker, unique on the machine (pid and start time).
+    pub worker_id: u64,
+    pub pid: u32,
+    /// Cores the worker will use.
+    pub cores: u32,
+    /// In a goodbye: the work items this worker costed.
+    pub items_costed: u64,
+}
+
+impl WorkerHello {
+    pub fn kind(&self) -> Option<HelloKind> {
+        match self.kind {
+            1 => Some(HelloKind::Hello),
+            2 => Some(HelloKind::Goodbye),
+            _ => None,
+        }
+    }
+}

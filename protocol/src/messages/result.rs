@@ -1,0 +1,66 @@
+//! Worker → coordinator: the corner errors of work items.
+
+use iceoryx2::prelude::*;
+
+use super::MAX_CORNERS;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum ItemStatus {
+    /// `errors_m` holds the error of every corner in the mask.
+    Ok = 0,
+    /// A task point is out of reach of the design: nothing was simulated.
+    Unreachable = 1,
+    /// The item or its problem could not be used (corrupt or inconsistent).
+    Rejected = 2,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("robopt.ResultItem.v1")]
+#[repr(C)]
+pub struct ResultItem {
+    pub item_id: u64,
+    /// An [`ItemStatus`] as u32.
+    pub status: u32,
+    /// The corners simulated (as in the work item).
+    pub corner_mask: u32,
+    /// Final error of corner r at index r, m.
+    pub errors_m: [f64; MAX_CORNERS],
+}
+
+impl ResultItem {
+    pub const EMPTY: ResultItem = ResultItem {
+        item_id: 0,
+        status: 0,
+        corner_mask: 0,
+        errors_m: [0.0; MAX_CORNERS],
+    };
+
+    pub fn status(&self) -> Option<ItemStatus> {
+        match self.status {
+            0 => Some(ItemStatus::Ok),
+            1 => Some(ItemStatus::Unreachable),
+            2 => Some(ItemStatus::Rejected),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("robopt.ResultMessage.v1")]
+#[repr(C)]
+pub struct ResultMessage {
+    pub run_id: u64,
+    pub worker_id: u64,
+    /// Valid entries of `items`.
+    pub count: u32,
+    pub _reserved: u32,
+    pub items: [ResultItem; super::MAX_BATCH_ITEMS],
+}
+
+impl ResultMessage {
+    /// The valid items, bounded by the array whatever `count` claims.
+    pub fn items(&self) -> &[ResultItem] {
+        &self.items[..(self.count as usize).min(super::MAX_BATCH_ITEMS)]
+    }
+}

@@ -1,0 +1,254 @@
+//! The pool's iceoryx2 services: names, event ids, QoS, and the one function
+//! each side uses to open them, so coordinator and worker can never disagree
+//! on a setting.
+//!
+//! Every pool lives under its own iceoryx2 prefix and root folder, so two
+//! pools never see each other's services or nodes.
+
+use iceoryx2::node::NodeView;
+use iceoryx2::port::event_id::EventId;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use crate::messages::{PoolControl, ResultMessage, WorkMessage, WorkerHello};
+
+/// Bumped whenever a message layout or meaning changes.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Most workers one pool admits.
+pub const MAX_WORKERS: usize = 128;
+
+/// Name of the coordinator's node (one per pool).
+pub const COORDINATOR_NODE: &str = "robopt-coordinator";
+
+/// Where every pool keeps its iceoryx2 files besides /dev/shm.
+pub const POOL_ROOT: &str = "/tmp/robopt-pools";
+
+/// The name of a worker's node.
+pub fn worker_node_name(worker_id: u64) -> String {
+    format!("robopt-worker-{worker_id:016x}")
+}
+
+/// What each event id means; explicit numbers, as they cross processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+pub enum PoolEvent {
+    /// Worker → coordinator: a hello or goodbye was published.
+    Hello = 1,
+    /// Worker → coordinator: results were published.
+    Results = 2,
+    /// Coordinator → worker: work was published on its topic.
+    Work = 3,
+    /// Coordinator → workers: a control message was published.
+    Control = 4,
+}
+
+impl From<PoolEvent> for EventId {
+    fn from(value: PoolEvent) -> Self {
+        EventId::new(value as usize)
+    }
+}
+
+/// A validated pool name: 1–40 of `A–Z a–z 0–9 _ -`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PoolName(String);
+
+impl PoolName {
+    pub fn parse(text: &str) -> Result<PoolName, String> {
+        let ok = !text.is_empty()
+            && text.len() <= 40
+            && text
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if ok {
+            Ok(PoolName(text.to_string()))
+        } else {
+            Err(format!(
+                "--pool {text:?}: a pool name is 1 to 40 letters, digits, '_' or '-'"
+            ))
+        }
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The prefix of every file the pool creates in /dev/shm.
+    pub fn file_prefix(&self) -> String {
+        format!("robopt_{}_", self.0)
+    }
+
+    /// The folder of the pool's node and service records.
+    pub fn root_path(&self) -> String {
+        format!("{POOL_ROOT}/{}/", self.0)
+    }
+
+    /// The iceoryx2 configuration of this pool.
+    pub fn config(&self) -> Result<Config, String> {
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(self.file_prefix().as_bytes())
+            .map_err(|e| format!("pool prefix: {e:?}"))?;
+        let root =
+            Path::new(self.root_path().as_bytes()).map_err(|e| format!("pool root: {e:?}"))?;
+        config.global.set_root_path(&root);
+        Ok(config)
+    }
+}
+
+type PubSub<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+/// The services every member of a pool shares.
+#[derive(Debug)]
+pub struct PoolServices {
+    /// Workers → coordinator: [`WorkerHello`].
+    pub hello: PubSub<WorkerHello>,
+    /// Coordinator → workers: [`PoolControl`].
+    pub control: PubSub<PoolControl>,
+    /// Workers → coordinator: [`ResultMessage`].
+    pub results: PubSub<ResultMessage>,
+    /// Wakes the coordinator.
+    pub coordinator_events: event::PortFactory<ipc::Service>,
+    /// Wakes the workers for control messages.
+    pub control_events: event::PortFactory<ipc::Service>,
+}
+
+/// One worker's own services.
+#[derive(Debug)]
+pub struct WorkerChannel {
+    /// Coordinator → this worker: [`WorkMessage`].
+    pub work: PubSub<WorkMessage>,
+    /// Wakes this worker.
+    pub events: event::PortFactory<ipc::Service>,
+}
+
+fn service_name(name: &str) -> Result<ServiceName, String> {
+    ServiceName::new(name).map_err(|e| format!("service name {name:?}: {e:?}"))
+}
+
+fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    buffer: usize,
+) -> Result<PubSub<T>, String> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(MAX_WORKERS + 2)
+        .max_subscribers(MAX_WORKERS + 2)
+        .max_nodes(MAX_WORKERS + 4)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .open_or_create()
+        .map_err(|e| format!("cannot open the pool service {name}: {e:?}"))
+}
+
+fn events(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<event::PortFactory<ipc::Service>, String> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(MAX_WORKERS + 2)
+        .max_listeners(MAX_WORKERS + 2)
+        .max_nodes(MAX_WORKERS + 4)
+        .open_or_create()
+        .map_err(|e| format!("cannot open the pool service {name}: {e:?}"))
+}
+
+/// Opens (or creates) the shared services of the pool `node` belongs to.
+/// Buffers hold more messages than can be in flight (the dispatcher's
+/// credits bound them), so nothing is overwritten in normal operation.
+pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
+    Ok(PoolServices {
+        hello: pubsub(node, "robopt/hello", 2 * MAX_WORKERS)?,
+        control: pubsub(node, "robopt/control", 64)?,
+        results: pubsub(
+            node,
+            &format!("robopt/v{PROTOCOL_VERSION}/results"),
+            8 * MAX_WORKERS,
+        )?,
+        coordinator_events: events(node, "robopt/coordinator-events")?,
+        control_events: events(node, "robopt/control-events")?,
+    })
+}
+
+/// Opens (or creates) the work topic and wake-up events of one worker.
+pub fn open_worker_channel(
+    node: &Node<ipc::Service>,
+    worker_id: u64,
+) -> Result<WorkerChannel, String> {
+    Ok(WorkerChannel {
+        work: pubsub(
+            node,
+            &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"),
+            64,
+        )?,
+        events: events(node, &format!("robopt/worker-events/{worker_id:016x}"))?,
+    })
+}
+
+/// Creates a node of the pool; `name` is [`COORDINATOR_NODE`] or
+/// [`worker_node_name`]. Termination signals are turned into requests the
+/// waits report, so a process always shuts down cleanly.
+pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, String> {
+    let config = pool.config()?;
+    let node_name = NodeName::new(name).map_err(|e| format!("node name {name:?}: {e:?}"))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("cannot join pool {}: {e:?}", pool.as_str()))
+}
+
+/// One node of a pool, as iceoryx2 lists it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PoolNode {
+    pub name: String,
+    pub pid: u32,
+    /// false: the process died without cleaning up.
+    pub alive: bool,
+}
+
+/// Every node of the pool, alive or dead (nodes of no known state are left
+/// out).
+pub fn pool_nodes(pool: &PoolName) -> Result<Vec<PoolNode>, String> {
+    let config = pool.config()?;
+    let mut nodes = Vec::new();
+    Node::<ipc::Service>::list(&config, |state| {
+        let (view_details, alive) = match &state {
+            NodeState::Alive(view) => (view.details().clone(), true),
+            NodeState::Dead(view) => (view.details().clone(), false),
+            _ => (None, false),
+        };
+        if let Some(d) = view_details {
+            nodes.push(PoolNode {
+                name: d.name().as_str().to_string(),
+                pid: d.process_id().value() as u32,
+                alive,
+            });
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| format!("cannot list the nodes of pool {}: {e:?}", pool.as_str()))?;
+    Ok(nodes)
+}
+
+/// Removes what a pool left in /dev/shm and under [`POOL_ROOT`]: to be
+/// called when no member of the pool is alive any more.
+pub fn remove_pool_files(pool: &PoolName) -> usize {
+    let prefix = pool.file_prefix();
+    let mut removed = 0;
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix)
+                && std::fs::remove_file(entry.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    if std::fs::remove_dir_all(pool.root_path()).is_ok() {
+        removed += 1;
+    }
+    removed
+}

@@ -1,0 +1,331 @@
+//! The worker pool end to end: real `robopt` and `robopt-worker` processes
+//! over iceoryx2 shared memory. Every process a test starts is stopped (the
+//! `Proc` guard kills on drop), and each test checks that no worker and no
+//! pool file outlives the run.
+
+use std::path::Path;
+use std::time::Duration;
+
+use robopt_tests::{pool_files, processes_mentioning, scratch, unique_pool, wait_until, Proc};
+use serde_json::Value;
+
+const RUN_TIMEOUT: Duration = Duration::from_secs(120);
+
+fn short_problem(dir: &Path) -> String {
+    let path = dir.join("short.toml");
+    std::fs::write(&path, "[task]\nduration = 0.5\n").unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+fn run(dir: &Path, name: &str, extra: &[&str]) -> Value {
+    let out = dir.join(name);
+    let problem = short_problem(dir);
+    let mut args = vec![
+        "run",
+        "--problem",
+        &problem,
+        "--population",
+        "16",
+        "--generations",
+        "12",
+        "--seed",
+        "11",
+        "--out",
+    ];
+    let out_str = out.to_string_lossy().into_owned();
+    args.push(&out_str);
+    args.extend_from_slice(extra);
+    let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "robopt {args:?} failed: {stderr}");
+    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+}
+
+fn numbers(result: &Value) -> (Value, Value, Value, Value) {
+    (
+        result["best_design"].clone(),
+        result["best_cost_m"].clone(),
+        result["history"].clone(),
+        result["nof"].clone(),
+    )
+}
+
+#[track_caller]
+fn assert_pool_gone(pool: &str) {
+    assert!(
+        wait_until(Duration::from_secs(10), || processes_mentioning(pool)
+            .is_empty()),
+        "workers of {pool} left: {:?}",
+        processes_mentioning(pool)
+    );
+    assert!(
+        wait_until(Duration::from_secs(5), || pool_files(pool).is_empty()),
+        "files of {pool} left: {:?}",
+        pool_files(pool)
+    );
+}
+
+#[track_caller]
+fn assert_costed_exactly_once(result: &Value) {
+    let pool = &result["pool"];
+    let costed =
+        result["nof"].as_u64().unwrap() - result["infeasible_candidates"].as_u64().unwrap();
+    assert_eq!(pool["results_used"].as_u64(), Some(costed), "{pool}");
+    assert_eq!(
+        pool["items_sent"].as_u64(),
+        Some(costed),
+        "nothing sent twice: {pool}"
+    );
+    assert_eq!(
+        pool["items_costed_by_workers"].as_u64(),
+        Some(costed),
+        "the workers' own count: {pool}"
+    );
+    assert_eq!(pool["duplicate_results"].as_u64(), Some(0));
+    assert_eq!(pool["redispatched_items"].as_u64(), Some(0));
+}
+
+#[test]
+fn results_are_bit_identical_for_0_1_2_and_external_workers() {
+    let dir = scratch("identical");
+    let in_process = run(&dir, "w0", &["--workers", "0"]);
+    assert!(in_process.get("pool").is_none());
+
+    for workers in ["1", "2"] {
+        let pool = unique_pool(&format!("spawned{workers}"));
+        let result = run(
+            &dir,
+            &format!("w{workers}"),
+            &["--workers", workers, "--pool", &pool],
+        );
+        assert_eq!(
+            numbers(&result),
+            numbers(&in_process),
+            "--workers {workers}"
+        );
+        assert_eq!(result["workers"].as_u64(), Some(workers.parse().unwrap()));
+        assert_costed_exactly_once(&result);
+        for pid in result["pool"]["spawned_pids"].as_array().unwrap() {
+            let pid = pid.as_u64().unwrap();
+            assert!(
+                !Path::new(&format!("/proc/{pid}")).exists()
+                    || processes_mentioning(&pool).is_empty(),
+                "worker {pid} still runs"
+            );
+        }
+        assert_pool_gone(&pool);
+    }
+
+    // Workers started by hand, before the coordinator.
+    let pool = unique_pool("external");
+    let workers: Vec<Proc> = (0..2)
+        .map(|_| {
+            Proc::start(
+                "robopt-worker",
+                &["--pool", &pool, "--join-timeout-s", "60"],
+            )
+        })
+        .collect();
+    let result = run(&dir, "external", &["--pool", &pool, "--no-spawn"]);
+    assert_eq!(numbers(&result), numbers(&in_process), "external pool");
+    assert_costed_exactly_once(&result);
+    for worker in workers {
+        let (code, _, stderr) = worker.finish(Duration::from_secs(10));
+        assert_eq!(
+            code,
+            Some(0),
+            "a worker told to stop exits cleanly: {stderr}"
+        );
+    }
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn sigint_of_robopt_stops_its_workers_and_leaves_nothing() {
+    let dir = scratch("sigint");
+    let pool = unique_pool("sigint");
+    let problem = dir.join("long.toml");
+    std::fs::write(&problem, "[task]\nduration = 2.0\n").unwrap();
+    let out = dir.join("out");
+    let robopt = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--problem",
+            problem.to_str().unwrap(),
+            "--generations",
+            "100000",
+            "--workers",
+            "2",
+            "--pool",
+            &pool,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        wait_until(Duration::from_secs(20), || processes_mentioning(&pool)
+            .len()
+            >= 3),
+        "the workers started"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    robopt.signal(libc::SIGINT);
+    let (code, _, stderr) = robopt.finish(Duration::from_secs(15));
+    assert_eq!(code, Some(1), "an interrupted run fails: {stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(
+        !out.join("result.json").exists(),
+        "no result from an interrupted run"
+    );
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn a_second_coordinator_on_a_pool_is_refused() {
+    let dir = scratch("second");
+    let pool = unique_pool("second");
+    let first = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--task",
+            "paper:det-cubic",
+            "--pool",
+            &pool,
+            "--no-spawn",
+            "--join-timeout-s",
+            "30",
+            "--out",
+            dir.join("a").to_str().unwrap(),
+        ],
+    );
+    assert!(
+        wait_until(Duration::from_secs(10), || !pool_files(&pool).is_empty()),
+        "the first coordinator is up"
+    );
+    let (code, _, stderr) = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--task",
+            "paper:det-cubic",
+            "--pool",
+            &pool,
+            "--no-spawn",
+            "--out",
+            dir.join("b").to_str().unwrap(),
+        ],
+    )
+    .finish(Duration::from_secs(20));
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("already has a coordinator"), "{stderr}");
+    first.signal(libc::SIGTERM);
+    let (code, _, _) = first.finish(Duration::from_secs(10));
+    assert_eq!(code, Some(1));
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
+    let dir = scratch("version");
+    let pool = unique_pool("version");
+    let coordinator = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--task",
+            "paper:det-cubic",
+            "--population",
+            "8",
+            "--generations",
+            "3",
+            "--pool",
+            &pool,
+            "--no-spawn",
+            "--join-timeout-s",
+            "30",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ],
+    );
+    let alien = Proc::start(
+        "robopt-worker",
+        &[
+            "--pool",
+            &pool,
+            "--announce-protocol-version",
+            "999",
+            "--join-timeout-s",
+            "20",
+        ],
+    );
+    let (code, _, alien_stderr) = alien.finish(Duration::from_secs(20));
+    assert_eq!(code, Some(2), "{alien_stderr}");
+    assert!(
+        alien_stderr.contains("refused") && alien_stderr.contains("protocol version"),
+        "{alien_stderr}"
+    );
+    let worker = Proc::start(
+        "robopt-worker",
+        &["--pool", &pool, "--join-timeout-s", "20"],
+    );
+    let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);
+    assert_eq!(
+        code,
+        Some(0),
+        "the run goes on with a proper worker: {stderr}"
+    );
+    assert!(
+        stderr.contains("refused a worker") && stderr.contains("999"),
+        "{stderr}"
+    );
+    let result: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/result.json")).unwrap())
+            .unwrap();
+    assert_eq!(result["pool"]["refused_workers"].as_u64(), Some(1));
+    let _ = worker.finish(Duration::from_secs(10));
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
+    let dir = scratch("orphan");
+    let pool = unique_pool("orphan");
+    let coordinator = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--task",
+            "paper:quintic-vi",
+            "--generations",
+            "100000",
+            "--pool",
+            &pool,
+            "--no-spawn",
+            "--join-timeout-s",
+            "30",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ],
+    );
+    let worker = Proc::start(
+        "robopt-worker",
+        &["--pool", &pool, "--join-timeout-s", "30", "--verbose"],
+    );
+    // Wait until the worker is busy (its results make the coordinator's
+    // progress), then kill the coordinator without a chance to clean up.
+    std::thread::sleep(Duration::from_millis(1500));
+    coordinator.signal(libc::SIGKILL);
+    let _ = coordinator.finish(Duration::from_secs(5));
+    let (code, _, stderr) = worker.finish(Duration::from_secs(10));
+    assert_eq!(
+        code,
+        Some(0),
+        "the worker leaves by itself within 10 s: {stderr}"
+    );
+    assert!(
+        stderr.contains("CoordinatorGone") && !stderr.contains(" 0 items costed"),
+        "it was working: {stderr}"
+    );
+    assert_pool_gone(&pool);
+}
