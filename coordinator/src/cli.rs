@@ -83,6 +83,9 @@ pub struct CostArgs {
 pub struct RunArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
+    /// Continue the killed run whose output folder is DIR from its last checkpoint.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["problem", "task", "optimizer", "population", "generations", "seed", "out", "force"])]
+    pub resume: Option<PathBuf>,
     /// The optimizer.
     #[arg(long, value_enum, default_value_t = OptimizerKind::De)]
     pub optimizer: OptimizerKind,

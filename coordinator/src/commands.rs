@@ -11,14 +11,13 @@ use robopt_protocol::{Design, Problem};
 use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan, CostModel};
 use serde_json::json;
 
+use crate::checkpoint::{Checkpoint, Checkpointer, CHECKPOINT_FILE};
 use crate::cli::{CostArgs, ProblemArgs, RunArgs, SimulateArgs};
 use crate::evaluator::InProcess;
-use crate::input::{
-    load_problem, parse_design, read_torque_noise, write_atomically, LoadedProblem,
-};
+use crate::input::{load_problem, parse_design, read_torque_noise, write_atomically, LoadedProblem};
 use crate::pool::{PoolEvaluator, PoolOptions};
 use crate::report::{self, reconstructed_note, RunReport};
-use crate::run::{check_settings, optimise, GenerationRecord, RunObserver, RunSettings};
+use crate::run::{check_settings, run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
 use crate::RunError;
 use robopt_protocol::services::PoolName;
 use std::time::Duration;
@@ -66,14 +65,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
         None => {
             let d = &problem.disturbance;
             (
-                Some(disturbance::realisation(
-                    args.seed,
-                    0,
-                    0,
-                    d.torque_sigma,
-                    d.phi,
-                    steps,
-                )),
+                Some(disturbance::realisation(args.seed, 0, 0, d.torque_sigma, d.phi, steps)),
                 format!(
                     "AR(1), στ = {:?} N·m, φ = {}, stream (seed {}, corner 0, replicate 0)",
                     d.torque_sigma, d.phi, args.seed
@@ -81,24 +73,17 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             )
         }
     };
-    let plan = CommandPlan::new(problem, design)
-        .map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
+    let plan = CommandPlan::new(problem, design).map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
     let arm = Arm::new(actual, &problem.simulation);
 
-    let mut trajectory_rows = args
-        .trajectory_csv
-        .as_ref()
-        .map(|_| String::with_capacity(steps * 120));
+    let mut trajectory_rows = args.trajectory_csv.as_ref().map(|_| String::with_capacity(steps * 120));
     if let Some(csv) = trajectory_rows.as_mut() {
-        csv.push_str(
-            "t_s,theta1_rad,theta2_rad,theta1_dot_rad_s,theta2_dot_rad_s,tau1_nm,tau2_nm,x_m,y_m\n",
-        );
+        csv.push_str("t_s,theta1_rad,theta2_rad,theta1_dot_rad_s,theta2_dot_rad_s,tau1_nm,tau2_nm,x_m,y_m\n");
     }
     let dt = problem.simulation.dt;
     let outcome = simulate_observed(&plan, &arm, noise.as_deref(), |record| {
         if let Some(csv) = trajectory_rows.as_mut() {
-            let [x, y] =
-                robopt_worker::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
+            let [x, y] = robopt_worker::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
             let _ = writeln!(
                 csv,
                 "{},{},{},{},{},{},{},{},{}",
@@ -128,12 +113,8 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             x,
             y
         );
-        write_atomically(path, csv.as_bytes()).map_err(|e| {
-            RunError::failed(format!(
-                "cannot write --trajectory-csv {}: {e}",
-                path.display()
-            ))
-        })?;
+        write_atomically(path, csv.as_bytes())
+            .map_err(|e| RunError::failed(format!("cannot write --trajectory-csv {}: {e}", path.display())))?;
     }
 
     if args.json {
@@ -154,12 +135,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
         return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
     }
     let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "task          {} ({})",
-        loaded.source,
-        describe_task(problem)
-    );
+    let _ = writeln!(out, "task          {} ({})", loaded.source, describe_task(problem));
     let _ = writeln!(out, "commanded     {design}");
     let _ = writeln!(out, "as built      {actual}");
     let _ = writeln!(out, "disturbance   {noise_source}");
@@ -210,12 +186,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
         return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
     }
     let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "task      {} ({})",
-        loaded.source,
-        describe_task(problem)
-    );
+    let _ = writeln!(out, "task      {} ({})", loaded.source, describe_task(problem));
     let _ = writeln!(out, "design    {design}");
     let _ = writeln!(
         out,
@@ -252,11 +223,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
     }
     match evaluation.mean_error_m {
         Some(mean) => {
-            let _ = writeln!(
-                out,
-                "cost      {mean:.6e} m (mean error, seed {})",
-                args.seed
-            );
+            let _ = writeln!(out, "cost      {mean:.6e} m (mean error, seed {})", args.seed);
         }
         None => {
             let _ = writeln!(out, "cost      none: the design cannot reach the task");
@@ -272,49 +239,87 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
 struct Progress {
     bar: indicatif::ProgressBar,
     started: Instant,
+    nof_at_start: u64,
 }
 
 impl Progress {
-    fn new(settings: &RunSettings) -> Progress {
-        let bar = indicatif::ProgressBar::new(settings.generations as u64 + 1);
+    fn new(state: &RunState) -> Progress {
+        let bar = indicatif::ProgressBar::new(state.settings.generations as u64 + 1);
+        bar.set_position(state.next_generation as u64);
         bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:30} generation {pos}/{len}  {msg}  {eta} left",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template("{bar:30} generation {pos}/{len}  {msg}  {eta} left")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         Progress {
             bar,
             started: Instant::now(),
+            nof_at_start: state.nof,
         }
     }
 }
 
 impl RunObserver for Progress {
-    fn generation_done(&mut self, record: &GenerationRecord, _settings: &RunSettings) {
-        let rate = record.nof as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
-        self.bar.set_message(format!(
-            "best {:.4e} m  {rate:.0} evaluations/s",
-            record.best_cost_m
-        ));
+    fn generation_done(&mut self, record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
+        let rate = (record.nof - self.nof_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
+        self.bar
+            .set_message(format!("best {:.4e} m  {rate:.0} evaluations/s", record.best_cost_m));
         self.bar.inc(1);
+        Ok(())
     }
 }
 
-/// `robopt run`: one optimisation.
+/// Progress and checkpoints, after every generation.
+struct Hooks {
+    progress: Progress,
+    checkpoint: Checkpointer,
+}
+
+impl RunObserver for Hooks {
+    fn generation_done(&mut self, record: &GenerationRecord, state: &RunState) -> Result<(), RunError> {
+        self.checkpoint.generation_done(record, state)?;
+        self.progress.generation_done(record, state)
+    }
+}
+
+/// `robopt run`: one optimisation, or the continuation of a killed one.
 pub fn run(args: &RunArgs) -> Result<String, RunError> {
-    let loaded = problem_of(&args.problem)?;
-    let problem = &loaded.problem;
-    let settings = RunSettings {
-        optimizer: args.optimizer,
-        population: args.population,
-        generations: args.generations,
-        seed: args.seed,
+    // Everything is checked, and the initial population drawn, before the
+    // output folder is touched or a worker started.
+    let (label, source, problem, mut state, out_dir, pool_from_checkpoint) = match &args.resume {
+        Some(dir) => {
+            let checkpoint = Checkpoint::load(dir)?;
+            (
+                checkpoint.label,
+                checkpoint.source,
+                checkpoint.problem,
+                checkpoint.state,
+                dir.clone(),
+                checkpoint.pool,
+            )
+        }
+        None => {
+            let loaded = problem_of(&args.problem)?;
+            let settings = RunSettings {
+                optimizer: args.optimizer,
+                population: args.population,
+                generations: args.generations,
+                seed: args.seed,
+            };
+            check_settings(&settings)?;
+            let state = RunState::new(&loaded.problem, &settings)?;
+            let out_dir = args.out.clone().unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))
+            });
+            (loaded.label, loaded.source, loaded.problem, state, out_dir, None)
+        }
     };
-    check_settings(&settings)?;
+    let problem = &problem;
+    let settings = state.settings;
     let workers = match (args.workers, args.no_spawn) {
         (Some(n), true) if n > 0 => {
-            return Err(RunError::bad_input(format!("--workers {n} with --no-spawn: the workers of an external pool are started separately")));
+            return Err(RunError::bad_input(format!(
+                "--workers {n} with --no-spawn: the workers of an external pool are started separately"
+            )));
         }
         (_, true) => 0,
         (Some(n), false) => n,
@@ -326,8 +331,8 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             robopt_protocol::services::MAX_WORKERS
         )));
     }
-    let pool_name = args
-        .pool
+    let pool_text = args.pool.clone().or(pool_from_checkpoint);
+    let pool_name = pool_text
         .as_deref()
         .map(PoolName::parse)
         .transpose()
@@ -339,17 +344,19 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         )));
     }
     let use_pool = workers > 0 || args.no_spawn;
-    let out_dir = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!(
-            "{}-{}-s{}",
-            loaded.label, settings.optimizer, settings.seed
-        ))
-    });
-    report::prepare_output(&out_dir, args.force)?;
+    if args.resume.is_none() {
+        report::prepare_output(&out_dir, args.force)?;
+    }
 
     let started = Instant::now();
     let cpu_start = report::cpu_seconds();
-    let mut progress = Progress::new(&settings);
+    let mut hooks = Hooks {
+        progress: Progress::new(&state),
+        checkpoint: Checkpointer {
+            path: out_dir.join(CHECKPOINT_FILE),
+            template: Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
+        },
+    };
     let (outcome, pool_report) = if use_pool {
         let options = PoolOptions {
             pool: pool_name,
@@ -358,44 +365,36 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             join_timeout: Duration::from_secs_f64(args.join_timeout_s),
         };
         let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
-        let outcome = optimise(problem, &settings, &mut evaluator, &mut progress);
+        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
         let pool_report = evaluator.finish();
         (outcome?, Some(pool_report))
     } else {
         let mut evaluator = InProcess::new(problem, settings.seed);
-        (
-            optimise(problem, &settings, &mut evaluator, &mut progress)?,
-            None,
-        )
+        (run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?, None)
     };
-    progress.bar.finish_and_clear();
+    hooks.progress.bar.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
     let cpu_s = report::cpu_seconds() - cpu_start;
-    let mut report = RunReport::new(
-        &loaded.label,
-        &loaded.source,
-        problem,
-        &settings,
-        workers,
-        outcome,
-        wall_s,
-        cpu_s,
-    );
+    let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
     report.pool = pool_report;
+    report.resumed = args.resume.is_some();
     let path = report::write_run(&out_dir, &report)?;
+    // The result supersedes the checkpoint.
+    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
 
     let mut out = String::new();
     let _ = writeln!(
         out,
         "{} on {} (seed {}): best cost {:.6e} m after {} evaluations ({} corner simulations) in {wall_s:.2} s",
-        settings.optimizer.name().to_uppercase(), loaded.source, settings.seed, report.best_cost_m, report.nof, report.corner_simulations
+        settings.optimizer.name().to_uppercase(),
+        source,
+        settings.seed,
+        report.best_cost_m,
+        report.nof,
+        report.corner_simulations
     );
     let _ = writeln!(out, "best design  {}", report.best_design);
-    let _ = writeln!(
-        out,
-        "wrote        {} (and history.csv, history.svg)",
-        path.display()
-    );
+    let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
     if let Some(note) = report.note {
         let _ = writeln!(out, "note         {note}");
     }

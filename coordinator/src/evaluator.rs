@@ -36,11 +36,7 @@ impl InProcess {
         let model = CostModel::new(problem, seed);
         let corners: Vec<usize> = (0..model.corner_count()).collect();
         let errors = vec![0.0; corners.len()];
-        InProcess {
-            model,
-            corners,
-            errors,
-        }
+        InProcess { model, corners, errors }
     }
 }
 
@@ -50,11 +46,7 @@ impl Evaluator for InProcess {
             .map(|job| {
                 self.model
                     .corner_errors(job.design, job.replicate, &self.corners, &mut self.errors)
-                    .map_err(|e| {
-                        RunError::failed(format!(
-                            "a design passed as feasible cannot be simulated: {e}"
-                        ))
-                    })?;
+                    .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
                 Ok(mean_error(&self.errors))
             })
             .collect()

@@ -40,15 +40,10 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
             })
         }
         (None, Some(name)) => {
-            let problem =
-                paper::case(name).map_err(|e| RunError::bad_input(format!("{e} (in --task)")))?;
+            let problem = paper::case(name).map_err(|e| RunError::bad_input(format!("{e} (in --task)")))?;
             let label = name.strip_prefix("paper:").unwrap_or(name).to_string();
             let source = format!("paper:{label}");
-            Ok(LoadedProblem {
-                problem,
-                label,
-                source,
-            })
+            Ok(LoadedProblem { problem, label, source })
         }
         (None, None) => Ok(LoadedProblem {
             problem: Problem::default(),
@@ -66,12 +61,8 @@ pub fn parse_design(text: &str, flag: &str) -> Result<Design, RunError> {
 /// columns τ1, τ2 in N·m, after an optional header line.
 pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, RunError> {
     let where_ = |line: usize| format!("torque noise file {}, line {line}", path.display());
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        RunError::bad_input(format!(
-            "cannot read torque noise file {}: {e}",
-            path.display()
-        ))
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| RunError::bad_input(format!("cannot read torque noise file {}: {e}", path.display())))?;
     let mut rows = Vec::with_capacity(steps);
     for (index, line) in text.lines().enumerate() {
         let line_no = index + 1;
@@ -84,10 +75,7 @@ pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, Run
         match parsed {
             Err(_) if rows.is_empty() && index == 0 => continue, // the header line
             Err(_) => {
-                let bad = fields
-                    .iter()
-                    .find(|f| f.parse::<f64>().is_err())
-                    .unwrap_or(&"");
+                let bad = fields.iter().find(|f| f.parse::<f64>().is_err()).unwrap_or(&"");
                 return Err(RunError::bad_input(format!(
                     "{}: {bad:?} is not a number",
                     where_(line_no)
@@ -127,9 +115,7 @@ pub fn write_atomically(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     let mut temporary = PathBuf::from(path);
     let name = format!(
         ".{}.tmp",
-        path.file_name()
-            .map(|n| n.to_string_lossy())
-            .unwrap_or_default()
+        path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
     );
     temporary.set_file_name(name);
     std::fs::write(&temporary, contents)?;
@@ -143,8 +129,7 @@ mod tests {
     fn file_with(text: &str) -> PathBuf {
         static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        let path =
-            std::env::temp_dir().join(format!("robopt-noise-{}-{n}.csv", std::process::id()));
+        let path = std::env::temp_dir().join(format!("robopt-noise-{}-{n}.csv", std::process::id()));
         std::fs::write(&path, text).unwrap();
         path
     }
@@ -152,10 +137,7 @@ mod tests {
     #[test]
     fn reads_rows_after_an_optional_header() {
         let p = file_with("tau1,tau2\n0.1,-0.2\n0.3,0.4\n");
-        assert_eq!(
-            read_torque_noise(&p, 2).unwrap(),
-            vec![[0.1, -0.2], [0.3, 0.4]]
-        );
+        assert_eq!(read_torque_noise(&p, 2).unwrap(), vec![[0.1, -0.2], [0.3, 0.4]]);
         let p = file_with("0.1,-0.2\n0.3,0.4\n");
         assert_eq!(read_torque_noise(&p, 2).unwrap().len(), 2);
     }
@@ -174,9 +156,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("3 columns"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1)
-            .unwrap_err()
-            .to_string();
+        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
         assert!(e.contains("NaN"), "{e}");
     }
 }

@@ -17,12 +17,7 @@ pub struct Series<'a> {
 }
 
 impl<'a> Series<'a> {
-    pub fn new(
-        label: impl Into<String>,
-        points: Vec<(f64, f64)>,
-        colour: RGBColor,
-        dashed: bool,
-    ) -> Self {
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, colour: RGBColor, dashed: bool) -> Self {
         Series {
             label: label.into(),
             points,
@@ -80,11 +75,7 @@ pub fn cost_history(path: &Path, title: &str, series: &[Series]) -> Result<(), R
                 filled: false,
                 stroke_width: 2,
             };
-            let points = s
-                .points
-                .iter()
-                .copied()
-                .filter(|p| p.1 > 0.0 && p.1.is_finite());
+            let points = s.points.iter().copied().filter(|p| p.1 > 0.0 && p.1.is_finite());
             let colour = s.colour;
             if s.dashed {
                 chart.draw_series(DashedLineSeries::new(points, 6, 4, style))?
@@ -92,9 +83,7 @@ pub fn cost_history(path: &Path, title: &str, series: &[Series]) -> Result<(), R
                 chart.draw_series(LineSeries::new(points, style))?
             }
             .label(s.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
         chart
             .configure_series_labels()
@@ -109,14 +98,8 @@ pub fn cost_history(path: &Path, title: &str, series: &[Series]) -> Result<(), R
 
 /// The figure of one run: best and mean cost per generation.
 pub fn run_history(path: &Path, title: &str, history: &[GenerationRecord]) -> Result<(), RunError> {
-    let best = history
-        .iter()
-        .map(|r| (r.generation as f64, r.best_cost_m))
-        .collect();
-    let mean = history
-        .iter()
-        .map(|r| (r.generation as f64, r.mean_cost_m))
-        .collect();
+    let best = history.iter().map(|r| (r.generation as f64, r.best_cost_m)).collect();
+    let mean = history.iter().map(|r| (r.generation as f64, r.mean_cost_m)).collect();
     cost_history(
         path,
         title,

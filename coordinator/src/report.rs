@@ -38,6 +38,8 @@ pub struct RunReport {
     pub problem: Problem,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<&'static str>,
+    /// Whether this result came from a run continued with --resume.
+    pub resumed: bool,
     /// What the worker pool did (absent with --workers 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pool: Option<crate::pool::PoolReport>,
@@ -81,14 +83,11 @@ impl RunReport {
             infeasible_candidates: outcome.infeasible_candidates,
             wall_s,
             cpu_s,
-            evaluations_per_s: if wall_s > 0.0 {
-                outcome.nof as f64 / wall_s
-            } else {
-                0.0
-            },
+            evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
             history: outcome.history,
             problem: problem.clone(),
             note: reconstructed_note(problem),
+            resumed: false,
             pool: None,
         }
     }
@@ -105,21 +104,12 @@ pub fn prepare_output(dir: &Path, force: bool) -> Result<(), RunError> {
             result.display()
         )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| {
-        RunError::bad_input(format!(
-            "--out {}: cannot create the folder: {e}",
-            dir.display()
-        ))
-    })?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| RunError::bad_input(format!("--out {}: cannot create the folder: {e}", dir.display())))?;
     let probe = dir.join(".robopt-write-probe");
     std::fs::write(&probe, b"")
         .and_then(|()| std::fs::remove_file(&probe))
-        .map_err(|e| {
-            RunError::bad_input(format!(
-                "--out {}: the folder is not writable: {e}",
-                dir.display()
-            ))
-        })
+        .map_err(|e| RunError::bad_input(format!("--out {}: the folder is not writable: {e}", dir.display())))
 }
 
 pub fn history_csv(history: &[GenerationRecord]) -> String {
@@ -136,14 +126,9 @@ pub fn history_csv(history: &[GenerationRecord]) -> String {
 
 /// Writes the history files, then `result.json`. Returns the result path.
 pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
-    let io = |what: &str, e: std::io::Error| {
-        RunError::failed(format!("cannot write {what} in {}: {e}", dir.display()))
-    };
-    write_atomically(
-        &dir.join("history.csv"),
-        history_csv(&report.history).as_bytes(),
-    )
-    .map_err(|e| io("history.csv", e))?;
+    let io = |what: &str, e: std::io::Error| RunError::failed(format!("cannot write {what} in {}: {e}", dir.display()));
+    write_atomically(&dir.join("history.csv"), history_csv(&report.history).as_bytes())
+        .map_err(|e| io("history.csv", e))?;
     let title = format!(
         "{} — {}, seed {}",
         report.task,
@@ -152,8 +137,8 @@ pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     );
     let svg = dir.join("history.svg");
     plot::run_history(&svg, &title, &report.history)?;
-    let json = serde_json::to_string_pretty(report)
-        .map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
+    let json =
+        serde_json::to_string_pretty(report).map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
     let path = dir.join(RESULT_FILE);
     write_atomically(&path, json.as_bytes()).map_err(|e| io(RESULT_FILE, e))?;
     Ok(path)

@@ -7,7 +7,7 @@ use robopt_worker::constraints;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluator::{Evaluator, Job};
-use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, Point, SearchBox};
+use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, OptimizerSnapshot, Point, SearchBox};
 use crate::RunError;
 
 /// Most uniform draws spent looking for one feasible initial member.
@@ -56,8 +56,11 @@ pub struct RunOutcome {
     pub history: Vec<GenerationRecord>,
 }
 
+/// Hooks into the loop after each generation: progress, checkpoints.
 pub trait RunObserver {
-    fn generation_done(&mut self, _record: &GenerationRecord, _settings: &RunSettings) {}
+    fn generation_done(&mut self, _record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
+        Ok(())
+    }
 }
 
 /// Observes nothing.
@@ -119,28 +122,55 @@ pub fn check_settings(settings: &RunSettings) -> Result<(), RunError> {
     Ok(())
 }
 
-/// Runs one optimisation to the end.
-pub fn optimise(
-    problem: &Problem,
-    settings: &RunSettings,
-    evaluator: &mut dyn Evaluator,
-    observer: &mut dyn RunObserver,
-) -> Result<RunOutcome, RunError> {
-    check_settings(settings)?;
-    let bounds = search_box(problem);
-    let mut rng = optimizer_rng(settings.seed);
-    let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;
-    let mut optimizer = settings.optimizer.build(bounds, initial, rng);
+/// The best design costed so far.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BestSoFar {
+    pub design: Design,
+    pub cost_m: f64,
+    pub replicate: u32,
+}
 
-    let fresh_noise = !problem.disturbance.common_random_numbers;
-    let corners = evaluator.corner_count() as u64;
-    let mut best: Option<(Design, f64, u32)> = None;
-    let mut nof: u64 = 0;
-    let mut infeasible_candidates = 0;
-    let mut history = Vec::with_capacity(settings.generations + 1);
+/// Everything a run carries from one generation to the next: enough to
+/// continue it, bit for bit, after the process that ran it is gone.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunState {
+    pub settings: RunSettings,
+    pub optimizer: OptimizerSnapshot,
+    /// The next generation to run (0 before the initial population).
+    pub next_generation: usize,
+    pub best: Option<BestSoFar>,
+    pub nof: u64,
+    pub infeasible_candidates: u64,
+    pub history: Vec<GenerationRecord>,
+}
 
-    for generation in 0..=settings.generations {
+impl RunState {
+    /// Draws the initial population; refused when no design is feasible.
+    pub fn new(problem: &Problem, settings: &RunSettings) -> Result<RunState, RunError> {
+        check_settings(settings)?;
+        let bounds = search_box(problem);
+        let mut rng = optimizer_rng(settings.seed);
+        let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;
+        Ok(RunState {
+            settings: *settings,
+            optimizer: settings.optimizer.build(bounds, initial, rng),
+            next_generation: 0,
+            best: None,
+            nof: 0,
+            infeasible_candidates: 0,
+            history: Vec::with_capacity(settings.generations + 1),
+        })
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.next_generation > self.settings.generations
+    }
+
+    /// One generation: ask, reject the infeasible, cost the rest, tell.
+    pub fn step(&mut self, problem: &Problem, evaluator: &mut dyn Evaluator) -> Result<GenerationRecord, RunError> {
+        let optimizer = self.optimizer.as_optimizer();
         let points = optimizer.ask();
+        let fresh_noise = !problem.disturbance.common_random_numbers;
         let mut fitness: Vec<Fitness> = Vec::with_capacity(points.len());
         let mut jobs = Vec::new();
         let mut job_slots = Vec::new();
@@ -151,7 +181,7 @@ pub fn optimise(
                 // Each evaluation's own realisation is numbered by its place
                 // in the run (1, 2, …), never by where or when it ran.
                 let replicate = if fresh_noise {
-                    u32::try_from(nof + i as u64 + 1).unwrap_or(u32::MAX)
+                    u32::try_from(self.nof + i as u64 + 1).unwrap_or(u32::MAX)
                 } else {
                     0
                 };
@@ -159,7 +189,7 @@ pub fn optimise(
                 job_slots.push(i);
                 fitness.push(Fitness::infeasible(f64::NAN)); // filled below
             } else {
-                infeasible_candidates += 1;
+                self.infeasible_candidates += 1;
                 fitness.push(Fitness::infeasible(check.violation));
             }
         }
@@ -179,11 +209,16 @@ pub fn optimise(
                 )));
             }
             fitness[slot] = Fitness::feasible(cost);
-            if best.is_none_or(|(_, c, _)| cost < c) {
-                best = Some((job.design, cost, job.replicate));
+            if self.best.is_none_or(|b| cost < b.cost_m) {
+                self.best = Some(BestSoFar {
+                    design: job.design,
+                    cost_m: cost,
+                    replicate: job.replicate,
+                });
             }
         }
-        nof += points.len() as u64;
+        self.nof += points.len() as u64;
+        let optimizer = self.optimizer.as_optimizer();
         optimizer.tell(&fitness);
 
         let feasible: Vec<f64> = optimizer
@@ -193,29 +228,60 @@ pub fn optimise(
             .map(|m| m.fitness.cost)
             .collect();
         let record = GenerationRecord {
-            generation,
-            best_cost_m: best.map_or(f64::NAN, |b| b.1),
+            generation: self.next_generation,
+            best_cost_m: self.best.map_or(f64::NAN, |b| b.cost_m),
             mean_cost_m: feasible.iter().sum::<f64>() / feasible.len() as f64,
             worst_cost_m: feasible.iter().copied().fold(f64::NAN, f64::max),
             feasible: feasible.len(),
-            nof,
+            nof: self.nof,
         };
-        observer.generation_done(&record, settings);
-        history.push(record);
+        self.history.push(record);
+        self.next_generation += 1;
+        Ok(record)
     }
 
-    let (best_design, best_cost_m, best_replicate) =
-        best.ok_or_else(|| RunError::failed("no feasible design was costed"))?;
-    let costed = nof - infeasible_candidates;
-    Ok(RunOutcome {
-        best_design,
-        best_cost_m,
-        best_replicate,
-        nof,
-        corner_simulations: costed * corners,
-        infeasible_candidates,
-        history,
-    })
+    /// The result of a finished run.
+    pub fn outcome(&self, corners_per_job: u64) -> Result<RunOutcome, RunError> {
+        let best = self
+            .best
+            .ok_or_else(|| RunError::failed("no feasible design was costed"))?;
+        let costed = self.nof - self.infeasible_candidates;
+        Ok(RunOutcome {
+            best_design: best.design,
+            best_cost_m: best.cost_m,
+            best_replicate: best.replicate,
+            nof: self.nof,
+            corner_simulations: costed * corners_per_job,
+            infeasible_candidates: self.infeasible_candidates,
+            history: self.history.clone(),
+        })
+    }
+}
+
+/// Runs (or continues) an optimisation to the end, telling `observer` after
+/// every generation.
+pub fn run_to_end(
+    problem: &Problem,
+    state: &mut RunState,
+    evaluator: &mut dyn Evaluator,
+    observer: &mut dyn RunObserver,
+) -> Result<RunOutcome, RunError> {
+    while !state.is_finished() {
+        let record = state.step(problem, evaluator)?;
+        observer.generation_done(&record, state)?;
+    }
+    state.outcome(evaluator.corner_count() as u64)
+}
+
+/// Runs one optimisation from its initial population to the end.
+pub fn optimise(
+    problem: &Problem,
+    settings: &RunSettings,
+    evaluator: &mut dyn Evaluator,
+    observer: &mut dyn RunObserver,
+) -> Result<RunOutcome, RunError> {
+    let mut state = RunState::new(problem, settings)?;
+    run_to_end(problem, &mut state, evaluator, observer)
 }
 
 #[cfg(test)]
@@ -230,13 +296,7 @@ mod tests {
             generations: 8,
             seed,
         };
-        optimise(
-            problem,
-            &settings,
-            &mut InProcess::new(problem, seed),
-            &mut Silent,
-        )
-        .unwrap()
+        optimise(problem, &settings, &mut InProcess::new(problem, seed), &mut Silent).unwrap()
     }
 
     fn short_task() -> Problem {
@@ -270,10 +330,7 @@ mod tests {
             for pair in outcome.history.windows(2) {
                 assert!(pair[1].best_cost_m <= pair[0].best_cost_m);
             }
-            assert_eq!(
-                outcome.history.last().unwrap().best_cost_m,
-                outcome.best_cost_m
-            );
+            assert_eq!(outcome.history.last().unwrap().best_cost_m, outcome.best_cost_m);
         }
     }
 
@@ -287,18 +344,9 @@ mod tests {
             generations: 50,
             seed: 1,
         };
-        let outcome = optimise(
-            &problem,
-            &settings,
-            &mut InProcess::new(&problem, 1),
-            &mut Silent,
-        )
-        .unwrap();
+        let outcome = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap();
         assert_eq!(outcome.nof, 2040);
-        assert_eq!(
-            outcome.corner_simulations,
-            2040 - outcome.infeasible_candidates
-        );
+        assert_eq!(outcome.corner_simulations, 2040 - outcome.infeasible_candidates);
     }
 
     #[test]
@@ -331,18 +379,37 @@ mod tests {
             .map(|p| model.evaluate(design_of(p), 0).mean_error_m.unwrap())
             .fold(f64::INFINITY, f64::min);
         for kind in [OptimizerKind::De, OptimizerKind::Ga] {
-            let outcome = optimise(
-                &problem,
-                &settings(kind),
-                &mut InProcess::new(&problem, 5),
-                &mut Silent,
-            )
-            .unwrap();
+            let outcome = optimise(&problem, &settings(kind), &mut InProcess::new(&problem, 5), &mut Silent).unwrap();
             assert!(
                 outcome.best_cost_m < random_best,
                 "{kind}: {} vs random {random_best}",
                 outcome.best_cost_m
             );
+        }
+    }
+
+    #[test]
+    fn a_run_continued_from_a_snapshot_ends_where_an_uninterrupted_one_does() {
+        let problem = short_task();
+        for optimizer in [OptimizerKind::De, OptimizerKind::Ga] {
+            let settings = RunSettings {
+                optimizer,
+                population: 12,
+                generations: 8,
+                seed: 6,
+            };
+            let whole = optimise(&problem, &settings, &mut InProcess::new(&problem, 6), &mut Silent).unwrap();
+            let mut state = RunState::new(&problem, &settings).unwrap();
+            let mut evaluator = InProcess::new(&problem, 6);
+            for _ in 0..4 {
+                state.step(&problem, &mut evaluator).unwrap();
+            }
+            let bytes = bincode::serde::encode_to_vec(&state, bincode::config::standard()).unwrap();
+            drop(state);
+            let (mut resumed, _): (RunState, usize) =
+                bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).unwrap();
+            let outcome = run_to_end(&problem, &mut resumed, &mut InProcess::new(&problem, 6), &mut Silent).unwrap();
+            assert_eq!(outcome, whole, "{optimizer}");
         }
     }
 
@@ -370,13 +437,7 @@ mod tests {
             },
         ];
         for settings in bad {
-            let e = optimise(
-                &problem,
-                &settings,
-                &mut InProcess::new(&problem, 1),
-                &mut Silent,
-            )
-            .unwrap_err();
+            let e = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap_err();
             assert!(matches!(e, RunError::BadInput(_)), "{e}");
         }
     }
@@ -391,16 +452,9 @@ mod tests {
             generations: 1,
             seed: 1,
         };
-        let e = optimise(
-            &problem,
-            &settings,
-            &mut InProcess::new(&problem, 1),
-            &mut Silent,
-        )
-        .unwrap_err();
+        let e = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap_err();
         assert!(
-            e.to_string()
-                .contains("no design within the bounds can reach the task"),
+            e.to_string().contains("no design within the bounds can reach the task"),
             "{e}"
         );
     }

@@ -39,12 +39,7 @@ fn json(output: &Output) -> Value {
 
 #[track_caller]
 fn assert_refused(output: &Output, expected: &str) {
-    assert_eq!(
-        output.status.code(),
-        Some(2),
-        "exit code; stderr: {}",
-        stderr(output)
-    );
+    assert_eq!(output.status.code(), Some(2), "exit code; stderr: {}", stderr(output));
     assert!(
         output.stdout.is_empty(),
         "no output on refusal, got {:?}",
@@ -65,10 +60,7 @@ fn bad_designs_are_refused_naming_field_value_and_flag() {
         &robopt(&["simulate", "--task", t, "--design", "0.4,0.4,-2,2"]),
         "m1 = -2 kg",
     );
-    assert_refused(
-        &robopt(&["cost", "--task", t, "--design", "0,0.4,2,2"]),
-        "l1 = 0 m",
-    );
+    assert_refused(&robopt(&["cost", "--task", t, "--design", "0,0.4,2,2"]), "l1 = 0 m");
     assert_refused(
         &robopt(&[
             "simulate",
@@ -90,13 +82,7 @@ fn bad_designs_are_refused_naming_field_value_and_flag() {
         "four comma-separated numbers",
     );
     assert_refused(
-        &robopt(&[
-            "cost",
-            "--task",
-            "paper:cubic-ix",
-            "--design",
-            "0.4,0.4,2,2",
-        ]),
+        &robopt(&["cost", "--task", "paper:cubic-ix", "--design", "0.4,0.4,2,2"]),
         "unknown task \"paper:cubic-ix\"",
     );
 }
@@ -141,10 +127,7 @@ fn bad_problem_files_are_refused_before_any_work() {
             &robopt(&["run", "--problem", &file, "--out", out.to_str().unwrap()]),
             expected,
         );
-        assert!(
-            !out.exists() && !csv.exists(),
-            "nothing may be written for {text:?}"
-        );
+        assert!(!out.exists() && !csv.exists(), "nothing may be written for {text:?}");
     }
     let missing = dir.join("missing.toml");
     assert_refused(
@@ -158,13 +141,7 @@ fn bad_problem_files_are_refused_before_any_work() {
         "cannot read problem file",
     );
     assert_refused(
-        &robopt(&[
-            "cost",
-            "--problem",
-            dir.to_str().unwrap(),
-            "--design",
-            "0.4,0.4,2,2",
-        ]),
+        &robopt(&["cost", "--problem", dir.to_str().unwrap(), "--design", "0.4,0.4,2,2"]),
         "cannot read problem file",
     );
 }
@@ -175,11 +152,7 @@ fn an_unreachable_design_is_refused_by_simulate_and_infeasible_for_cost() {
     let sim = robopt(&[&["simulate", "--task", "paper:cubic-i"][..], &design[..]].concat());
     assert_refused(&sim, "out of reach");
     let cost = json(&robopt(
-        &[
-            &["cost", "--task", "paper:cubic-i", "--json"][..],
-            &design[..],
-        ]
-        .concat(),
+        &[&["cost", "--task", "paper:cubic-i", "--json"][..], &design[..]].concat(),
     ));
     assert_eq!(cost["feasible"], Value::Bool(false));
     assert!(cost["mean_error_m"].is_null());
@@ -208,10 +181,7 @@ fn bad_torque_noise_files_are_refused() {
         "0.4,0.4,2,2",
         "--torque-noise-file",
     ];
-    assert_refused(
-        &robopt(&[&base[..], &[short.as_str()]].concat()),
-        "round(Tg/dt) = 1000",
-    );
+    assert_refused(&robopt(&[&base[..], &[short.as_str()]].concat()), "round(Tg/dt) = 1000");
     assert_refused(&robopt(&[&base[..], &[word.as_str()]].concat()), "line 501");
 }
 
@@ -222,14 +192,8 @@ fn bad_run_settings_are_refused_and_leave_no_result() {
     let o = out.to_str().unwrap();
     let t = ["run", "--task", "paper:det-cubic", "--out", o];
     assert_refused(&robopt(&[&t[..], &["--optimizer", "pso"]].concat()), "pso");
-    assert_refused(
-        &robopt(&[&t[..], &["--population", "3"]].concat()),
-        "--population 3",
-    );
-    assert_refused(
-        &robopt(&[&t[..], &["--generations", "0"]].concat()),
-        "--generations 0",
-    );
+    assert_refused(&robopt(&[&t[..], &["--population", "3"]].concat()), "--population 3");
+    assert_refused(&robopt(&[&t[..], &["--generations", "0"]].concat()), "--generations 0");
     assert!(!out.join("result.json").exists());
     let blocker = write(&dir, "file", "");
     let under_file = format!("{blocker}/sub");
@@ -279,11 +243,7 @@ fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
     for optimizer in ["de", "ga"] {
         let a = run(&format!("{optimizer}-a"), optimizer);
         let b = run(&format!("{optimizer}-b"), optimizer);
-        assert_eq!(
-            numbers_of(&a),
-            numbers_of(&b),
-            "{optimizer}: same seed, same numbers"
-        );
+        assert_eq!(numbers_of(&a), numbers_of(&b), "{optimizer}: same seed, same numbers");
         assert_eq!(a["nof"], 16 * 11);
         for key in [
             "best_design",
@@ -372,11 +332,7 @@ fn simulate_with_a_noise_file_agrees_with_the_reference() {
             .iter()
             .map(|r| format!("{},{}\n", r[0], r[1]))
             .collect();
-        let noise_file = write(
-            &dir,
-            &format!("noise{i}.csv"),
-            &format!("tau1_nm,tau2_nm\n{rows}"),
-        );
+        let noise_file = write(&dir, &format!("noise{i}.csv"), &format!("tau1_nm,tau2_nm\n{rows}"));
         let d = |key: &str| {
             case[key]
                 .as_array()

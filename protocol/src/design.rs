@@ -121,9 +121,7 @@ mod tests {
 
     #[test]
     fn refuses_a_negative_mass_naming_field_value_and_flag() {
-        let e = Design::parse("0.4,0.4,-2,2", "--design")
-            .unwrap_err()
-            .to_string();
+        let e = Design::parse("0.4,0.4,-2,2", "--design").unwrap_err().to_string();
         assert!(e.contains("m1 = -2 kg") && e.contains("--design"), "{e}");
     }
 

@@ -5,10 +5,7 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ProblemError {
     #[error("cannot read problem file {path}: {source}")]
-    Unreadable {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Unreadable { path: PathBuf, source: std::io::Error },
     #[error("problem file {path} is not a valid problem definition: {message}")]
     Syntax { path: PathBuf, message: String },
     #[error("unknown task {name:?}: the built-in tasks are {known}")]
@@ -22,11 +19,7 @@ pub enum ProblemError {
 }
 
 impl ProblemError {
-    pub fn invalid(
-        field: impl Into<String>,
-        value: impl std::fmt::Display,
-        reason: impl Into<String>,
-    ) -> Self {
+    pub fn invalid(field: impl Into<String>, value: impl std::fmt::Display, reason: impl Into<String>) -> Self {
         ProblemError::Invalid {
             field: field.into(),
             value: value.to_string(),

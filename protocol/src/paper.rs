@@ -7,8 +7,7 @@ use crate::problem::{Disturbance, Problem, Task, Tolerance, Trajectory};
 use crate::ProblemError;
 
 /// Stated by every output that rests on the §3 defaults.
-pub const RECONSTRUCTED_NOTE: &str =
-    "bounds, tolerances and torque disturbance are reconstructed defaults \
+pub const RECONSTRUCTED_NOTE: &str = "bounds, tolerances and torque disturbance are reconstructed defaults \
 (SPEC §3: the study's tables are lost), chosen to match its reported magnitudes (about 1e-3 m)";
 
 /// The robust tasks i–vi: (numeral, start, destination, Tg).
@@ -112,12 +111,7 @@ mod tests {
 
     #[test]
     fn unknown_cases_are_refused_with_the_list() {
-        for bad in [
-            "paper:cubic-vi",
-            "paper:cubic-vii",
-            "paper:foo",
-            "paper:det-septic",
-        ] {
+        for bad in ["paper:cubic-vi", "paper:cubic-vii", "paper:foo", "paper:det-septic"] {
             let e = case(bad).unwrap_err().to_string();
             assert!(e.contains(bad) && e.contains("paper:quintic-vi"), "{e}");
         }

@@ -251,10 +251,7 @@ impl Problem {
     /// mean anything. The error names the field and the value.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let task = &self.task;
-        for (name, point) in [
-            ("task.start", task.start),
-            ("task.destination", task.destination),
-        ] {
+        for (name, point) in [("task.start", task.start), ("task.destination", task.destination)] {
             if !point.iter().all(|v| v.is_finite()) {
                 return Err(ProblemError::invalid(
                     name,
@@ -287,11 +284,7 @@ impl Problem {
                 ));
             }
             if pair[0] > pair[1] {
-                return Err(ProblemError::invalid(
-                    name,
-                    fmt_pair(pair),
-                    "min must not exceed max",
-                ));
+                return Err(ProblemError::invalid(name, fmt_pair(pair), "min must not exceed max"));
             }
             if pair[0] <= 0.0 {
                 return Err(ProblemError::invalid(
@@ -311,24 +304,15 @@ impl Problem {
                 ));
             }
             if pair[0] > pair[1] {
-                return Err(ProblemError::invalid(
-                    name,
-                    fmt_pair(*pair),
-                    "min must not exceed max",
-                ));
+                return Err(ProblemError::invalid(name, fmt_pair(*pair), "min must not exceed max"));
             }
         }
 
         let (lower, _) = bounds.as_box();
-        for (i, (name, tol)) in [
-            "tolerance.l1",
-            "tolerance.l2",
-            "tolerance.m1",
-            "tolerance.m2",
-        ]
-        .iter()
-        .zip(self.tolerance.as_array())
-        .enumerate()
+        for (i, (name, tol)) in ["tolerance.l1", "tolerance.l2", "tolerance.m1", "tolerance.m2"]
+            .iter()
+            .zip(self.tolerance.as_array())
+            .enumerate()
         {
             if !(tol.is_finite() && tol >= 0.0) {
                 return Err(ProblemError::invalid(
@@ -341,7 +325,10 @@ impl Problem {
                 return Err(ProblemError::invalid(
                     *name,
                     tol,
-                    format!("the tolerance must be smaller than the lower bound {} so every corner stays physical", lower[i]),
+                    format!(
+                        "the tolerance must be smaller than the lower bound {} so every corner stays physical",
+                        lower[i]
+                    ),
                 ));
             }
         }
@@ -427,13 +414,7 @@ impl Problem {
         let [lo1, hi1] = self.bounds.l1;
         let [lo2, hi2] = self.bounds.l2;
         // Lines l2 = a·l1 + b.
-        let lines = [
-            (0.0, lo2),
-            (1.0, -r_min),
-            (-1.0, r_max),
-            (0.0, hi2),
-            (1.0, r_min),
-        ];
+        let lines = [(0.0, lo2), (1.0, -r_min), (-1.0, r_max), (0.0, hi2), (1.0, r_min)];
         let width = |l1: f64| {
             let lower = lo2.max(l1 - r_min).max(r_max - l1);
             let upper = hi2.min(l1 + r_min);

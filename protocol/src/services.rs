@@ -21,8 +21,21 @@ pub const MAX_WORKERS: usize = 128;
 /// Name of the coordinator's node (one per pool).
 pub const COORDINATOR_NODE: &str = "robopt-coordinator";
 
-/// Where every pool keeps its iceoryx2 files besides /dev/shm.
-pub const POOL_ROOT: &str = "/tmp/robopt-pools";
+fn uid() -> u32 {
+    // SAFETY: getuid has no preconditions and cannot fail.
+    unsafe { libc::getuid() }
+}
+
+/// Where a user's pools keep their iceoryx2 files besides /dev/shm:
+/// `/tmp/rbp-<uid>`, readable by that user only. Short, because iceoryx2
+/// puts unix sockets there and a socket path has at most 107 bytes.
+pub fn pool_root() -> String {
+    format!("/tmp/rbp-{}", uid())
+}
+
+/// The longest pool name: with it the longest socket path iceoryx2 makes
+/// (root, pool, prefix, a 30-digit id) stays within the 107-byte limit.
+pub const MAX_POOL_NAME: usize = 20;
 
 /// The name of a worker's node.
 pub fn worker_node_name(worker_id: u64) -> String {
@@ -49,17 +62,15 @@ impl From<PoolEvent> for EventId {
     }
 }
 
-/// A validated pool name: 1–40 of `A–Z a–z 0–9 _ -`.
+/// A validated pool name: 1–20 of `A–Z a–z 0–9 _ -`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PoolName(String);
 
 impl PoolName {
     pub fn parse(text: &str) -> Result<PoolName, String> {
         let ok = !text.is_empty()
-            && text.len() <= 40
-            && text
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            && text.len() <= MAX_POOL_NAME
+            && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if ok {
             Ok(PoolName(text.to_string()))
         } else {
@@ -73,23 +84,23 @@ impl PoolName {
         &self.0
     }
 
-    /// The prefix of every file the pool creates in /dev/shm.
+    /// The prefix of every file the pool creates in /dev/shm; it holds the
+    /// user id, so pools of the same name of two users never meet.
     pub fn file_prefix(&self) -> String {
-        format!("robopt_{}_", self.0)
+        format!("robopt{}_{}_", uid(), self.0)
     }
 
     /// The folder of the pool's node and service records.
     pub fn root_path(&self) -> String {
-        format!("{POOL_ROOT}/{}/", self.0)
+        format!("{}/{}/", pool_root(), self.0)
     }
 
     /// The iceoryx2 configuration of this pool.
     pub fn config(&self) -> Result<Config, String> {
         let mut config = Config::default();
-        config.global.prefix = FileName::new(self.file_prefix().as_bytes())
-            .map_err(|e| format!("pool prefix: {e:?}"))?;
-        let root =
-            Path::new(self.root_path().as_bytes()).map_err(|e| format!("pool root: {e:?}"))?;
+        config.global.prefix =
+            FileName::new(self.file_prefix().as_bytes()).map_err(|e| format!("pool prefix: {e:?}"))?;
+        let root = Path::new(self.root_path().as_bytes()).map_err(|e| format!("pool root: {e:?}"))?;
         config.global.set_root_path(&root);
         Ok(config)
     }
@@ -141,10 +152,7 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
         .map_err(|e| format!("cannot open the pool service {name}: {e:?}"))
 }
 
-fn events(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<event::PortFactory<ipc::Service>, String> {
+fn events(node: &Node<ipc::Service>, name: &str) -> Result<event::PortFactory<ipc::Service>, String> {
     node.service_builder(&service_name(name)?)
         .event()
         .max_notifiers(MAX_WORKERS + 2)
@@ -161,27 +169,16 @@ pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
     Ok(PoolServices {
         hello: pubsub(node, "robopt/hello", 2 * MAX_WORKERS)?,
         control: pubsub(node, "robopt/control", 64)?,
-        results: pubsub(
-            node,
-            &format!("robopt/v{PROTOCOL_VERSION}/results"),
-            8 * MAX_WORKERS,
-        )?,
+        results: pubsub(node, &format!("robopt/v{PROTOCOL_VERSION}/results"), 8 * MAX_WORKERS)?,
         coordinator_events: events(node, "robopt/coordinator-events")?,
         control_events: events(node, "robopt/control-events")?,
     })
 }
 
 /// Opens (or creates) the work topic and wake-up events of one worker.
-pub fn open_worker_channel(
-    node: &Node<ipc::Service>,
-    worker_id: u64,
-) -> Result<WorkerChannel, String> {
+pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<WorkerChannel, String> {
     Ok(WorkerChannel {
-        work: pubsub(
-            node,
-            &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"),
-            64,
-        )?,
+        work: pubsub(node, &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"), 64)?,
         events: events(node, &format!("robopt/worker-events/{worker_id:016x}"))?,
     })
 }
@@ -192,12 +189,33 @@ pub fn open_worker_channel(
 pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, String> {
     let config = pool.config()?;
     let node_name = NodeName::new(name).map_err(|e| format!("node name {name:?}: {e:?}"))?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| format!("cannot join pool {}: {e:?}", pool.as_str()))
+        .map_err(|e| format!("cannot join pool {}: {e:?}", pool.as_str()))?;
+    restrict_pool_files(pool);
+    Ok(node)
+}
+
+/// iceoryx2 makes the shared memory of services and its sockets owner-only,
+/// but its folders group-readable and a node's management segment readable
+/// and writable by all; those become owner-only too.
+pub fn restrict_pool_files(pool: &PoolName) {
+    use std::os::unix::fs::PermissionsExt;
+    for dir in [pool_root(), pool.root_path()] {
+        let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+    }
+    let prefix = pool.file_prefix();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            let open_to_others = entry.metadata().is_ok_and(|m| m.permissions().mode() & 0o077 != 0);
+            if open_to_others && entry.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::set_permissions(entry.path(), std::fs::Permissions::from_mode(0o600));
+            }
+        }
+    }
 }
 
 /// One node of a pool, as iceoryx2 lists it.
@@ -233,16 +251,14 @@ pub fn pool_nodes(pool: &PoolName) -> Result<Vec<PoolNode>, String> {
     Ok(nodes)
 }
 
-/// Removes what a pool left in /dev/shm and under [`POOL_ROOT`]: to be
+/// Removes what a pool left in /dev/shm and under [`pool_root`]: to be
 /// called when no member of the pool is alive any more.
 pub fn remove_pool_files(pool: &PoolName) -> usize {
     let prefix = pool.file_prefix();
     let mut removed = 0;
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(&prefix)
-                && std::fs::remove_file(entry.path()).is_ok()
-            {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(entry.path()).is_ok() {
                 removed += 1;
             }
         }

@@ -100,7 +100,9 @@ pub fn wait_until(timeout: Duration, mut condition: impl FnMut() -> bool) -> boo
 
 /// Files of a pool in /dev/shm and under the pool root.
 pub fn pool_files(pool: &str) -> Vec<String> {
-    let prefix = format!("robopt_{pool}_");
+    // SAFETY: getuid has no preconditions.
+    let uid = unsafe { libc::getuid() };
+    let prefix = format!("robopt{uid}_{pool}_");
     let mut found: Vec<String> = std::fs::read_dir("/dev/shm")
         .map(|entries| {
             entries
@@ -110,11 +112,47 @@ pub fn pool_files(pool: &str) -> Vec<String> {
                 .collect()
         })
         .unwrap_or_default();
-    let root = PathBuf::from(format!("/tmp/robopt-pools/{pool}"));
+    let root = PathBuf::from(format!("/tmp/rbp-{uid}/{pool}"));
     if root.exists() {
         found.push(root.display().to_string());
     }
     found
+}
+
+/// Paths of the pool's files in /dev/shm, with their permission bits.
+pub fn pool_file_modes(pool: &str) -> Vec<(String, u32)> {
+    use std::os::unix::fs::PermissionsExt;
+    pool_files(pool)
+        .into_iter()
+        .map(|name| {
+            if name.starts_with('/') {
+                name
+            } else {
+                format!("/dev/shm/{name}")
+            }
+        })
+        .filter_map(|path| {
+            std::fs::metadata(&path)
+                .ok()
+                .map(|m| (path, m.permissions().mode() & 0o777))
+        })
+        .collect()
+}
+
+/// Pids of living `robopt-worker` processes of `pool`.
+pub fn worker_pids(pool: &str) -> Vec<u32> {
+    processes_mentioning(pool)
+        .into_iter()
+        .filter(|pid| {
+            let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            let first = String::from_utf8_lossy(&cmdline)
+                .split('\0')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            first.ends_with("robopt-worker") || String::from_utf8_lossy(&cmdline).split('\0').nth(1) == Some("worker")
+        })
+        .collect()
 }
 
 /// Pids of living processes whose command line mentions `needle`.
@@ -132,17 +170,16 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
                 .rsplit(')')
                 .next()
                 .is_some_and(|rest| rest.trim_start().starts_with('Z'));
-            !zombie
-                && String::from_utf8_lossy(&cmdline)
-                    .split('\0')
-                    .any(|arg| arg == needle)
+            !zombie && String::from_utf8_lossy(&cmdline).split('\0').any(|arg| arg == needle)
         })
         .collect()
 }
 
 /// A pool name unique to this test process and `tag`.
 pub fn unique_pool(tag: &str) -> String {
-    format!("t{}-{tag}", std::process::id())
+    let mut name = format!("t{}-{tag}", std::process::id());
+    name.truncate(20); // the longest pool name
+    name
 }
 
 /// A scratch folder unique to this test process and `tag`.

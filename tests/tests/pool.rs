@@ -52,8 +52,7 @@ fn numbers(result: &Value) -> (Value, Value, Value, Value) {
 #[track_caller]
 fn assert_pool_gone(pool: &str) {
     assert!(
-        wait_until(Duration::from_secs(10), || processes_mentioning(pool)
-            .is_empty()),
+        wait_until(Duration::from_secs(10), || processes_mentioning(pool).is_empty()),
         "workers of {pool} left: {:?}",
         processes_mentioning(pool)
     );
@@ -67,14 +66,9 @@ fn assert_pool_gone(pool: &str) {
 #[track_caller]
 fn assert_costed_exactly_once(result: &Value) {
     let pool = &result["pool"];
-    let costed =
-        result["nof"].as_u64().unwrap() - result["infeasible_candidates"].as_u64().unwrap();
+    let costed = result["nof"].as_u64().unwrap() - result["infeasible_candidates"].as_u64().unwrap();
     assert_eq!(pool["results_used"].as_u64(), Some(costed), "{pool}");
-    assert_eq!(
-        pool["items_sent"].as_u64(),
-        Some(costed),
-        "nothing sent twice: {pool}"
-    );
+    assert_eq!(pool["items_sent"].as_u64(), Some(costed), "nothing sent twice: {pool}");
     assert_eq!(
         pool["items_costed_by_workers"].as_u64(),
         Some(costed),
@@ -92,23 +86,14 @@ fn results_are_bit_identical_for_0_1_2_and_external_workers() {
 
     for workers in ["1", "2"] {
         let pool = unique_pool(&format!("spawned{workers}"));
-        let result = run(
-            &dir,
-            &format!("w{workers}"),
-            &["--workers", workers, "--pool", &pool],
-        );
-        assert_eq!(
-            numbers(&result),
-            numbers(&in_process),
-            "--workers {workers}"
-        );
+        let result = run(&dir, &format!("w{workers}"), &["--workers", workers, "--pool", &pool]);
+        assert_eq!(numbers(&result), numbers(&in_process), "--workers {workers}");
         assert_eq!(result["workers"].as_u64(), Some(workers.parse().unwrap()));
         assert_costed_exactly_once(&result);
         for pid in result["pool"]["spawned_pids"].as_array().unwrap() {
             let pid = pid.as_u64().unwrap();
             assert!(
-                !Path::new(&format!("/proc/{pid}")).exists()
-                    || processes_mentioning(&pool).is_empty(),
+                !Path::new(&format!("/proc/{pid}")).exists() || processes_mentioning(&pool).is_empty(),
                 "worker {pid} still runs"
             );
         }
@@ -118,23 +103,14 @@ fn results_are_bit_identical_for_0_1_2_and_external_workers() {
     // Workers started by hand, before the coordinator.
     let pool = unique_pool("external");
     let workers: Vec<Proc> = (0..2)
-        .map(|_| {
-            Proc::start(
-                "robopt-worker",
-                &["--pool", &pool, "--join-timeout-s", "60"],
-            )
-        })
+        .map(|_| Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]))
         .collect();
     let result = run(&dir, "external", &["--pool", &pool, "--no-spawn"]);
     assert_eq!(numbers(&result), numbers(&in_process), "external pool");
     assert_costed_exactly_once(&result);
     for worker in workers {
         let (code, _, stderr) = worker.finish(Duration::from_secs(10));
-        assert_eq!(
-            code,
-            Some(0),
-            "a worker told to stop exits cleanly: {stderr}"
-        );
+        assert_eq!(code, Some(0), "a worker told to stop exits cleanly: {stderr}");
     }
     assert_pool_gone(&pool);
 }
@@ -163,9 +139,7 @@ fn sigint_of_robopt_stops_its_workers_and_leaves_nothing() {
         ],
     );
     assert!(
-        wait_until(Duration::from_secs(20), || processes_mentioning(&pool)
-            .len()
-            >= 3),
+        wait_until(Duration::from_secs(20), || processes_mentioning(&pool).len() >= 3),
         "the workers started"
     );
     std::thread::sleep(Duration::from_millis(300));
@@ -173,10 +147,7 @@ fn sigint_of_robopt_stops_its_workers_and_leaves_nothing() {
     let (code, _, stderr) = robopt.finish(Duration::from_secs(15));
     assert_eq!(code, Some(1), "an interrupted run fails: {stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
-    assert!(
-        !out.join("result.json").exists(),
-        "no result from an interrupted run"
-    );
+    assert!(!out.join("result.json").exists(), "no result from an interrupted run");
     assert_pool_gone(&pool);
 }
 
@@ -265,23 +236,14 @@ fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
         alien_stderr.contains("refused") && alien_stderr.contains("protocol version"),
         "{alien_stderr}"
     );
-    let worker = Proc::start(
-        "robopt-worker",
-        &["--pool", &pool, "--join-timeout-s", "20"],
-    );
+    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "20"]);
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);
-    assert_eq!(
-        code,
-        Some(0),
-        "the run goes on with a proper worker: {stderr}"
-    );
+    assert_eq!(code, Some(0), "the run goes on with a proper worker: {stderr}");
     assert!(
         stderr.contains("refused a worker") && stderr.contains("999"),
         "{stderr}"
     );
-    let result: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("out/result.json")).unwrap())
-            .unwrap();
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/result.json")).unwrap()).unwrap();
     assert_eq!(result["pool"]["refused_workers"].as_u64(), Some(1));
     let _ = worker.finish(Duration::from_secs(10));
     assert_pool_gone(&pool);
@@ -318,11 +280,7 @@ fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
     coordinator.signal(libc::SIGKILL);
     let _ = coordinator.finish(Duration::from_secs(5));
     let (code, _, stderr) = worker.finish(Duration::from_secs(10));
-    assert_eq!(
-        code,
-        Some(0),
-        "the worker leaves by itself within 10 s: {stderr}"
-    );
+    assert_eq!(code, Some(0), "the worker leaves by itself within 10 s: {stderr}");
     assert!(
         stderr.contains("CoordinatorGone") && !stderr.contains(" 0 items costed"),
         "it was working: {stderr}"

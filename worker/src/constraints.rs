@@ -33,11 +33,7 @@ pub fn check(problem: &Problem, design: Design) -> Feasibility {
         let excess = (lower[i] - value).max(0.0) + (value - upper[i]).max(0.0);
         if excess > 0.0 || !value.is_finite() {
             let width = (upper[i] - lower[i]).max(f64::EPSILON);
-            violation += if value.is_finite() {
-                excess / width
-            } else {
-                f64::MAX
-            };
+            violation += if value.is_finite() { excess / width } else { f64::MAX };
             reasons.push(format!(
                 "{name} = {value} {unit} is outside its bounds [{}, {}]",
                 lower[i], upper[i]
@@ -108,10 +104,6 @@ mod tests {
         p.bounds.joint_limits[1] = [-0.5, 0.5];
         let f = check(&p, Design::new(0.4, 0.4, 2.0, 2.0));
         assert!(!f.is_feasible());
-        assert!(
-            f.reasons.iter().all(|r| r.contains("θ2")),
-            "{:?}",
-            f.reasons
-        );
+        assert!(f.reasons.iter().all(|r| r.contains("θ2")), "{:?}", f.reasons);
     }
 }

@@ -27,11 +27,9 @@ pub const CORNERS: usize = L8.len();
 pub fn corner_designs(nominal: Design, tolerance: [f64; 4]) -> [Design; CORNERS] {
     let centre = nominal.to_array();
     std::array::from_fn(|row| {
-        Design::from_array(std::array::from_fn(|p| {
-            match L8[row][FACTOR_COLUMNS[p] - 1] {
-                1 => centre[p] - tolerance[p],
-                _ => centre[p] + tolerance[p],
-            }
+        Design::from_array(std::array::from_fn(|p| match L8[row][FACTOR_COLUMNS[p] - 1] {
+            1 => centre[p] - tolerance[p],
+            _ => centre[p] + tolerance[p],
         }))
     })
 }
@@ -43,12 +41,7 @@ mod tests {
     #[test]
     fn l8_columns_are_pairwise_balanced() {
         for a in 0..7 {
-            assert_eq!(
-                L8.iter().filter(|row| row[a] == 1).count(),
-                4,
-                "column {}",
-                a + 1
-            );
+            assert_eq!(L8.iter().filter(|row| row[a] == 1).count(), 4, "column {}", a + 1);
             for b in a + 1..7 {
                 for (la, lb) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
                     let n = L8.iter().filter(|row| row[a] == la && row[b] == lb).count();
@@ -79,17 +72,8 @@ mod tests {
     #[test]
     fn corners_are_nominal_plus_or_minus_tolerance() {
         let corners = corner_designs(Design::new(0.4, 0.3, 2.0, 3.0), [1e-4, 2e-4, 1e-3, 2e-3]);
-        assert_eq!(
-            corners[0],
-            Design::new(0.4 - 1e-4, 0.3 - 2e-4, 2.0 - 1e-3, 3.0 - 2e-3)
-        );
-        assert_eq!(
-            corners[7],
-            Design::new(0.4 + 1e-4, 0.3 + 2e-4, 2.0 + 1e-3, 3.0 + 2e-3)
-        );
-        assert_eq!(
-            corners[1],
-            Design::new(0.4 - 1e-4, 0.3 - 2e-4, 2.0 + 1e-3, 3.0 + 2e-3)
-        );
+        assert_eq!(corners[0], Design::new(0.4 - 1e-4, 0.3 - 2e-4, 2.0 - 1e-3, 3.0 - 2e-3));
+        assert_eq!(corners[7], Design::new(0.4 + 1e-4, 0.3 + 2e-4, 2.0 + 1e-3, 3.0 + 2e-3));
+        assert_eq!(corners[1], Design::new(0.4 - 1e-4, 0.3 - 2e-4, 2.0 + 1e-3, 3.0 + 2e-3));
     }
 }

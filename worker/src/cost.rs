@@ -56,16 +56,7 @@ impl CostModel {
         let d = &problem.disturbance;
         if !d.is_off() && d.common_random_numbers {
             model.common_noise = (0..model.corner_count())
-                .map(|corner| {
-                    disturbance::realisation(
-                        seed,
-                        corner as u32,
-                        0,
-                        d.torque_sigma,
-                        d.phi,
-                        problem.steps(),
-                    )
-                })
+                .map(|corner| disturbance::realisation(seed, corner as u32, 0, d.torque_sigma, d.phi, problem.steps()))
                 .collect();
         }
         model
@@ -196,9 +187,7 @@ mod tests {
         let problem = Problem::default();
         let design = Design::new(0.42, 0.37, 2.5, 1.5);
         let a = CostModel::new(&problem, 3).evaluate(design, 0).mean_error_m;
-        let b = CostModel::new(&problem, 3)
-            .evaluate(design, 17)
-            .mean_error_m;
+        let b = CostModel::new(&problem, 3).evaluate(design, 17).mean_error_m;
         let c = CostModel::new(&problem, 4).evaluate(design, 0).mean_error_m;
         assert_eq!(a, b);
         assert_ne!(a, c);

@@ -52,12 +52,7 @@ pub fn realisation(
     steps: usize,
 ) -> Vec<[f64; 2]> {
     let mut out = vec![[0.0; 2]; steps];
-    fill_ar1(
-        &mut stream(seed, corner, replicate),
-        torque_sigma,
-        phi,
-        &mut out,
-    );
+    fill_ar1(&mut stream(seed, corner, replicate), torque_sigma, phi, &mut out);
     out
 }
 
@@ -100,14 +95,8 @@ mod tests {
         for j in 0..2 {
             let (mean, sd, rho, n) = statistics(sigma, phi, j);
             assert_eq!(n, 200_000);
-            assert!(
-                mean.abs() < 5.0 * 0.0067 * sigma[j],
-                "joint {j}: mean {mean}"
-            );
-            assert!(
-                (sd / sigma[j] - 1.0).abs() < 5.0 * 0.003,
-                "joint {j}: sd {sd}"
-            );
+            assert!(mean.abs() < 5.0 * 0.0067 * sigma[j], "joint {j}: mean {mean}");
+            assert!((sd / sigma[j] - 1.0).abs() < 5.0 * 0.003, "joint {j}: sd {sd}");
             assert!((rho - phi).abs() < 5.0 * 0.0013, "joint {j}: rho {rho}");
         }
     }
@@ -115,13 +104,8 @@ mod tests {
     #[test]
     fn a_realisation_depends_only_on_seed_corner_and_replicate() {
         let sigma = [0.01, 0.01];
-        let forward: Vec<_> = (0..8)
-            .map(|c| realisation(7, c, 0, sigma, 0.8, 500))
-            .collect();
-        let backward: Vec<_> = (0..8)
-            .rev()
-            .map(|c| realisation(7, c, 0, sigma, 0.8, 500))
-            .collect();
+        let forward: Vec<_> = (0..8).map(|c| realisation(7, c, 0, sigma, 0.8, 500)).collect();
+        let backward: Vec<_> = (0..8).rev().map(|c| realisation(7, c, 0, sigma, 0.8, 500)).collect();
         for c in 0..8 {
             assert_eq!(forward[c], backward[7 - c]);
         }

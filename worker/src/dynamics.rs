@@ -75,12 +75,7 @@ impl Arm {
 
     /// Inverse dynamics: `τ = M(q) q̈ + c(q, q̇)`.
     #[inline]
-    pub fn inverse_dynamics(
-        &self,
-        q: Vector2<f64>,
-        qd: Vector2<f64>,
-        qdd: Vector2<f64>,
-    ) -> Vector2<f64> {
+    pub fn inverse_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, qdd: Vector2<f64>) -> Vector2<f64> {
         let (sin_theta2, cos_theta2) = q[1].sin_cos();
         self.mass_matrix(cos_theta2) * qdd + self.bias_torque(q, qd, sin_theta2)
     }
@@ -88,12 +83,7 @@ impl Arm {
     /// Forward dynamics: solves `M(q) q̈ = τ − c(q, q̇)` by Cramer's rule
     /// (M is symmetric positive definite for positive lengths and masses).
     #[inline]
-    pub fn forward_dynamics(
-        &self,
-        q: Vector2<f64>,
-        qd: Vector2<f64>,
-        tau: Vector2<f64>,
-    ) -> Vector2<f64> {
+    pub fn forward_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>) -> Vector2<f64> {
         let (sin_theta2, cos_theta2) = q[1].sin_cos();
         let m = self.mass_matrix(cos_theta2);
         let rhs = tau - self.bias_torque(q, qd, sin_theta2);

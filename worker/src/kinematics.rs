@@ -22,12 +22,7 @@ pub fn reach_violation(l1: f64, l2: f64, point: [f64; 2]) -> f64 {
 /// `θ1 = atan2(y, x) − atan2(l2 sin θ2, l1 + l2 cos θ2)`.
 /// None when the point lies outside the reachable annulus; D is clamped to
 /// [−1, 1] only against rounding on its boundary.
-pub fn inverse_kinematics(
-    l1: f64,
-    l2: f64,
-    point: [f64; 2],
-    elbow_sign: i32,
-) -> Option<Vector2<f64>> {
+pub fn inverse_kinematics(l1: f64, l2: f64, point: [f64; 2], elbow_sign: i32) -> Option<Vector2<f64>> {
     if reach_violation(l1, l2, point) > 0.0 {
         return None;
     }
@@ -45,13 +40,7 @@ mod tests {
     #[test]
     fn inverse_then_forward_kinematics_returns_the_point_for_both_elbows() {
         let arms = [(0.4, 0.4), (0.3, 0.5), (0.55, 0.25)];
-        let points = [
-            [0.45, 0.15],
-            [0.15, 0.45],
-            [-0.3, 0.2],
-            [0.1, -0.5],
-            [0.0, 0.35],
-        ];
+        let points = [[0.45, 0.15], [0.15, 0.45], [-0.3, 0.2], [0.1, -0.5], [0.0, 0.35]];
         for (l1, l2) in arms {
             for p in points {
                 for elbow in [1, -1] {

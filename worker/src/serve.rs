@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use robopt_protocol::messages::{
-    ControlKind, HelloKind, ItemStatus, ResultItem, ResultMessage, WireProblem, WorkItem,
-    WorkMessage, WorkerHello, MAX_CORNERS,
+    ControlKind, HelloKind, ItemStatus, ResultItem, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
+    MAX_CORNERS,
 };
 use robopt_protocol::services::{self, PoolEvent, PoolName, COORDINATOR_NODE};
 use robopt_protocol::Design;
@@ -86,9 +86,7 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
         errors_m: [0.0; MAX_CORNERS],
     };
     let corner_count = cache.model.corner_count();
-    let corners: Vec<usize> = (0..corner_count)
-        .filter(|r| item.corner_mask & (1 << r) != 0)
-        .collect();
+    let corners: Vec<usize> = (0..corner_count).filter(|r| item.corner_mask & (1 << r) != 0).collect();
     let unknown_corners = item.corner_mask >> corner_count != 0;
     let [l1, l2, m1, m2] = item.design;
     let design = Design::new(l1, l2, m1, m2);
@@ -97,12 +95,9 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
     }
     let mut errors = [0.0; MAX_CORNERS];
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        cache.model.corner_errors(
-            design,
-            item.replicate,
-            &corners,
-            &mut errors[..corners.len()],
-        )
+        cache
+            .model
+            .corner_errors(design, item.replicate, &corners, &mut errors[..corners.len()])
     }));
     match outcome {
         Ok(Ok(())) => {
@@ -123,9 +118,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
     let node = services::create_node(&options.pool, &services::worker_node_name(id))?;
     let pool = services::open_pool(&node)?;
     let channel = services::open_worker_channel(&node, id)?;
-    let port = |what: &str, e: &dyn std::fmt::Debug| {
-        format!("cannot create the worker's {what} port: {e:?}")
-    };
+    let port = |what: &str, e: &dyn std::fmt::Debug| format!("cannot create the worker's {what} port: {e:?}");
     // The work subscriber exists before the hello, so nothing sent after the
     // welcome can be missed.
     let work = channel
@@ -148,11 +141,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
         .listener_builder()
         .create()
         .map_err(|e| port("control event", &e))?;
-    let hello = pool
-        .hello
-        .publisher_builder()
-        .create()
-        .map_err(|e| port("hello", &e))?;
+    let hello = pool.hello.publisher_builder().create().map_err(|e| port("hello", &e))?;
     let results = pool
         .results
         .publisher_builder()
@@ -216,12 +205,9 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                 }
             }
         }
-        let waited = waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, LIVENESS_PERIOD);
+        let waited = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, LIVENESS_PERIOD);
         match waited {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
-                break ServeEnd::Signalled
-            }
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break ServeEnd::Signalled,
             Ok(_) => {}
             Err(e) => return Err(format!("waiting for work failed: {e:?}")),
         }
@@ -251,9 +237,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                         options.pool.as_str(), message.protocol_version, options.announced_version
                     )));
                 }
-                Some(ControlKind::Stop)
-                    if welcomed.is_some_and(|(run, _)| run == message.run_id) =>
-                {
+                Some(ControlKind::Stop) if welcomed.is_some_and(|(run, _)| run == message.run_id) => {
                     stop = Some(ServeEnd::Stopped)
                 }
                 _ => {}
@@ -268,9 +252,9 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
             if welcomed.is_none_or(|(run, _)| run != message.run_id) {
                 continue; // not for the run this worker serves
             }
-            let fresh = cache.as_ref().is_none_or(|c| {
-                c.run_id != message.run_id || c.seed != message.seed || c.problem != message.problem
-            });
+            let fresh = cache
+                .as_ref()
+                .is_none_or(|c| c.run_id != message.run_id || c.seed != message.seed || c.problem != message.problem);
             if fresh {
                 cache = message.problem.to_problem().ok().map(|problem| RunCache {
                     run_id: message.run_id,

@@ -140,11 +140,7 @@ pub fn simulate_observed(
     };
     match noise {
         Some(noise) => {
-            assert_eq!(
-                noise.len(),
-                plan.steps(),
-                "a disturbance must have one entry per step"
-            );
+            assert_eq!(noise.len(), plan.steps(), "a disturbance must have one entry per step");
             for (k, (tau, n)) in plan.commanded_torque.iter().zip(noise).enumerate() {
                 step(k, tau + Vector2::new(n[0], n[1]));
             }
@@ -156,8 +152,7 @@ pub fn simulate_observed(
         }
     }
     let final_position = forward_kinematics(actual.l1, actual.l2, q);
-    let final_error_m =
-        (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
+    let final_error_m = (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
     Outcome {
         final_q: q,
         final_qd: qd,

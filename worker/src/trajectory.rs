@@ -79,14 +79,8 @@ mod tests {
                 let [_, dr, ddr] = time_law(law, s);
                 let rp = time_law(law, s + h);
                 let rm = time_law(law, s - h);
-                assert!(
-                    ((rp[0] - rm[0]) / (2.0 * h) - dr).abs() < 1e-8,
-                    "{law} r' at {s}"
-                );
-                assert!(
-                    ((rp[1] - rm[1]) / (2.0 * h) - ddr).abs() < 1e-7,
-                    "{law} r'' at {s}"
-                );
+                assert!(((rp[0] - rm[0]) / (2.0 * h) - dr).abs() < 1e-8, "{law} r' at {s}");
+                assert!(((rp[1] - rm[1]) / (2.0 * h) - ddr).abs() < 1e-7, "{law} r'' at {s}");
             }
         }
     }

@@ -62,9 +62,6 @@ fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
     };
     let short = per_evaluation(0.5);
     let long = per_evaluation(2.0);
-    assert_eq!(
-        short, long,
-        "allocations must not grow with the number of steps"
-    );
+    assert_eq!(short, long, "allocations must not grow with the number of steps");
     assert!(short < 20, "{short} allocations per evaluation");
 }

@@ -13,13 +13,16 @@ use serde_json::Value;
 /// the nearest ancestor of this crate that has it (the repository's
 /// sibling `shared/` folder).
 fn reference_cases() -> Value {
-    let path = std::env::var_os("ROBOPT_REFERENCE_CASES").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let path =
+        std::env::var_os("ROBOPT_REFERENCE_CASES")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| {
+                PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .ancestors()
             .map(|dir| dir.join("shared/oracle/reference_cases.json"))
             .find(|candidate| candidate.is_file())
             .expect("shared/oracle/reference_cases.json not found beside the repository; set ROBOPT_REFERENCE_CASES")
-    });
+            });
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).expect("reference cases are JSON")
 }
@@ -83,12 +86,7 @@ fn dynamics_agree_with_the_reference_to_1e12_relative() {
         let qdd = arm.forward_dynamics(q, qd, vec2(&case["tau_applied"]));
         let want_qdd = vec2(&case["qdd_from_tau_applied"]);
         for j in 0..2 {
-            assert_close(
-                &format!("case {i} tau[{j}]"),
-                tau[j],
-                want[j],
-                1e-12 * want.amax(),
-            );
+            assert_close(&format!("case {i} tau[{j}]"), tau[j], want[j], 1e-12 * want.amax());
             assert_close(
                 &format!("case {i} qdd[{j}]"),
                 qdd[j],
@@ -123,11 +121,7 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
                 .collect()
         });
         if let Some(noise) = &noise {
-            assert_eq!(
-                noise.len(),
-                problem.steps(),
-                "case {i}: one disturbance row per step"
-            );
+            assert_eq!(noise.len(), problem.steps(), "case {i}: one disturbance row per step");
             with_noise += 1;
         }
         let outcome = simulate(&plan, &arm, noise.as_deref());
@@ -135,12 +129,7 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
         let qd_want = vec2(&case["final_qd"]);
         let p_want = vec2(&case["final_position"]);
         for j in 0..2 {
-            assert_close(
-                &format!("case {i} final_q[{j}]"),
-                outcome.final_q[j],
-                q_want[j],
-                1e-9,
-            );
+            assert_close(&format!("case {i} final_q[{j}]"), outcome.final_q[j], q_want[j], 1e-9);
             assert_close(
                 &format!("case {i} final_qd[{j}]"),
                 outcome.final_qd[j],
@@ -170,9 +159,7 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
 #[test]
 fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
     let cases = reference_cases();
-    let cases = cases["robust_cost_without_torque_noise"]
-        .as_array()
-        .unwrap();
+    let cases = cases["robust_cost_without_torque_noise"].as_array().unwrap();
     assert!(cases.len() >= 6);
     for (i, case) in cases.iter().enumerate() {
         assert_eq!(numbers(&case["l8_columns"]), vec![1.0, 2.0, 4.0, 7.0]);
@@ -192,12 +179,7 @@ fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
         let want_designs = case["corner_designs"].as_array().unwrap();
         let want_errors = numbers(&case["corner_errors_m"]);
         assert_eq!(evaluation.corner_designs.len(), 8);
-        for (r, (got, want)) in evaluation
-            .corner_designs
-            .iter()
-            .zip(want_designs)
-            .enumerate()
-        {
+        for (r, (got, want)) in evaluation.corner_designs.iter().zip(want_designs).enumerate() {
             for (p, (g, w)) in got.to_array().iter().zip(numbers(want)).enumerate() {
                 assert_close(&format!("case {i} corner {r} parameter {p}"), *g, w, 1e-15);
             }

@@ -42,16 +42,8 @@ pub struct DifferentialEvolution {
 
 impl DifferentialEvolution {
     /// `initial` needs at least 4 points, all inside `bounds`.
-    pub fn new(
-        settings: DeSettings,
-        bounds: SearchBox,
-        initial: Vec<Point>,
-        rng: ChaCha8Rng,
-    ) -> Self {
-        assert!(
-            initial.len() >= 4,
-            "DE/rand/1 needs a population of at least 4"
-        );
+    pub fn new(settings: DeSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
+        assert!(initial.len() >= 4, "DE/rand/1 needs a population of at least 4");
         DifferentialEvolution {
             settings,
             bounds,
@@ -110,18 +102,12 @@ impl Optimizer for DifferentialEvolution {
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {
-        assert_eq!(
-            fitness.len(),
-            self.pending.len(),
-            "one fitness per asked point"
-        );
+        assert_eq!(fitness.len(), self.pending.len(), "one fitness per asked point");
         let told = std::mem::take(&mut self.pending)
             .into_iter()
             .zip(fitness.iter().copied());
         if !self.initialised {
-            self.population = told
-                .map(|(point, fitness)| Member { point, fitness })
-                .collect();
+            self.population = told.map(|(point, fitness)| Member { point, fitness }).collect();
             self.initialised = true;
             return;
         }
@@ -183,9 +169,7 @@ mod tests {
         // Large F throws mutants far outside; `minimise` asserts every asked
         // point is inside the box.
         let bounds = cube(3, 0.0, 1e-3);
-        let (best, _) = minimise(OptimizerKind::De, bounds, 10, 50, 4, |x| {
-            Fitness::feasible(-x[0])
-        });
+        let (best, _) = minimise(OptimizerKind::De, bounds, 10, 50, 4, |x| Fitness::feasible(-x[0]));
         assert!(best.cost <= 0.0);
     }
 }

@@ -50,12 +50,7 @@ pub struct GeneticAlgorithm {
 
 impl GeneticAlgorithm {
     /// `initial` needs at least 2 points, all inside `bounds`.
-    pub fn new(
-        settings: GaSettings,
-        bounds: SearchBox,
-        initial: Vec<Point>,
-        rng: ChaCha8Rng,
-    ) -> Self {
+    pub fn new(settings: GaSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
         assert!(initial.len() >= 2, "a GA needs a population of at least 2");
         GeneticAlgorithm {
             settings,
@@ -72,11 +67,7 @@ impl GeneticAlgorithm {
         let np = self.population.len();
         let a = self.rng.random_range(0..np);
         let b = self.rng.random_range(0..np);
-        if self.population[b]
-            .fitness
-            .deb_cmp(&self.population[a].fitness)
-            .is_lt()
-        {
+        if self.population[b].fitness.deb_cmp(&self.population[a].fitness).is_lt() {
             b
         } else {
             a
@@ -152,8 +143,7 @@ impl GeneticAlgorithm {
             let (first, second) = (self.tournament(), self.tournament());
             let a = self.population[first].point.clone();
             let b = self.population[second].point.clone();
-            let (mut c1, mut c2) = if self.rng.random::<f64>() < self.settings.crossover_probability
-            {
+            let (mut c1, mut c2) = if self.rng.random::<f64>() < self.settings.crossover_probability {
                 self.sbx(&a, &b)
             } else {
                 (a, b)
@@ -177,11 +167,7 @@ impl Optimizer for GeneticAlgorithm {
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {
-        assert_eq!(
-            fitness.len(),
-            self.pending.len(),
-            "one fitness per asked point"
-        );
+        assert_eq!(fitness.len(), self.pending.len(), "one fitness per asked point");
         let mut next: Vec<Member> = std::mem::take(&mut self.pending)
             .into_iter()
             .zip(fitness.iter().copied())
@@ -190,9 +176,7 @@ impl Optimizer for GeneticAlgorithm {
         if self.initialised {
             // Elitism: when no child is as good as the best parent, that
             // parent takes the place of the worst child.
-            if let (Some(elite), Some(best_child)) =
-                (best_index(&self.population), best_index(&next))
-            {
+            if let (Some(elite), Some(best_child)) = (best_index(&self.population), best_index(&next)) {
                 if self.population[elite]
                     .fitness
                     .deb_cmp(&next[best_child].fitness)
@@ -251,19 +235,15 @@ mod tests {
         let bounds = cube(4, -5.0, 5.0);
         let mut rng = optimizer_rng(5);
         let initial = (0..20).map(|_| bounds.sample(&mut rng)).collect();
-        let mut ga = OptimizerKind::Ga.build(bounds.clone(), initial, rng);
+        let mut snapshot = OptimizerKind::Ga.build(bounds.clone(), initial, rng);
+        let ga = snapshot.as_optimizer();
         let mut previous = f64::INFINITY;
         for _ in 0..100 {
             let points = ga.ask();
             assert!(points.iter().all(|p| bounds.contains(p)));
-            let fitness: Vec<Fitness> = points
-                .iter()
-                .map(|p| Fitness::feasible(rosenbrock(p)))
-                .collect();
+            let fitness: Vec<Fitness> = points.iter().map(|p| Fitness::feasible(rosenbrock(p))).collect();
             ga.tell(&fitness);
-            let best = ga.population()[best_index(ga.population()).unwrap()]
-                .fitness
-                .cost;
+            let best = ga.population()[best_index(ga.population()).unwrap()].fitness.cost;
             assert!(best <= previous, "{best} > {previous}");
             previous = best;
         }

@@ -29,10 +29,7 @@ pub struct Fitness {
 
 impl Fitness {
     pub fn feasible(cost: f64) -> Fitness {
-        Fitness {
-            cost,
-            violation: 0.0,
-        }
+        Fitness { cost, violation: 0.0 }
     }
 
     /// An infeasible point: it has no cost, only a violation.
@@ -90,13 +87,7 @@ impl SearchBox {
         self.lower
             .iter()
             .zip(&self.upper)
-            .map(|(&lo, &hi)| {
-                if lo == hi {
-                    lo
-                } else {
-                    rng.random_range(lo..=hi)
-                }
-            })
+            .map(|(&lo, &hi)| if lo == hi { lo } else { rng.random_range(lo..=hi) })
             .collect()
     }
 }
@@ -147,25 +138,14 @@ impl OptimizerKind {
         }
     }
 
-    pub fn build(
-        self,
-        bounds: SearchBox,
-        initial: Vec<Point>,
-        rng: ChaCha8Rng,
-    ) -> Box<dyn Optimizer> {
+    pub fn build(self, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> OptimizerSnapshot {
         match self {
-            OptimizerKind::De => Box::new(DifferentialEvolution::new(
-                DeSettings::default(),
-                bounds,
-                initial,
-                rng,
-            )),
-            OptimizerKind::Ga => Box::new(GeneticAlgorithm::new(
-                GaSettings::default(),
-                bounds,
-                initial,
-                rng,
-            )),
+            OptimizerKind::De => {
+                OptimizerSnapshot::De(DifferentialEvolution::new(DeSettings::default(), bounds, initial, rng))
+            }
+            OptimizerKind::Ga => {
+                OptimizerSnapshot::Ga(GeneticAlgorithm::new(GaSettings::default(), bounds, initial, rng))
+            }
         }
     }
 }
@@ -173,6 +153,23 @@ impl OptimizerKind {
 impl std::fmt::Display for OptimizerKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// An optimizer with its whole state (population, random generator), so a
+/// run can be checkpointed between generations and continued bit for bit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub enum OptimizerSnapshot {
+    De(DifferentialEvolution),
+    Ga(GeneticAlgorithm),
+}
+
+impl OptimizerSnapshot {
+    pub fn as_optimizer(&mut self) -> &mut dyn Optimizer {
+        match self {
+            OptimizerSnapshot::De(de) => de,
+            OptimizerSnapshot::Ga(ga) => ga,
+        }
     }
 }
 
@@ -224,13 +221,11 @@ pub(crate) mod test_problems {
     ) -> (Fitness, Point) {
         let mut rng = optimizer_rng(seed);
         let initial = (0..np).map(|_| bounds.sample(&mut rng)).collect();
-        let mut optimizer = kind.build(bounds.clone(), initial, rng);
+        let mut snapshot = kind.build(bounds.clone(), initial, rng);
+        let optimizer = snapshot.as_optimizer();
         for _ in 0..=generations {
             let points = optimizer.ask();
-            assert!(
-                points.iter().all(|p| bounds.contains(p)),
-                "an asked point left the box"
-            );
+            assert!(points.iter().all(|p| bounds.contains(p)), "an asked point left the box");
             let fitness: Vec<Fitness> = points.iter().map(|p| objective(p)).collect();
             optimizer.tell(&fitness);
         }
@@ -259,20 +254,14 @@ mod tests {
         let far_off = Fitness::infeasible(2.0);
         assert_eq!(better.deb_cmp(&good), Ordering::Less);
         // Feasible beats infeasible, however large its cost.
-        assert_eq!(
-            Fitness::feasible(1e9).deb_cmp(&slightly_off),
-            Ordering::Less
-        );
+        assert_eq!(Fitness::feasible(1e9).deb_cmp(&slightly_off), Ordering::Less);
         assert_eq!(slightly_off.deb_cmp(&good), Ordering::Greater);
         // Two infeasible: smaller total violation wins.
         assert_eq!(slightly_off.deb_cmp(&far_off), Ordering::Less);
         assert!(good.not_worse_than(&Fitness::feasible(1.0)));
         let mut members: Vec<Member> = [far_off, good, slightly_off, better]
             .into_iter()
-            .map(|fitness| Member {
-                point: vec![],
-                fitness,
-            })
+            .map(|fitness| Member { point: vec![], fitness })
             .collect();
         assert_eq!(best_index(&members), Some(3));
         members.sort_by(|a, b| a.fitness.deb_cmp(&b.fitness));

@@ -12,22 +12,22 @@ use crate::RunError;
 
 pub type WorkerId = u64;
 
+/// Why a dispatch did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum DispatchError {
+    /// No worker was left for the idle limit; `remaining` items were uncosted.
+    #[error("no worker left in the pool with {remaining} items still to cost")]
+    NoWorkers { remaining: usize },
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
 /// What a transport observed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TransportEvent {
-    Joined {
-        worker: WorkerId,
-        pid: u32,
-        cores: u32,
-    },
-    Left {
-        worker: WorkerId,
-        died: bool,
-    },
-    Results {
-        worker: WorkerId,
-        items: Vec<ResultItem>,
-    },
+    Joined { worker: WorkerId, pid: u32, cores: u32 },
+    Left { worker: WorkerId, died: bool },
+    Results { worker: WorkerId, items: Vec<ResultItem> },
 }
 
 /// Moves work to workers and events back; knows nothing of optimizers.
@@ -57,6 +57,14 @@ struct WorkerSlot {
     /// Missed a deadline and has not answered since: gets no new work while
     /// another worker can take it.
     suspect: bool,
+}
+
+/// Reports the first few messages dropped as untrustworthy on stderr (the
+/// report counts them all).
+pub fn log_dropped(count: u64, what: &str) {
+    if count <= 5 {
+        eprintln!("robopt: dropped {what}");
+    }
 }
 
 /// The floor of the re-send deadline: a worker this late is presumed stuck.
@@ -110,13 +118,14 @@ impl Dispatcher {
     }
 
     /// Costs `items` (their ids are assigned here) and returns one result per
-    /// item, in order. Waits while there is no worker, up to `idle_limit`.
+    /// item, in order. Waits while there is no worker, up to `idle_limit`,
+    /// then gives up with [`DispatchError::NoWorkers`].
     pub fn run(
         &mut self,
         transport: &mut dyn Transport,
         items: &mut [WorkItem],
         idle_limit: Duration,
-    ) -> Result<Vec<ResultItem>, RunError> {
+    ) -> Result<Vec<ResultItem>, DispatchError> {
         let base = self.next_item_id;
         self.next_item_id += items.len() as u64;
         for (i, item) in items.iter_mut().enumerate() {
@@ -132,10 +141,7 @@ impl Dispatcher {
             let events = transport.poll(Duration::from_millis(50))?;
             for event in events {
                 match event {
-                    TransportEvent::Results {
-                        worker,
-                        items: results,
-                    } => {
+                    TransportEvent::Results { worker, items: results } => {
                         for result in results {
                             self.accept(worker, base, result, &mut done, &mut remaining)?;
                         }
@@ -158,10 +164,7 @@ impl Dispatcher {
             }
             if self.workers.is_empty() {
                 if idle_since.elapsed() > idle_limit {
-                    return Err(RunError::failed(format!(
-                        "no worker left in the pool for {:.0} s with {remaining} items still to cost",
-                        idle_limit.as_secs_f64()
-                    )));
+                    return Err(DispatchError::NoWorkers { remaining });
                 }
             } else {
                 idle_since = Instant::now();
@@ -171,10 +174,7 @@ impl Dispatcher {
         for slot in self.workers.values_mut() {
             slot.outstanding.clear();
         }
-        Ok(done
-            .into_iter()
-            .map(|r| r.unwrap_or(ResultItem::EMPTY))
-            .collect())
+        Ok(done.into_iter().map(|r| r.unwrap_or(ResultItem::EMPTY)).collect())
     }
 
     /// Items per batch: about sixteen batches per core per call, so the tail
@@ -183,12 +183,7 @@ impl Dispatcher {
     /// heavy case 4-item batches gave 1.5×, 1-item batches 1.8× with 2
     /// workers against 1).
     fn batch_size(&self, total: usize) -> usize {
-        let cores: usize = self
-            .workers
-            .values()
-            .map(|w| w.cores as usize)
-            .sum::<usize>()
-            .max(1);
+        let cores: usize = self.workers.values().map(|w| w.cores as usize).sum::<usize>().max(1);
         total.div_ceil(16 * cores).clamp(1, MAX_BATCH_ITEMS)
     }
 
@@ -247,6 +242,10 @@ impl Dispatcher {
         let index = result.item_id.wrapping_sub(base) as usize;
         if result.item_id < base || index >= done.len() {
             self.stats.stray_results += 1;
+            log_dropped(
+                self.stats.stray_results,
+                &format!("a result for unknown item {} from worker {worker:016x}", result.item_id),
+            );
             return Ok(());
         }
         let sent_at = self.workers.get_mut(&worker).and_then(|slot| {
@@ -260,7 +259,10 @@ impl Dispatcher {
         match result.status() {
             Some(ItemStatus::Ok) => {}
             Some(ItemStatus::Unreachable) => {
-                return Err(RunError::failed(format!("worker {worker:016x} found item {} unreachable although it was checked feasible", result.item_id)));
+                return Err(RunError::failed(format!(
+                    "worker {worker:016x} found item {} unreachable although it was checked feasible",
+                    result.item_id
+                )));
             }
             _ => {
                 return Err(RunError::failed(format!(
@@ -275,14 +277,18 @@ impl Dispatcher {
         if !corners_ok {
             // A non-finite error without a failure status is not trusted.
             self.stats.stray_results += 1;
+            log_dropped(
+                self.stats.stray_results,
+                &format!(
+                    "a non-finite error for item {} from worker {worker:016x}",
+                    result.item_id
+                ),
+            );
             return Ok(());
         }
         if let Some(sent_at) = sent_at {
             let seconds = sent_at.elapsed().as_secs_f64();
-            self.item_seconds = Some(
-                self.item_seconds
-                    .map_or(seconds, |s| 0.9 * s + 0.1 * seconds),
-            );
+            self.item_seconds = Some(self.item_seconds.map_or(seconds, |s| 0.9 * s + 0.1 * seconds));
         }
         done[index] = Some(result);
         *remaining -= 1;
@@ -293,12 +299,7 @@ impl Dispatcher {
     /// Items out longer than the deadline go back to the queue, to be sent
     /// to whichever worker has room (possibly again the slow one: the first
     /// result wins either way).
-    fn resend_overdue(
-        &mut self,
-        items: &[WorkItem],
-        pending: &mut VecDeque<usize>,
-        done: &[Option<ResultItem>],
-    ) {
+    fn resend_overdue(&mut self, items: &[WorkItem], pending: &mut VecDeque<usize>, done: &[Option<ResultItem>]) {
         let deadline = self.deadline(self.batch_size(items.len()));
         for slot in self.workers.values_mut() {
             let overdue: Vec<usize> = slot
@@ -367,10 +368,7 @@ mod tests {
                     worker,
                     items: results.clone(),
                 });
-                events.push(TransportEvent::Results {
-                    worker,
-                    items: results,
-                });
+                events.push(TransportEvent::Results { worker, items: results });
             }
             Ok(events)
         }
@@ -432,13 +430,8 @@ mod tests {
         let mut t = transport(&[1, 2]);
         t.kill_after_first_batch = Some(1);
         let mut d = Dispatcher::new();
-        let results = d
-            .run(&mut t, &mut items(20), Duration::from_secs(1))
-            .unwrap();
-        assert!(results
-            .iter()
-            .enumerate()
-            .all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
+        let results = d.run(&mut t, &mut items(20), Duration::from_secs(1)).unwrap();
+        assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
         assert_eq!(d.stats.worker_failures, 1);
         assert!(d.stats.redispatched_items > 0);
         assert_eq!(d.worker_count(), 1);
@@ -450,13 +443,8 @@ mod tests {
         t.silent = vec![1];
         let mut d = Dispatcher::new();
         let started = Instant::now();
-        let results = d
-            .run(&mut t, &mut items(8), Duration::from_secs(1))
-            .unwrap();
-        assert!(results
-            .iter()
-            .enumerate()
-            .all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
+        let results = d.run(&mut t, &mut items(8), Duration::from_secs(1)).unwrap();
+        assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
         assert!(started.elapsed() >= MIN_DEADLINE);
         assert!(d.stats.redispatched_items > 0);
     }

@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::evaluator::{Evaluator, Job};
 use crate::RunError;
-use dispatcher::{DispatchStats, Dispatcher, Transport};
+use dispatcher::{DispatchError, DispatchStats, Dispatcher, Transport, TransportEvent, WorkerId};
 use shm::ShmTransport;
 
 /// How the pool is formed.
@@ -52,14 +52,29 @@ pub struct PoolReport {
     /// What the workers report having costed (from their goodbyes).
     pub items_costed_by_workers: u64,
     pub worker_goodbyes: u64,
+    /// Workers started to replace ones that died.
+    pub replacement_workers: u64,
+    /// Jobs costed in the coordinator because no worker was left.
+    pub jobs_costed_in_process: u64,
     /// Generations dispatched to the pool.
     pub generations: u64,
 }
+
+/// With no worker left this long, the coordinator costs in-process.
+pub const FALLBACK_AFTER: Duration = Duration::from_secs(5);
 
 pub struct PoolEvaluator {
     transport: Option<ShmTransport>,
     dispatcher: Dispatcher,
     children: Vec<Child>,
+    /// Spawned mode: the workers to keep alive, and how many replacements
+    /// may still be started.
+    target_workers: usize,
+    replacements_left: usize,
+    /// Costs in this process when no worker is left.
+    fallback: Option<crate::evaluator::InProcess>,
+    problem: Problem,
+    seed: u64,
     corner_mask: u32,
     corner_count: usize,
     join_timeout: Duration,
@@ -72,22 +87,12 @@ fn fresh_pool_name() -> PoolName {
         .map(|d| d.as_nanos())
         .unwrap_or(0);
     // Unique per run on this machine: pid and start time.
-    PoolName::parse(&format!(
-        "run-{}-{:x}",
-        std::process::id(),
-        nanos & 0xffff_ffff_ffff
-    ))
-    .unwrap_or_else(|_| {
-        PoolName::parse("run").unwrap_or_else(|_| unreachable!("a constant pool name is valid"))
-    })
+    PoolName::parse(&format!("run-{}-{:x}", std::process::id(), nanos & 0xffff_ffff_ffff))
+        .unwrap_or_else(|_| PoolName::parse("run").unwrap_or_else(|_| unreachable!("a constant pool name is valid")))
 }
 
 impl PoolEvaluator {
-    pub fn start(
-        problem: &Problem,
-        seed: u64,
-        options: &PoolOptions,
-    ) -> Result<PoolEvaluator, RunError> {
+    pub fn start(problem: &Problem, seed: u64, options: &PoolOptions) -> Result<PoolEvaluator, RunError> {
         let pool = options.pool.clone().unwrap_or_else(fresh_pool_name);
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -100,6 +105,11 @@ impl PoolEvaluator {
             transport: Some(transport),
             dispatcher: Dispatcher::new(),
             children: Vec::new(),
+            target_workers: if options.spawn { options.workers } else { 0 },
+            replacements_left: if options.spawn { 2 * options.workers + 2 } else { 0 },
+            fallback: None,
+            problem: problem.clone(),
+            seed,
             corner_mask: (1u32 << corner_count) - 1,
             corner_count,
             join_timeout: options.join_timeout,
@@ -165,7 +175,7 @@ impl PoolEvaluator {
             // reach the report.
             let deadline = Instant::now() + Duration::from_secs(3);
             while transport.worker_count() > 0 && Instant::now() < deadline {
-                transport.exited_pids = spawn::exited(&mut self.children);
+                transport.exited_pids.extend(spawn::exited(&mut self.children));
                 if transport.poll(Duration::from_millis(20)).is_err() {
                     break;
                 }
@@ -201,6 +211,47 @@ impl Drop for PoolEvaluator {
     }
 }
 
+/// The shared-memory transport with the pool's spawned workers under
+/// supervision: exits of children count as deaths, and a dead worker is
+/// replaced while the replacement budget lasts.
+struct Supervised<'a> {
+    shm: &'a mut ShmTransport,
+    children: &'a mut Vec<Child>,
+    target: usize,
+    replacements_left: &'a mut usize,
+    replacements: &'a mut u64,
+}
+
+impl Transport for Supervised<'_> {
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+        self.shm.send(worker, items)
+    }
+
+    fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
+        let exited = spawn::exited(self.children);
+        if !exited.is_empty() {
+            self.children.retain(|c| !exited.contains(&c.id()));
+            self.shm.exited_pids.extend(exited);
+        }
+        let events = self.shm.poll(timeout)?;
+        let deaths = events
+            .iter()
+            .filter(|e| matches!(e, TransportEvent::Left { died: true, .. }))
+            .count();
+        for _ in 0..deaths {
+            if self.children.len() < self.target && *self.replacements_left > 0 {
+                *self.replacements_left -= 1;
+                *self.replacements += 1;
+                match spawn::spawn_workers(&self.shm.pool, 1) {
+                    Ok(mut started) => self.children.append(&mut started),
+                    Err(e) => eprintln!("robopt: cannot start a replacement worker: {e}"),
+                }
+            }
+        }
+        Ok(events)
+    }
+}
+
 impl Evaluator for PoolEvaluator {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
         let mut items: Vec<WorkItem> = jobs
@@ -212,20 +263,39 @@ impl Evaluator for PoolEvaluator {
                 ..WorkItem::EMPTY
             })
             .collect();
-        let idle_limit = self.join_timeout;
-        let children = &mut self.children;
-        let transport = self
+        let shm = self
             .transport
             .as_mut()
             .ok_or_else(|| RunError::failed("the pool is already shut down"))?;
-        transport.exited_pids = spawn::exited(children);
-        let results = self.dispatcher.run(transport, &mut items, idle_limit)?;
+        let mut transport = Supervised {
+            shm,
+            children: &mut self.children,
+            target: self.target_workers,
+            replacements_left: &mut self.replacements_left,
+            replacements: &mut self.report.replacement_workers,
+        };
         self.report.generations += 1;
-        let n = self.corner_count;
-        Ok(results
-            .iter()
-            .map(|r| mean_error(&r.errors_m[..n]))
-            .collect())
+        match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
+            Ok(results) => {
+                let n = self.corner_count;
+                Ok(results.iter().map(|r| mean_error(&r.errors_m[..n])).collect())
+            }
+            Err(DispatchError::NoWorkers { remaining }) => {
+                // The same library, so the same numbers: re-cost the whole
+                // generation here rather than hang.
+                eprintln!(
+                    "robopt: no worker left in pool {} for {:.0} s ({remaining} items uncosted): costing in this process",
+                    self.report.pool,
+                    FALLBACK_AFTER.as_secs_f64()
+                );
+                self.report.jobs_costed_in_process += jobs.len() as u64;
+                let (problem, seed) = (&self.problem, self.seed);
+                self.fallback
+                    .get_or_insert_with(|| crate::evaluator::InProcess::new(problem, seed))
+                    .evaluate(jobs)
+            }
+            Err(DispatchError::Run(e)) => Err(e),
+        }
     }
 
     fn corner_count(&self) -> usize {

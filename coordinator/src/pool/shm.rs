@@ -13,15 +13,13 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use robopt_protocol::messages::{
-    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage,
-    WorkerHello, MAX_BATCH_ITEMS,
+    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
+    MAX_BATCH_ITEMS,
 };
-use robopt_protocol::services::{
-    self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS,
-};
+use robopt_protocol::services::{self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS};
 use robopt_protocol::PROTOCOL_VERSION;
 
-use super::dispatcher::{Transport, TransportEvent, WorkerId};
+use super::dispatcher::{log_dropped, Transport, TransportEvent, WorkerId};
 use crate::RunError;
 
 type Ipc = ipc::Service;
@@ -65,22 +63,13 @@ pub struct ShmTransport {
 }
 
 fn port_error(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> RunError + '_ {
-    move |e| {
-        RunError::failed(format!(
-            "cannot create the coordinator's {what} port: {e:?}"
-        ))
-    }
+    move |e| RunError::failed(format!("cannot create the coordinator's {what} port: {e:?}"))
 }
 
 impl ShmTransport {
     /// Joins `pool` as its coordinator; refused when the pool has a living
     /// coordinator. Clears what dead members of the pool left behind.
-    pub fn open(
-        pool: PoolName,
-        run_id: u64,
-        seed: u64,
-        problem: WireProblem,
-    ) -> Result<ShmTransport, RunError> {
+    pub fn open(pool: PoolName, run_id: u64, seed: u64, problem: WireProblem) -> Result<ShmTransport, RunError> {
         let nodes = services::pool_nodes(&pool).map_err(RunError::failed)?;
         if let Some(other) = nodes.iter().find(|n| n.alive && n.name == COORDINATOR_NODE) {
             return Err(RunError::bad_input(format!(
@@ -120,9 +109,7 @@ impl ShmTransport {
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Ipc>()
-            .map_err(|e| {
-                RunError::failed(format!("cannot create the coordinator's wait set: {e:?}"))
-            })?;
+            .map_err(|e| RunError::failed(format!("cannot create the coordinator's wait set: {e:?}")))?;
         Ok(ShmTransport {
             pool,
             run_id,
@@ -185,6 +172,7 @@ impl ShmTransport {
         }
         if hello.worker_id == 0 {
             self.stats.dropped_messages += 1;
+            log_dropped(self.stats.dropped_messages, "a hello with worker id 0");
             return Ok(None);
         }
         if !self.workers.contains_key(&hello.worker_id) {
@@ -192,8 +180,7 @@ impl ShmTransport {
                 self.stats.dropped_messages += 1;
                 return Ok(None);
             }
-            let channel = services::open_worker_channel(&self.node, hello.worker_id)
-                .map_err(RunError::failed)?;
+            let channel = services::open_worker_channel(&self.node, hello.worker_id).map_err(RunError::failed)?;
             let work = channel
                 .work
                 .publisher_builder()
@@ -245,7 +232,13 @@ impl ShmTransport {
                         });
                     }
                 }
-                _ => self.stats.dropped_messages += 1,
+                _ => {
+                    self.stats.dropped_messages += 1;
+                    log_dropped(
+                        self.stats.dropped_messages,
+                        &format!("a hello of unknown kind {}", hello.kind),
+                    );
+                }
             }
         }
         loop {
@@ -257,6 +250,13 @@ impl ShmTransport {
             let message: &ResultMessage = sample.payload();
             if message.run_id != self.run_id || !self.workers.contains_key(&message.worker_id) {
                 self.stats.dropped_messages += 1;
+                log_dropped(
+                    self.stats.dropped_messages,
+                    &format!(
+                        "results of run {:x} from worker {:016x}, not of this run or not admitted",
+                        message.run_id, message.worker_id
+                    ),
+                );
                 continue;
             }
             events.push(TransportEvent::Results {
@@ -276,8 +276,7 @@ impl ShmTransport {
         let mut gone = Vec::new();
         for (&id, ports) in &self.workers {
             let name = services::worker_node_name(id);
-            let alive = nodes.iter().any(|n| n.alive && n.name == name)
-                && !self.exited_pids.contains(&ports.pid);
+            let alive = nodes.iter().any(|n| n.alive && n.name == name) && !self.exited_pids.contains(&ports.pid);
             if !alive {
                 gone.push(id);
             }
@@ -288,10 +287,7 @@ impl ShmTransport {
         gone.into_iter()
             .map(|id| {
                 self.workers.remove(&id);
-                TransportEvent::Left {
-                    worker: id,
-                    died: true,
-                }
+                TransportEvent::Left { worker: id, died: true }
             })
             .collect()
     }
@@ -321,9 +317,7 @@ impl Transport for ShmTransport {
                 .send()
                 .map_err(|e| format!("cannot send work: {e:?}"))?;
         }
-        let _ = ports
-            .wakeup
-            .notify_with_custom_event_id(PoolEvent::Work.into());
+        let _ = ports.wakeup.notify_with_custom_event_id(PoolEvent::Work.into());
         Ok(())
     }
 
@@ -339,20 +333,14 @@ impl Transport for ShmTransport {
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
             drop(guard);
             match waited {
-                Ok(WaitSetRunResult::TerminationRequest) => {
-                    return Err(RunError::failed("stopped by SIGTERM"))
-                }
-                Ok(WaitSetRunResult::Interrupt) => {
-                    return Err(RunError::failed("interrupted by SIGINT"))
-                }
+                Ok(WaitSetRunResult::TerminationRequest) => return Err(RunError::failed("stopped by SIGTERM")),
+                Ok(WaitSetRunResult::Interrupt) => return Err(RunError::failed("interrupted by SIGINT")),
                 Ok(_) => {}
                 Err(e) => return Err(RunError::failed(format!("cannot wait for workers: {e:?}"))),
             }
             events = self.drain()?;
         }
-        if self.last_liveness.elapsed() >= Duration::from_millis(100)
-            || !self.exited_pids.is_empty()
-        {
+        if self.last_liveness.elapsed() >= Duration::from_millis(100) || !self.exited_pids.is_empty() {
             events.extend(self.check_liveness());
         }
         Ok(events)

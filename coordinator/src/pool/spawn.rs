@@ -13,8 +13,7 @@ use crate::RunError;
 /// and code, so `cargo run -- run` works without building the worker
 /// binary first).
 pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
-    let me = std::env::current_exe()
-        .map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
+    let me = std::env::current_exe().map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
     let beside = me.with_file_name("robopt-worker");
     if beside.is_file() {
         return Ok((beside, Vec::new()));
@@ -30,7 +29,9 @@ pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
     if me.is_file() {
         return Ok((me, vec!["worker".to_string()]));
     }
-    Err(RunError::failed("robopt-worker was found neither beside robopt nor on PATH; build it with `cargo build --release --workspace`"))
+    Err(RunError::failed(
+        "robopt-worker was found neither beside robopt nor on PATH; build it with `cargo build --release --workspace`",
+    ))
 }
 
 /// Starts `count` workers on `pool`.
@@ -49,10 +50,7 @@ pub fn spawn_workers(pool: &PoolName, count: usize) -> Result<Vec<Child>, RunErr
             Ok(child) => children.push(child),
             Err(e) => {
                 stop_children(&mut children, Duration::ZERO);
-                return Err(RunError::failed(format!(
-                    "cannot start {}: {e}",
-                    program.display()
-                )));
+                return Err(RunError::failed(format!("cannot start {}: {e}", program.display())));
             }
         }
     }
@@ -71,11 +69,7 @@ pub fn exited(children: &mut [Child]) -> Vec<u32> {
 /// child is reaped.
 pub fn stop_children(children: &mut Vec<Child>, grace: Duration) {
     let deadline = Instant::now() + grace;
-    while Instant::now() < deadline
-        && children
-            .iter_mut()
-            .any(|c| matches!(c.try_wait(), Ok(None)))
-    {
+    while Instant::now() < deadline && children.iter_mut().any(|c| matches!(c.try_wait(), Ok(None))) {
         std::thread::sleep(Duration::from_millis(10));
     }
     for child in children.iter_mut() {

@@ -1,0 +1,233 @@
+//! A run that survives: a worker killed or frozen mid-run, the coordinator
+//! killed and the run resumed, two runs at once. Each must end with the
+//! numbers of an undisturbed run, and leave no worker and no pool file.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use robopt_tests::{
+    pool_file_modes, pool_files, processes_mentioning, scratch, unique_pool, wait_until, worker_pids, Proc,
+};
+use serde_json::Value;
+
+const RUN_TIMEOUT: Duration = Duration::from_secs(180);
+/// Long enough (about 2 s with two workers) that a fault lands mid-run.
+const HEAVY: &str = "[task]\nduration = 2.0\n";
+const GENERATIONS: &str = "120";
+
+fn problem_file(dir: &Path) -> String {
+    let path = dir.join("heavy.toml");
+    std::fs::write(&path, HEAVY).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+fn read_result(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("result.json")).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn numbers(result: &Value) -> (Value, Value, Value, Value) {
+    (
+        result["best_design"].clone(),
+        result["best_cost_m"].clone(),
+        result["history"].clone(),
+        result["corner_simulations"].clone(),
+    )
+}
+
+fn run_args<'a>(problem: &'a str, out: &'a str, seed: &'a str) -> Vec<&'a str> {
+    vec![
+        "run",
+        "--problem",
+        problem,
+        "--generations",
+        GENERATIONS,
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ]
+}
+
+/// The undisturbed in-process run every fault test compares with.
+fn reference() -> &'static Value {
+    static REFERENCE: OnceLock<Value> = OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let dir = scratch("reference");
+        let problem = problem_file(&dir);
+        let out = dir.join("out");
+        let mut args = run_args(&problem, out.to_str().unwrap(), "3");
+        args.extend(["--workers", "0"]);
+        let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
+        assert_eq!(code, Some(0), "{stderr}");
+        read_result(&out)
+    })
+}
+
+#[track_caller]
+fn assert_pool_gone(pool: &str) {
+    assert!(
+        wait_until(Duration::from_secs(10), || processes_mentioning(pool).is_empty()),
+        "processes of {pool} left: {:?}",
+        processes_mentioning(pool)
+    );
+    assert!(
+        wait_until(Duration::from_secs(5), || pool_files(pool).is_empty()),
+        "files of {pool} left: {:?}",
+        pool_files(pool)
+    );
+}
+
+/// Starts a two-worker run on a named pool and waits until both workers
+/// are up and costing.
+fn start_two_worker_run(dir: &Path, pool: &str) -> (Proc, PathBuf) {
+    let problem = problem_file(dir);
+    let out = dir.join("out");
+    let mut args = run_args(&problem, out.to_str().unwrap(), "3");
+    args.extend(["--workers", "2", "--pool", pool]);
+    let robopt = Proc::start("robopt", &args);
+    assert!(
+        wait_until(Duration::from_secs(20), || worker_pids(pool).len() == 2),
+        "two workers started"
+    );
+    assert!(
+        wait_until(Duration::from_secs(20), || out.join("checkpoint.bin").exists()),
+        "the run is under way"
+    );
+    (robopt, out)
+}
+
+#[test]
+fn sigkill_of_one_of_two_workers_changes_no_number() {
+    let dir = scratch("kill-worker");
+    let pool = unique_pool("killworker");
+    let (robopt, out) = start_two_worker_run(&dir, &pool);
+    // The pool's shared memory is its owner's alone.
+    for (path, mode) in pool_file_modes(&pool) {
+        assert_eq!(mode & 0o077, 0, "{path} has mode {mode:o}");
+    }
+    let victim = worker_pids(&pool)[0];
+    // SAFETY: kill(2) on a worker this test's run started.
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    let (code, _, stderr) = robopt.finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "{stderr}");
+    let result = read_result(&out);
+    assert_eq!(numbers(&result), numbers(reference()));
+    assert!(
+        result["pool"]["worker_failures"].as_u64() >= Some(1),
+        "{}",
+        result["pool"]
+    );
+    assert!(
+        result["pool"]["replacement_workers"].as_u64() >= Some(1),
+        "{}",
+        result["pool"]
+    );
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn sigstop_of_one_of_two_workers_changes_no_number() {
+    let dir = scratch("stop-worker");
+    let pool = unique_pool("stopworker");
+    let (robopt, out) = start_two_worker_run(&dir, &pool);
+    let victim = worker_pids(&pool)[0];
+    // SAFETY: kill(2) on a worker this test's run started.
+    unsafe { libc::kill(victim as i32, libc::SIGSTOP) };
+    let (code, _, stderr) = robopt.finish(RUN_TIMEOUT);
+    // Whatever happened, never leave a stopped process behind.
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    assert_eq!(code, Some(0), "{stderr}");
+    let result = read_result(&out);
+    assert_eq!(numbers(&result), numbers(reference()));
+    assert!(
+        result["pool"]["redispatched_items"].as_u64() >= Some(1),
+        "{}",
+        result["pool"]
+    );
+    assert_pool_gone(&pool);
+}
+
+#[test]
+fn a_killed_coordinator_resumes_to_the_same_result() {
+    let dir = scratch("kill-coordinator");
+    let pool = unique_pool("killcoord");
+    let (robopt, out) = start_two_worker_run(&dir, &pool);
+    std::thread::sleep(Duration::from_millis(300));
+    robopt.signal(libc::SIGKILL);
+    let _ = robopt.finish(Duration::from_secs(5));
+    assert!(!out.join("result.json").exists());
+    assert!(
+        wait_until(Duration::from_secs(10), || worker_pids(&pool).is_empty()),
+        "the orphaned workers leave within 10 s"
+    );
+
+    let (code, _, stderr) =
+        Proc::start("robopt", &["run", "--resume", out.to_str().unwrap(), "--workers", "2"]).finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "{stderr}");
+    let result = read_result(&out);
+    assert_eq!(result["resumed"], Value::Bool(true));
+    assert_eq!(numbers(&result), numbers(reference()));
+    assert!(
+        !out.join("checkpoint.bin").exists(),
+        "the result supersedes the checkpoint"
+    );
+    assert_pool_gone(&pool);
+
+    let (code, _, stderr) = Proc::start("robopt", &["run", "--resume", out.to_str().unwrap()]).finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(2), "a finished run cannot be resumed: {stderr}");
+    assert!(stderr.contains("already finished"), "{stderr}");
+    let empty = scratch("no-checkpoint");
+    let (code, _, stderr) = Proc::start("robopt", &["run", "--resume", empty.to_str().unwrap()]).finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("no checkpoint"), "{stderr}");
+}
+
+#[test]
+fn two_runs_at_once_each_equal_their_solo_run() {
+    let dir = scratch("concurrent");
+    let problem = dir.join("short.toml");
+    std::fs::write(&problem, "[task]\nduration = 0.8\n").unwrap();
+    let p = problem.to_string_lossy().into_owned();
+    let args = |seed: &'static str, out: &Path, workers: &'static str| -> Vec<String> {
+        [
+            "run",
+            "--problem",
+            &p,
+            "--generations",
+            "30",
+            "--seed",
+            seed,
+            "--workers",
+            workers,
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let start = |a: Vec<String>| Proc::start("robopt", &a.iter().map(String::as_str).collect::<Vec<_>>());
+    let a = start(args("21", &dir.join("a"), "2"));
+    let b = start(args("22", &dir.join("b"), "2"));
+    for (name, run) in [("a", a), ("b", b)] {
+        let (code, _, stderr) = run.finish(RUN_TIMEOUT);
+        assert_eq!(code, Some(0), "run {name}: {stderr}");
+    }
+    for (name, seed) in [("a", "21"), ("b", "22")] {
+        let solo = dir.join(format!("{name}-solo"));
+        let (code, _, stderr) = start(args(seed, &solo, "0")).finish(RUN_TIMEOUT);
+        assert_eq!(code, Some(0), "{stderr}");
+        assert_eq!(
+            numbers(&read_result(&dir.join(name))),
+            numbers(&read_result(&solo)),
+            "run {name}"
+        );
+        let pool = read_result(&dir.join(name))["pool"]["pool"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert_pool_gone(&pool);
+    }
+}
