@@ -18,4 +18,4 @@ for _ in $(seq "$workers"); do
   target/release/robopt-worker --pool "$pool" --join-timeout-s 60 &
   pids+=("$!")
 done
-target/release/robopt run --pool "$pool" --no-spawn "$@"
+target/release/robopt run --pool "$pool" --no-spawn --workers "$workers" "$@"

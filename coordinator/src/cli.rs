@@ -110,7 +110,8 @@ pub struct RunArgs {
     /// Name of the worker pool (default: a fresh one for this run).
     #[arg(long, value_name = "NAME")]
     pub pool: Option<String>,
-    /// Start no workers: use those started separately with `robopt-worker --pool NAME`.
+    /// Start no workers: use those started separately with `robopt-worker --pool NAME`
+    /// (--workers then says how many to wait for before starting; default 1).
     #[arg(long, requires = "pool")]
     pub no_spawn: bool,
     /// Seconds to wait for workers to join (and, with none left, to come back).

@@ -315,14 +315,16 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     };
     let problem = &problem;
     let settings = state.settings;
+    // With --no-spawn, --workers is how many external workers to wait for
+    // before the first generation (default 1; more may join at any time).
     let workers = match (args.workers, args.no_spawn) {
-        (Some(n), true) if n > 0 => {
-            return Err(RunError::bad_input(format!(
-                "--workers {n} with --no-spawn: the workers of an external pool are started separately"
-            )));
+        (Some(0), true) => {
+            return Err(RunError::bad_input(
+                "--workers 0 with --no-spawn: an external pool needs at least one worker to wait for",
+            ));
         }
-        (_, true) => 0,
-        (Some(n), false) => n,
+        (Some(n), _) => n,
+        (None, true) => 1,
         (None, false) => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     if workers > robopt_protocol::services::MAX_WORKERS {

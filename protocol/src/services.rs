@@ -175,6 +175,16 @@ pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
     })
 }
 
+/// Claims the pool for one coordinator: creates (never opens) the pool's
+/// coordinator lock, so of two coordinators started at once only one wins.
+/// A lock left by a dead coordinator goes with its node's cleanup.
+pub fn claim_coordinator(node: &Node<ipc::Service>) -> Result<event::PortFactory<ipc::Service>, String> {
+    node.service_builder(&service_name("robopt/coordinator-lock")?)
+        .event()
+        .create()
+        .map_err(|e| format!("the pool already has a coordinator ({e:?})"))
+}
+
 /// Opens (or creates) the work topic and wake-up events of one worker.
 pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<WorkerChannel, String> {
     Ok(WorkerChannel {

@@ -11,10 +11,10 @@ use robopt_tests::{
 };
 use serde_json::Value;
 
-const RUN_TIMEOUT: Duration = Duration::from_secs(180);
-/// Long enough (about 2 s with two workers) that a fault lands mid-run.
+const RUN_TIMEOUT: Duration = Duration::from_secs(60);
+/// Long enough (about 1.5 s with two workers) that a fault lands mid-run.
 const HEAVY: &str = "[task]\nduration = 2.0\n";
-const GENERATIONS: &str = "120";
+const GENERATIONS: &str = "500";
 
 fn problem_file(dir: &Path) -> String {
     let path = dir.join("heavy.toml");

@@ -105,7 +105,7 @@ fn results_are_bit_identical_for_0_1_2_and_external_workers() {
     let workers: Vec<Proc> = (0..2)
         .map(|_| Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]))
         .collect();
-    let result = run(&dir, "external", &["--pool", &pool, "--no-spawn"]);
+    let result = run(&dir, "external", &["--pool", &pool, "--no-spawn", "--workers", "2"]);
     assert_eq!(numbers(&result), numbers(&in_process), "external pool");
     assert_costed_exactly_once(&result);
     for worker in workers {

@@ -8,8 +8,8 @@ use robopt_protocol::{Design, Problem};
 use crate::constraints::{self, Feasibility};
 use crate::corners::{corner_designs, CORNERS};
 use crate::disturbance;
-use crate::dynamics::Arm;
-use crate::simulation::{simulate, CommandPlan, Unreachable};
+use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
+use crate::simulation::{CommandPlan, Unreachable};
 
 /// The costed design, as `robopt cost` reports it.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,16 +30,18 @@ pub fn mean_error(corner_errors_m: &[f64]) -> f64 {
 }
 
 /// Costs designs of one problem under one seed. Holds the common random
-/// numbers and a reusable command-plan buffer, so costing allocates nothing
-/// per time step.
+/// numbers and reusable buffers, so costing allocates nothing per time step,
+/// and simulates all corners of a candidate at once in the lane kernel.
 #[derive(Debug, Clone)]
 pub struct CostModel {
     problem: Problem,
     seed: u64,
-    /// Per corner, the common realisation; empty when the disturbance is
-    /// off or each evaluation draws its own.
-    common_noise: Vec<Vec<[f64; 2]>>,
-    fresh_noise: Vec<[f64; 2]>,
+    /// The common realisations of all corners, laid out for the kernel;
+    /// None when the disturbance is off or each evaluation draws its own.
+    common_noise: Option<LaneNoise>,
+    /// Scratch for a fresh realisation: one corner's, then all lanes'.
+    fresh_corner: Vec<[f64; 2]>,
+    fresh_noise: LaneNoise,
     plan: CommandPlan,
 }
 
@@ -49,17 +51,34 @@ impl CostModel {
         let mut model = CostModel {
             problem: problem.clone(),
             seed,
-            common_noise: Vec::new(),
-            fresh_noise: Vec::new(),
+            common_noise: None,
+            fresh_corner: Vec::new(),
+            fresh_noise: LaneNoise::default(),
             plan: CommandPlan::default(),
         };
         let d = &problem.disturbance;
         if !d.is_off() && d.common_random_numbers {
-            model.common_noise = (0..model.corner_count())
-                .map(|corner| disturbance::realisation(seed, corner as u32, 0, d.torque_sigma, d.phi, problem.steps()))
-                .collect();
+            let mut noise = LaneNoise::default();
+            model.draw_noise(0, &mut noise);
+            model.common_noise = Some(noise);
         }
         model
+    }
+
+    /// Draws every corner's realisation of `replicate` into `out`.
+    fn draw_noise(&mut self, replicate: u32, out: &mut LaneNoise) {
+        let d = &self.problem.disturbance;
+        let (steps, lanes) = (self.problem.steps(), self.corner_count());
+        self.fresh_corner.resize(steps, [0.0; 2]);
+        out.values.resize(steps * 2 * lanes, 0.0);
+        for corner in 0..lanes {
+            let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
+            disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_corner);
+            for (k, n) in self.fresh_corner.iter().enumerate() {
+                out.values[(k * 2) * lanes + corner] = n[0];
+                out.values[(k * 2 + 1) * lanes + corner] = n[1];
+            }
+        }
     }
 
     pub fn problem(&self) -> &Problem {
@@ -92,10 +111,32 @@ impl CostModel {
         constraints::check(&self.problem, design)
     }
 
+    /// Every corner's error, one lane per corner.
+    fn lane_errors<const N: usize>(&mut self, designs: &[Design; N], replicate: u32) -> [f64; N] {
+        let arms = LaneArms::new(designs, &self.problem.simulation);
+        let d = &self.problem.disturbance;
+        let noise = if d.is_off() {
+            None
+        } else if d.common_random_numbers {
+            self.common_noise.as_ref()
+        } else {
+            let mut fresh = std::mem::take(&mut self.fresh_noise);
+            self.draw_noise(replicate, &mut fresh);
+            self.fresh_noise = fresh;
+            Some(&self.fresh_noise)
+        };
+        simulate_lanes(&self.plan, &arms, noise).final_error_m
+    }
+
     /// The final errors of corners `corners` of `nominal`, written to `out`
-    /// in the same order. The command plan is built once for all of them.
-    /// `replicate` picks the disturbance realisation when each evaluation
-    /// draws its own; with common random numbers it is ignored.
+    /// in the same order. The command plan is built once and all corners
+    /// run together in the kernel; a corner's error does not depend on which
+    /// others were asked for. `replicate` picks the disturbance realisation
+    /// when each evaluation draws its own; with common random numbers it is
+    /// ignored.
+    ///
+    /// # Panics
+    /// If a corner index is not below [`Self::corner_count`].
     pub fn corner_errors(
         &mut self,
         nominal: Design,
@@ -104,21 +145,20 @@ impl CostModel {
         out: &mut [f64],
     ) -> Result<(), Unreachable> {
         self.plan.prepare(&self.problem, nominal)?;
-        let designs = self.corner_designs(nominal);
-        let d = &self.problem.disturbance;
+        let all: [f64; CORNERS] = if self.problem.is_deterministic() {
+            let [error] = self.lane_errors(&[nominal], replicate);
+            [error; CORNERS]
+        } else {
+            let designs = corner_designs(nominal, self.problem.tolerance.as_array());
+            self.lane_errors(&designs, replicate)
+        };
         for (&corner, slot) in corners.iter().zip(out.iter_mut()) {
-            let arm = Arm::new(designs[corner], &self.problem.simulation);
-            let noise = if d.is_off() {
-                None
-            } else if d.common_random_numbers {
-                Some(self.common_noise[corner].as_slice())
-            } else {
-                self.fresh_noise.resize(self.plan.steps(), [0.0; 2]);
-                let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
-                disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_noise);
-                Some(self.fresh_noise.as_slice())
-            };
-            *slot = simulate(&self.plan, &arm, noise).final_error_m;
+            assert!(
+                corner < self.corner_count(),
+                "corner {corner} of {}",
+                self.corner_count()
+            );
+            *slot = all[corner];
         }
         Ok(())
     }
@@ -151,6 +191,26 @@ impl CostModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::dynamics::Arm;
+    use crate::simulation::simulate;
+
+    #[test]
+    fn the_robust_cost_is_the_mean_of_the_scalar_corner_simulations() {
+        let problem = Problem::default();
+        let design = Design::new(0.44, 0.39, 2.5, 1.5);
+        let evaluation = CostModel::new(&problem, 12).evaluate(design, 0);
+        let plan = CommandPlan::new(&problem, design).unwrap();
+        let d = &problem.disturbance;
+        for (corner, corner_design) in evaluation.corner_designs.iter().enumerate() {
+            let noise = disturbance::realisation(12, corner as u32, 0, d.torque_sigma, d.phi, problem.steps());
+            let single = simulate(&plan, &Arm::new(*corner_design, &problem.simulation), Some(&noise));
+            assert_eq!(
+                evaluation.corner_errors_m[corner], single.final_error_m,
+                "corner {corner}"
+            );
+        }
+    }
 
     #[test]
     fn the_deterministic_cost_is_one_noise_free_nominal_simulation() {

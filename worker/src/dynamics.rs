@@ -4,6 +4,26 @@
 use nalgebra::{Matrix2, Vector2};
 use robopt_protocol::{Design, SimulationSettings};
 
+use crate::trig::sincos;
+
+/// sin and cos of both joint angles, from [`sincos`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct JointTrig {
+    pub s1: f64,
+    pub c1: f64,
+    pub s2: f64,
+    pub c2: f64,
+}
+
+impl JointTrig {
+    #[inline(always)]
+    pub fn of(q: Vector2<f64>) -> JointTrig {
+        let (s1, c1) = sincos(q[0]);
+        let (s2, c2) = sincos(q[1]);
+        JointTrig { s1, c1, s2, c2 }
+    }
+}
+
 /// The constants of the equations of motion of one built arm, computed once
 /// so a time step does only the state-dependent work.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,18 +32,18 @@ pub struct Arm {
     pub l1: f64,
     pub l2: f64,
     /// `m1 l1²/3 + m2 l1² + m2 l2²/3`: the constant part of M11, kg·m².
-    inertia_11: f64,
+    pub(crate) inertia_11: f64,
     /// `m2 l1 l2`: the coefficient of cos θ2 in M11 (half of it in M12) and
     /// of sin θ2 in 2h, kg·m².
-    coupling: f64,
+    pub(crate) coupling: f64,
     /// `m2 l2²/3` = M22, kg·m².
-    inertia_22: f64,
+    pub(crate) inertia_22: f64,
     /// `(m1/2 + m2) g l1`, N·m.
-    gravity_1: f64,
+    pub(crate) gravity_1: f64,
     /// `m2 g l2 / 2`, N·m.
-    gravity_2: f64,
+    pub(crate) gravity_2: f64,
     /// Viscous friction B, N·m·s/rad.
-    friction: [f64; 2],
+    pub(crate) friction: [f64; 2],
     /// g along −y, m/s² (kept for the potential energy).
     gravity: f64,
     m1: f64,
@@ -51,7 +71,7 @@ impl Arm {
 
     /// `M11 = m1 l1²/3 + m2 l1² + m2 l2²/3 + m2 l1 l2 cos θ2`,
     /// `M12 = M21 = m2 l2²/3 + m2 l1 l2 cos θ2 / 2`, `M22 = m2 l2²/3`.
-    #[inline]
+    #[inline(always)]
     pub fn mass_matrix(&self, cos_theta2: f64) -> Matrix2<f64> {
         let m11 = self.inertia_11 + self.coupling * cos_theta2;
         let m12 = self.inertia_22 + 0.5 * self.coupling * cos_theta2;
@@ -61,12 +81,16 @@ impl Arm {
     /// Everything in τ but the inertial term M q̈:
     /// `c1 = −2h θ̇1 θ̇2 − h θ̇2² + G1 + B1 θ̇1`, `c2 = h θ̇1² + G2 + B2 θ̇2`, with
     /// `h = m2 l1 l2 sin θ2 / 2`, `G2 = m2 g l2 cos(θ1+θ2)/2`,
-    /// `G1 = (m1/2 + m2) g l1 cos θ1 + G2`.
-    #[inline]
-    fn bias_torque(&self, q: Vector2<f64>, qd: Vector2<f64>, sin_theta2: f64) -> Vector2<f64> {
-        let h = 0.5 * self.coupling * sin_theta2;
-        let g2 = self.gravity_2 * (q[0] + q[1]).cos();
-        let g1 = self.gravity_1 * q[0].cos() + g2;
+    /// `G1 = (m1/2 + m2) g l1 cos θ1 + G2`, and
+    /// `cos(θ1+θ2) = cos θ1 cos θ2 − sin θ1 sin θ2`.
+    /// The kernel (`kernel.rs`) evaluates exactly these expressions in this
+    /// order, lane by lane, so both give the same bits.
+    #[inline(always)]
+    fn bias_torque(&self, qd: Vector2<f64>, angles: &JointTrig) -> Vector2<f64> {
+        let h = 0.5 * self.coupling * angles.s2;
+        let c12 = angles.c1 * angles.c2 - angles.s1 * angles.s2;
+        let g2 = self.gravity_2 * c12;
+        let g1 = self.gravity_1 * angles.c1 + g2;
         Vector2::new(
             -2.0 * h * qd[0] * qd[1] - h * qd[1] * qd[1] + g1 + self.friction[0] * qd[0],
             h * qd[0] * qd[0] + g2 + self.friction[1] * qd[1],
@@ -74,19 +98,19 @@ impl Arm {
     }
 
     /// Inverse dynamics: `τ = M(q) q̈ + c(q, q̇)`.
-    #[inline]
+    #[inline(always)]
     pub fn inverse_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, qdd: Vector2<f64>) -> Vector2<f64> {
-        let (sin_theta2, cos_theta2) = q[1].sin_cos();
-        self.mass_matrix(cos_theta2) * qdd + self.bias_torque(q, qd, sin_theta2)
+        let angles = JointTrig::of(q);
+        self.mass_matrix(angles.c2) * qdd + self.bias_torque(qd, &angles)
     }
 
     /// Forward dynamics: solves `M(q) q̈ = τ − c(q, q̇)` by Cramer's rule
     /// (M is symmetric positive definite for positive lengths and masses).
-    #[inline]
+    #[inline(always)]
     pub fn forward_dynamics(&self, q: Vector2<f64>, qd: Vector2<f64>, tau: Vector2<f64>) -> Vector2<f64> {
-        let (sin_theta2, cos_theta2) = q[1].sin_cos();
-        let m = self.mass_matrix(cos_theta2);
-        let rhs = tau - self.bias_torque(q, qd, sin_theta2);
+        let angles = JointTrig::of(q);
+        let m = self.mass_matrix(angles.c2);
+        let rhs = tau - self.bias_torque(qd, &angles);
         let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
         Vector2::new(
             (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
@@ -97,7 +121,7 @@ impl Arm {
     /// `T + V` with `T = ½ q̇ᵀ M q̇` and
     /// `V = m1 g (l1/2) sin θ1 + m2 g (l1 sin θ1 + (l2/2) sin(θ1+θ2))`, J.
     pub fn energy(&self, q: Vector2<f64>, qd: Vector2<f64>) -> f64 {
-        let kinetic = 0.5 * qd.dot(&(self.mass_matrix(q[1].cos()) * qd));
+        let kinetic = 0.5 * qd.dot(&(self.mass_matrix(JointTrig::of(q).c2) * qd));
         let potential = self.gravity
             * (self.m1 * 0.5 * self.l1 * q[0].sin()
                 + self.m2 * (self.l1 * q[0].sin() + 0.5 * self.l2 * (q[0] + q[1]).sin()));
@@ -178,7 +202,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for _ in 0..200 {
             let (arm, q, _, _) = random_state(&mut rng);
-            let m = arm.mass_matrix(q[1].cos());
+            let m = arm.mass_matrix(JointTrig::of(q).c2);
             assert_eq!(m[(0, 1)], m[(1, 0)]);
             assert!(m[(0, 0)] > 0.0 && m.determinant() > 0.0);
         }

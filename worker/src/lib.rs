@@ -7,10 +7,12 @@ pub mod corners;
 pub mod cost;
 pub mod disturbance;
 pub mod dynamics;
+pub mod kernel;
 pub mod kinematics;
 pub mod serve;
 pub mod simulation;
 pub mod trajectory;
+pub mod trig;
 
 pub use constraints::Feasibility;
 pub use cost::{mean_error, CostModel, Evaluation};

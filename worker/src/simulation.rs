@@ -6,7 +6,7 @@ use nalgebra::Vector2;
 use robopt_protocol::{Design, Problem};
 
 use crate::dynamics::Arm;
-use crate::kinematics::{forward_kinematics, inverse_kinematics};
+use crate::kinematics::{distance, forward_kinematics, inverse_kinematics};
 use crate::trajectory::JointTrajectory;
 
 /// What the controller commands for one nominal design: computed once per
@@ -66,11 +66,8 @@ impl CommandPlan {
         self.start_q = trajectory.start;
         self.destination = task.destination;
         self.dt = dt;
-        self.commanded_torque.clear();
-        self.commanded_torque.extend((0..problem.steps()).map(|k| {
-            let (q, qd, qdd) = trajectory.sample(k as f64 * dt);
-            arm.inverse_dynamics(q, qd, qdd)
-        }));
+        self.commanded_torque.resize(problem.steps(), Vector2::zeros());
+        crate::kernel::commanded_torque(&trajectory, &arm, dt, &mut self.commanded_torque);
         Ok(())
     }
 
@@ -152,7 +149,7 @@ pub fn simulate_observed(
         }
     }
     let final_position = forward_kinematics(actual.l1, actual.l2, q);
-    let final_error_m = (final_position[0] - plan.destination[0]).hypot(final_position[1] - plan.destination[1]);
+    let final_error_m = distance(final_position, plan.destination);
     Outcome {
         final_q: q,
         final_qd: qd,

@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 use robopt_protocol::Trajectory;
 
 /// The time law r(s) on s ∈ [0, 1] and its first two derivatives.
-#[inline]
+#[inline(always)]
 pub fn time_law(law: Trajectory, s: f64) -> [f64; 3] {
     match law {
         // r = 3s² − 2s³, r' = 6s − 6s², r'' = 6 − 12s.
@@ -36,7 +36,7 @@ pub struct JointTrajectory {
 
 impl JointTrajectory {
     /// (q, q̇, q̈) at time t: `q̇ = (qf − qs) r'(s)/Tg`, `q̈ = (qf − qs) r''(s)/Tg²`.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
         let [r, dr, ddr] = time_law(self.law, t / self.duration_s);
         let delta = self.end - self.start;

@@ -81,19 +81,22 @@ pub struct PoolEvaluator {
     report: PoolReport,
 }
 
-fn fresh_pool_name() -> PoolName {
+/// A pool name of its own for this run: pid and start time, at most 18
+/// characters ("r" + 10 pid digits at most + "-" + 6 hex digits).
+fn fresh_pool_name() -> Result<PoolName, RunError> {
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
         .unwrap_or(0);
-    // Unique per run on this machine: pid and start time.
-    PoolName::parse(&format!("run-{}-{:x}", std::process::id(), nanos & 0xffff_ffff_ffff))
-        .unwrap_or_else(|_| PoolName::parse("run").unwrap_or_else(|_| unreachable!("a constant pool name is valid")))
+    PoolName::parse(&format!("r{}-{:06x}", std::process::id(), nanos & 0xff_ffff)).map_err(RunError::failed)
 }
 
 impl PoolEvaluator {
     pub fn start(problem: &Problem, seed: u64, options: &PoolOptions) -> Result<PoolEvaluator, RunError> {
-        let pool = options.pool.clone().unwrap_or_else(fresh_pool_name);
+        let pool = match &options.pool {
+            Some(pool) => pool.clone(),
+            None => fresh_pool_name()?,
+        };
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos())
@@ -129,7 +132,7 @@ impl PoolEvaluator {
                 pool.as_str(),
                 pool.as_str()
             );
-            evaluator.wait_for_workers(1)?;
+            evaluator.wait_for_workers(options.workers.max(1))?;
         }
         Ok(evaluator)
     }
@@ -304,5 +307,17 @@ impl Evaluator for PoolEvaluator {
 
     fn workers(&self) -> usize {
         self.dispatcher.worker_count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fresh_pool_names_are_valid_and_differ_over_time() {
+        let a = super::fresh_pool_name().unwrap();
+        std::thread::sleep(std::time::Duration::from_micros(50));
+        let b = super::fresh_pool_name().unwrap();
+        assert_ne!(a, b);
+        assert!(a.as_str().starts_with(&format!("r{}-", std::process::id())));
     }
 }

@@ -24,6 +24,10 @@ use crate::RunError;
 
 type Ipc = ipc::Service;
 
+/// How long a worker's node may be missing from the node list before the
+/// worker counts as gone (a node being set up or torn down can be).
+const MISSING_GRACE: Duration = Duration::from_secs(1);
+
 struct WorkerPorts {
     pid: u32,
     work: Publisher<Ipc, WorkMessage, ()>,
@@ -57,8 +61,11 @@ pub struct ShmTransport {
     last_liveness: Instant,
     /// Pids of spawned children that exited, reported by the pool.
     pub exited_pids: Vec<u32>,
+    /// Workers absent from the node list, since when.
+    missing_since: BTreeMap<WorkerId, Instant>,
     pub stats: TransportStats,
     _services: PoolServices,
+    _lock: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
     node: Node<Ipc>,
 }
 
@@ -80,6 +87,8 @@ impl ShmTransport {
         }
         let node = services::create_node(&pool, COORDINATOR_NODE).map_err(RunError::failed)?;
         node.try_cleanup_dead_nodes();
+        let lock = services::claim_coordinator(&node)
+            .map_err(|e| RunError::bad_input(format!("--pool {}: {e}; pick another pool name", pool.as_str())))?;
         let shared = services::open_pool(&node).map_err(RunError::failed)?;
         let hello = shared
             .hello
@@ -124,8 +133,10 @@ impl ShmTransport {
             waitset,
             last_liveness: Instant::now(),
             exited_pids: Vec::new(),
+            missing_since: BTreeMap::new(),
             stats: TransportStats::default(),
             _services: shared,
+            _lock: lock,
             node,
         })
     }
@@ -274,10 +285,18 @@ impl ShmTransport {
             return Vec::new();
         };
         let mut gone = Vec::new();
+        let now = Instant::now();
         for (&id, ports) in &self.workers {
             let name = services::worker_node_name(id);
-            let alive = nodes.iter().any(|n| n.alive && n.name == name) && !self.exited_pids.contains(&ports.pid);
-            if !alive {
+            let alive = nodes.iter().any(|n| n.alive && n.name == name);
+            let dead = nodes.iter().any(|n| !n.alive && n.name == name);
+            // A process that exited, or a node iceoryx2 reports dead, is
+            // gone; a node merely missing from one listing gets a grace.
+            if self.exited_pids.contains(&ports.pid) || (dead && !alive) {
+                gone.push(id);
+            } else if alive {
+                self.missing_since.remove(&id);
+            } else if now.duration_since(*self.missing_since.entry(id).or_insert(now)) > MISSING_GRACE {
                 gone.push(id);
             }
         }
@@ -287,6 +306,7 @@ impl ShmTransport {
         gone.into_iter()
             .map(|id| {
                 self.workers.remove(&id);
+                self.missing_since.remove(&id);
                 TransportEvent::Left { worker: id, died: true }
             })
             .collect()
@@ -333,8 +353,13 @@ impl Transport for ShmTransport {
                 .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
             drop(guard);
             match waited {
-                Ok(WaitSetRunResult::TerminationRequest) => return Err(RunError::failed("stopped by SIGTERM")),
-                Ok(WaitSetRunResult::Interrupt) => return Err(RunError::failed("interrupted by SIGINT")),
+                // iceoryx2 reports a SIGINT seen before the wait as a
+                // termination request, so the two are not told apart.
+                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
+                    return Err(RunError::failed(
+                        "interrupted by a signal (SIGINT or SIGTERM): the pool was shut down",
+                    ));
+                }
                 Ok(_) => {}
                 Err(e) => return Err(RunError::failed(format!("cannot wait for workers: {e:?}"))),
             }

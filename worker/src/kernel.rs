@@ -1,0 +1,392 @@
+//! The corner-simulation kernel: the simulation of `simulation.rs` for N
+//! arms at once (the 8 L8 corners of one candidate), one arm per lane, so
+//! the compiler keeps each state variable in one SIMD register.
+//!
+//! Every lane evaluates the expressions of `Arm::forward_dynamics` and
+//! `simulate` in the same order with the same [`sincos`], using only IEEE
+//! additions, multiplications, divisions and bit operations (Rust never
+//! fuses them), so a lane's bits equal the scalar simulation's and do not
+//! depend on which instruction set ran: AVX-512, AVX2 or baseline x86-64,
+//! chosen at run time.
+
+use nalgebra::Vector2;
+use robopt_protocol::{Design, SimulationSettings};
+
+use crate::dynamics::Arm;
+use crate::simulation::CommandPlan;
+use crate::trajectory::JointTrajectory;
+use crate::trig::sincos;
+
+/// The constants of N built arms, one per lane (see [`Arm`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LaneArms<const N: usize> {
+    pub l1: [f64; N],
+    pub l2: [f64; N],
+    inertia_11: [f64; N],
+    coupling: [f64; N],
+    inertia_22: [f64; N],
+    gravity_1: [f64; N],
+    gravity_2: [f64; N],
+    friction: [f64; 2],
+}
+
+impl<const N: usize> LaneArms<N> {
+    /// Lane l is `designs[l]`.
+    pub fn new(designs: &[Design; N], settings: &SimulationSettings) -> Self {
+        let arms = designs.map(|d| Arm::new(d, settings));
+        LaneArms {
+            l1: arms.map(|a| a.l1),
+            l2: arms.map(|a| a.l2),
+            inertia_11: arms.map(|a| a.inertia_11),
+            coupling: arms.map(|a| a.coupling),
+            inertia_22: arms.map(|a| a.inertia_22),
+            gravity_1: arms.map(|a| a.gravity_1),
+            gravity_2: arms.map(|a| a.gravity_2),
+            friction: settings.friction,
+        }
+    }
+}
+
+/// Where the N experiments ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneOutcome<const N: usize> {
+    /// θ1, θ2 per lane, rad.
+    pub final_q: [[f64; N]; 2],
+    /// θ̇1, θ̇2 per lane, rad/s.
+    pub final_qd: [[f64; N]; 2],
+    /// x, y per lane, m.
+    pub final_position: [[f64; N]; 2],
+    /// Final positional error per lane, m.
+    pub final_error_m: [f64; N],
+}
+
+/// The torque disturbance of N lanes, laid out for the kernel: entry
+/// `(k·2 + j)·N + l` is n_k of joint j in lane l.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LaneNoise {
+    pub values: Vec<f64>,
+}
+
+impl LaneNoise {
+    /// From one realisation per lane, each one entry per step.
+    pub fn from_lanes<const N: usize>(lanes: &[&[[f64; 2]]; N]) -> LaneNoise {
+        let steps = lanes.first().map_or(0, |l| l.len());
+        let mut values = vec![0.0; steps * 2 * N];
+        for (l, lane) in lanes.iter().enumerate() {
+            for (k, n) in lane.iter().enumerate() {
+                values[(k * 2) * N + l] = n[0];
+                values[(k * 2 + 1) * N + l] = n[1];
+            }
+        }
+        LaneNoise { values }
+    }
+}
+
+/// The instruction sets the kernel is compiled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    Avx512,
+    Avx2,
+    Baseline,
+}
+
+impl Isa {
+    /// The best one this processor has.
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Every one this processor can run.
+    pub fn available() -> Vec<Isa> {
+        match Isa::detect() {
+            Isa::Avx512 => vec![Isa::Avx512, Isa::Avx2, Isa::Baseline],
+            Isa::Avx2 => vec![Isa::Avx2, Isa::Baseline],
+            Isa::Baseline => vec![Isa::Baseline],
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2 => "avx2",
+            Isa::Baseline => "x86-64 baseline",
+        }
+    }
+}
+
+/// Runs N experiments: the plan's commanded torque plus the lane's
+/// disturbance drives each lane's arm, with explicit Euler.
+pub fn simulate_lanes<const N: usize>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&LaneNoise>,
+) -> LaneOutcome<N> {
+    simulate_lanes_on(Isa::detect(), plan, arms, noise)
+}
+
+/// [`simulate_lanes`] on a given instruction set (for tests and benches).
+///
+/// # Panics
+/// If `isa` is not available on this processor, or `noise` is given and not
+/// `plan.steps()` long.
+pub fn simulate_lanes_on<const N: usize>(
+    isa: Isa,
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&LaneNoise>,
+) -> LaneOutcome<N> {
+    if let Some(noise) = noise {
+        assert_eq!(
+            noise.values.len(),
+            plan.steps() * 2 * N,
+            "a disturbance needs one entry per step, joint and lane"
+        );
+    }
+    let noise = noise.map(|n| n.values.as_slice());
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            assert!(
+                std::arch::is_x86_feature_detected!("avx512f"),
+                "AVX-512 is not available"
+            );
+            // SAFETY: the processor supports AVX-512F (checked above).
+            unsafe { lanes_avx512(plan, arms, noise, &mut |_, _, _, _| {}) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            assert!(std::arch::is_x86_feature_detected!("avx2"), "AVX2 is not available");
+            // SAFETY: the processor supports AVX2 (checked above).
+            unsafe { lanes_avx2(plan, arms, noise, &mut |_, _, _, _| {}) }
+        }
+        _ => lanes(plan, arms, noise, &mut |_, _, _, _| {}),
+    }
+}
+
+/// Fills `out[k]` with `ID(arm; q(t), q̇(t), q̈(t))` at `t = k·dt` along
+/// `trajectory`: every step is independent, so the loop is vectorised over
+/// time on the best instruction set (same bits on every one).
+pub fn commanded_torque(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &mut [Vector2<f64>]) {
+    #[inline(always)]
+    fn fill(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &mut [Vector2<f64>]) {
+        for (k, slot) in out.iter_mut().enumerate() {
+            let (q, qd, qdd) = trajectory.sample(k as f64 * dt);
+            *slot = arm.inverse_dynamics(q, qd, qdd);
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn fill_avx512(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &mut [Vector2<f64>]) {
+        fill(trajectory, arm, dt, out)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn fill_avx2(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &mut [Vector2<f64>]) {
+        fill(trajectory, arm, dt, out)
+    }
+    match Isa::detect() {
+        // SAFETY: detect() reported the feature.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { fill_avx512(trajectory, arm, dt, out) },
+        // SAFETY: detect() reported the feature.
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { fill_avx2(trajectory, arm, dt, out) },
+        _ => fill(trajectory, arm, dt, out),
+    }
+}
+
+/// One experiment (N = 1) reporting every step to `observe` as
+/// (step, q, q̇, applied torque): for trajectory files, not for speed.
+pub fn simulate_observed<F: FnMut(usize, [f64; 2], [f64; 2], [f64; 2])>(
+    plan: &CommandPlan,
+    arm: &LaneArms<1>,
+    noise: Option<&LaneNoise>,
+    mut observe: F,
+) -> LaneOutcome<1> {
+    if let Some(noise) = noise {
+        assert_eq!(
+            noise.values.len(),
+            plan.steps() * 2,
+            "a disturbance needs one entry per step and joint"
+        );
+    }
+    lanes(
+        plan,
+        arm,
+        noise.map(|n| n.values.as_slice()),
+        &mut |k, q, qd, tau: [[f64; 1]; 2]| {
+            observe(k, [q[0][0], q[1][0]], [qd[0][0], qd[1][0]], [tau[0][0], tau[1][0]])
+        },
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn lanes_avx512<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&[f64]>,
+    observe: &mut F,
+) -> LaneOutcome<N> {
+    lanes(plan, arms, noise, observe)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lanes_avx2<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&[f64]>,
+    observe: &mut F,
+) -> LaneOutcome<N> {
+    lanes(plan, arms, noise, observe)
+}
+
+/// For k = 0 … N−1: `τa = τc(k) + n_k`; `q̈ = FD(arm; q_k, q̇_k, τa)`;
+/// `q_{k+1} = q_k + dt·q̇_k`; `q̇_{k+1} = q̇_k + dt·q̈` — in every lane.
+#[inline(always)]
+fn lanes<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&[f64]>,
+    observe: &mut F,
+) -> LaneOutcome<N> {
+    let dt = plan.dt;
+    let [b1, b2] = arms.friction;
+    let mut q1 = [plan.start_q[0]; N];
+    let mut q2 = [plan.start_q[1]; N];
+    let mut qd1 = [0.0; N];
+    let mut qd2 = [0.0; N];
+    for (k, commanded) in plan.commanded_torque.iter().enumerate() {
+        let mut tau1 = [commanded[0]; N];
+        let mut tau2 = [commanded[1]; N];
+        if let Some(noise) = noise {
+            let step = &noise[k * 2 * N..(k + 1) * 2 * N];
+            for l in 0..N {
+                tau1[l] = commanded[0] + step[l];
+                tau2[l] = commanded[1] + step[N + l];
+            }
+        }
+        observe(k, [q1, q2], [qd1, qd2], [tau1, tau2]);
+        for l in 0..N {
+            let (s1, c1) = sincos(q1[l]);
+            let (s2, c2) = sincos(q2[l]);
+            // Arm::mass_matrix
+            let m11 = arms.inertia_11[l] + arms.coupling[l] * c2;
+            let m12 = arms.inertia_22[l] + 0.5 * arms.coupling[l] * c2;
+            let m22 = arms.inertia_22[l];
+            // Arm::bias_torque
+            let h = 0.5 * arms.coupling[l] * s2;
+            let c12 = c1 * c2 - s1 * s2;
+            let g2 = arms.gravity_2[l] * c12;
+            let g1 = arms.gravity_1[l] * c1 + g2;
+            let bias1 = -2.0 * h * qd1[l] * qd2[l] - h * qd2[l] * qd2[l] + g1 + b1 * qd1[l];
+            let bias2 = h * qd1[l] * qd1[l] + g2 + b2 * qd2[l];
+            // Arm::forward_dynamics (Cramer's rule)
+            let rhs1 = tau1[l] - bias1;
+            let rhs2 = tau2[l] - bias2;
+            let det = m11 * m22 - m12 * m12;
+            let qdd1 = (m22 * rhs1 - m12 * rhs2) / det;
+            let qdd2 = (m11 * rhs2 - m12 * rhs1) / det;
+            // Explicit Euler
+            q1[l] += dt * qd1[l];
+            q2[l] += dt * qd2[l];
+            qd1[l] += dt * qdd1;
+            qd2[l] += dt * qdd2;
+        }
+    }
+    let mut outcome = LaneOutcome {
+        final_q: [q1, q2],
+        final_qd: [qd1, qd2],
+        final_position: [[0.0; N]; 2],
+        final_error_m: [0.0; N],
+    };
+    for l in 0..N {
+        let position =
+            crate::kinematics::forward_kinematics(arms.l1[l], arms.l2[l], nalgebra::Vector2::new(q1[l], q2[l]));
+        outcome.final_position[0][l] = position[0];
+        outcome.final_position[1][l] = position[1];
+        outcome.final_error_m[l] = crate::kinematics::distance(position, plan.destination);
+    }
+    outcome
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::corners::corner_designs;
+    use crate::disturbance::realisation;
+    use crate::simulation::simulate;
+    use robopt_protocol::Problem;
+
+    fn setup(duration: f64) -> (Problem, CommandPlan, [Design; 8], Vec<Vec<[f64; 2]>>) {
+        let mut problem = Problem::default();
+        problem.task.duration = duration;
+        let nominal = Design::new(0.43, 0.37, 2.2, 1.6);
+        let plan = CommandPlan::new(&problem, nominal).unwrap();
+        let designs = corner_designs(nominal, [1e-4, 1e-4, 1e-3, 1e-3]);
+        let noise = (0..8)
+            .map(|c| realisation(5, c, 0, [0.01, 0.02], 0.8, problem.steps()))
+            .collect();
+        (problem, plan, designs, noise)
+    }
+
+    #[test]
+    fn each_lane_gives_the_bits_of_the_scalar_simulation() {
+        let (problem, plan, designs, noise) = setup(0.7);
+        let arms = LaneArms::new(&designs, &problem.simulation);
+        let lanes_noise = LaneNoise::from_lanes(&std::array::from_fn::<_, 8, _>(|l| noise[l].as_slice()));
+        for isa in Isa::available() {
+            for with_noise in [true, false] {
+                let out = simulate_lanes_on(isa, &plan, &arms, with_noise.then_some(&lanes_noise));
+                for l in 0..8 {
+                    let reference = simulate(
+                        &plan,
+                        &Arm::new(designs[l], &problem.simulation),
+                        with_noise.then(|| noise[l].as_slice()),
+                    );
+                    assert_eq!(
+                        out.final_q[0][l].to_bits(),
+                        reference.final_q[0].to_bits(),
+                        "{isa:?} lane {l}"
+                    );
+                    assert_eq!(
+                        out.final_q[1][l].to_bits(),
+                        reference.final_q[1].to_bits(),
+                        "{isa:?} lane {l}"
+                    );
+                    assert_eq!(
+                        out.final_qd[1][l].to_bits(),
+                        reference.final_qd[1].to_bits(),
+                        "{isa:?} lane {l}"
+                    );
+                    assert_eq!(
+                        out.final_error_m[l].to_bits(),
+                        reference.final_error_m.to_bits(),
+                        "{isa:?} lane {l}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_lane_equals_the_same_arm_among_eight() {
+        let (problem, plan, designs, noise) = setup(0.4);
+        let eight = simulate_lanes(&plan, &LaneArms::new(&designs, &problem.simulation), None);
+        for l in [0, 3, 7] {
+            let one = simulate_lanes(&plan, &LaneArms::new(&[designs[l]], &problem.simulation), None);
+            assert_eq!(one.final_error_m[0].to_bits(), eight.final_error_m[l].to_bits());
+        }
+        let _ = noise;
+    }
+}
