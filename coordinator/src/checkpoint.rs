@@ -91,19 +91,63 @@ impl Checkpoint {
     }
 }
 
-/// Writes a checkpoint after every generation.
+/// Writes a checkpoint after every generation. The state is encoded on the
+/// run's thread (cheap) and written by a thread of its own (the file system
+/// is not: 0.3 ms a generation here with /tmp on disk), which only ever
+/// writes the newest state it has; [`Checkpointer::finish`] waits for the
+/// last one.
 pub struct Checkpointer {
-    pub path: PathBuf,
-    pub template: Checkpoint,
+    template: Checkpoint,
+    sender: Option<std::sync::mpsc::Sender<Vec<u8>>>,
+    writer: Option<std::thread::JoinHandle<Result<(), RunError>>>,
 }
 
 impl Checkpointer {
+    pub fn new(path: PathBuf, template: Checkpoint) -> Checkpointer {
+        let (sender, receiver) = std::sync::mpsc::channel::<Vec<u8>>();
+        let writer = std::thread::spawn(move || {
+            while let Ok(mut bytes) = receiver.recv() {
+                // Skip to the newest state waiting.
+                while let Ok(newer) = receiver.try_recv() {
+                    bytes = newer;
+                }
+                write_atomically(&path, &bytes)
+                    .map_err(|e| RunError::failed(format!("cannot write the checkpoint {}: {e}", path.display())))?;
+            }
+            Ok(())
+        });
+        Checkpointer {
+            template,
+            sender: Some(sender),
+            writer: Some(writer),
+        }
+    }
+
     pub fn write(&mut self, state: &RunState) -> Result<(), RunError> {
         self.template.state = state.clone();
         let bytes = bincode::serde::encode_to_vec(&self.template, bincode::config::standard())
             .map_err(|e| RunError::failed(format!("cannot encode the checkpoint: {e}")))?;
-        write_atomically(&self.path, &bytes)
-            .map_err(|e| RunError::failed(format!("cannot write the checkpoint {}: {e}", self.path.display())))
+        match &self.sender {
+            Some(sender) if sender.send(bytes).is_ok() => Ok(()),
+            // The writer stopped: it failed; finish() says why.
+            _ => self.finish(),
+        }
+    }
+
+    /// Waits until the last checkpoint is on disk.
+    pub fn finish(&mut self) -> Result<(), RunError> {
+        self.sender = None;
+        match self.writer.take().map(|w| w.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(RunError::failed("the checkpoint writer panicked")),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for Checkpointer {
+    fn drop(&mut self) {
+        let _ = self.finish();
     }
 }
 

@@ -25,6 +25,8 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// The robust cost of one design: its 8 L8 corners, their errors and the mean.
     Cost(CostArgs),
+    /// Measure the kernel's throughput and the study's DE case end to end (medians).
+    Bench(BenchArgs),
     /// Serve as a pool worker (what robopt-worker does; used when that binary is absent).
     #[command(hide = true)]
     Worker(robopt_worker::serve::WorkerArgs),
@@ -117,4 +119,17 @@ pub struct RunArgs {
     /// Seconds to wait for workers to join (and, with none left, to come back).
     #[arg(long, default_value_t = 60.0)]
     pub join_timeout_s: f64,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct BenchArgs {
+    /// Rounds of each measurement (the kernel runs three times as many).
+    #[arg(long, default_value_t = 5)]
+    pub rounds: usize,
+    /// Only the kernel, not the end-to-end runs.
+    #[arg(long)]
+    pub kernel_only: bool,
+    /// Print machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }

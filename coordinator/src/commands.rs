@@ -354,10 +354,10 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     let cpu_start = report::cpu_seconds();
     let mut hooks = Hooks {
         progress: Progress::new(&state),
-        checkpoint: Checkpointer {
-            path: out_dir.join(CHECKPOINT_FILE),
-            template: Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
-        },
+        checkpoint: Checkpointer::new(
+            out_dir.join(CHECKPOINT_FILE),
+            Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
+        ),
     };
     let (outcome, pool_report) = if use_pool {
         let options = PoolOptions {
@@ -375,6 +375,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         (run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?, None)
     };
     hooks.progress.bar.finish_and_clear();
+    hooks.checkpoint.finish()?;
     let wall_s = started.elapsed().as_secs_f64();
     let cpu_s = report::cpu_seconds() - cpu_start;
     let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);

@@ -1,6 +1,7 @@
 //! Which designs to cost: the optimizers, the run loop, results and plots.
 //! Knows nothing about physics beyond the worker library's interface.
 
+pub mod bench;
 pub mod checkpoint;
 pub mod cli;
 pub mod commands;

@@ -13,6 +13,7 @@ fn main() -> ExitCode {
         Command::Run(args) => commands::run(args),
         Command::Simulate(args) => commands::simulate(args),
         Command::Cost(args) => commands::cost(args),
+        Command::Bench(args) => robopt_coordinator::bench::bench(args),
         Command::Worker(args) => return ExitCode::from(robopt_worker::serve::run_cli(args)),
     };
     match result {

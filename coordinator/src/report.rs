@@ -33,6 +33,10 @@ pub struct RunReport {
     pub infeasible_candidates: u64,
     pub wall_s: f64,
     pub cpu_s: f64,
+    /// Peak resident memory of the coordinator, kB.
+    pub peak_rss_kb: u64,
+    /// Peak resident memory of the largest worker process it started, kB.
+    pub worker_peak_rss_kb: u64,
     pub evaluations_per_s: f64,
     pub history: Vec<GenerationRecord>,
     pub problem: Problem,
@@ -83,6 +87,8 @@ impl RunReport {
             infeasible_candidates: outcome.infeasible_candidates,
             wall_s,
             cpu_s,
+            peak_rss_kb: peak_rss_kb().0,
+            worker_peak_rss_kb: peak_rss_kb().1,
             evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
             history: outcome.history,
             problem: problem.clone(),
@@ -142,6 +148,20 @@ pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     let path = dir.join(RESULT_FILE);
     write_atomically(&path, json.as_bytes()).map_err(|e| io(RESULT_FILE, e))?;
     Ok(path)
+}
+
+/// Peak resident memory of this process and of its largest waited-for
+/// child (a worker), kB.
+pub fn peak_rss_kb() -> (u64, u64) {
+    let max_rss = |who| {
+        // SAFETY: getrusage only writes into the struct we hand it.
+        let mut r: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(who, &mut r) } != 0 {
+            return 0;
+        }
+        r.ru_maxrss.max(0) as u64
+    };
+    (max_rss(libc::RUSAGE_SELF), max_rss(libc::RUSAGE_CHILDREN))
 }
 
 /// CPU time of this process and its waited-for children, s.

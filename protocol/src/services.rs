@@ -26,16 +26,18 @@ fn uid() -> u32 {
     unsafe { libc::getuid() }
 }
 
-/// Where a user's pools keep their iceoryx2 files besides /dev/shm:
-/// `/tmp/rbp-<uid>`, readable by that user only. Short, because iceoryx2
-/// puts unix sockets there and a socket path has at most 107 bytes.
+/// Where a user's pools keep their iceoryx2 records and sockets:
+/// `/dev/shm/rbp-<uid>`, readable by that user only. In memory, because
+/// iceoryx2 syncs its records to disk (22 fsyncs for one worker's start, a
+/// 55 ms pool start-up with /tmp on disk); short, because a unix socket path
+/// has at most 107 bytes.
 pub fn pool_root() -> String {
-    format!("/tmp/rbp-{}", uid())
+    format!("/dev/shm/rbp-{}", uid())
 }
 
 /// The longest pool name: with it the longest socket path iceoryx2 makes
 /// (root, pool, prefix, a 30-digit id) stays within the 107-byte limit.
-pub const MAX_POOL_NAME: usize = 20;
+pub const MAX_POOL_NAME: usize = 18;
 
 /// The name of a worker's node.
 pub fn worker_node_name(worker_id: u64) -> String {
@@ -62,7 +64,7 @@ impl From<PoolEvent> for EventId {
     }
 }
 
-/// A validated pool name: 1–20 of `A–Z a–z 0–9 _ -`.
+/// A validated pool name: 1–18 of `A–Z a–z 0–9 _ -`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PoolName(String);
 
@@ -197,6 +199,9 @@ pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<
 /// [`worker_node_name`]. Termination signals are turned into requests the
 /// waits report, so a process always shuts down cleanly.
 pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, String> {
+    // iceoryx2 logs warnings (e.g. that no config file was found) on stderr;
+    // ours says what went wrong in words a user can act on.
+    set_log_level(LogLevel::Error);
     let config = pool.config()?;
     let node_name = NodeName::new(name).map_err(|e| format!("node name {name:?}: {e:?}"))?;
     let node = NodeBuilder::new()

@@ -112,7 +112,7 @@ pub fn pool_files(pool: &str) -> Vec<String> {
                 .collect()
         })
         .unwrap_or_default();
-    let root = PathBuf::from(format!("/tmp/rbp-{uid}/{pool}"));
+    let root = PathBuf::from(format!("/dev/shm/rbp-{uid}/{pool}"));
     if root.exists() {
         found.push(root.display().to_string());
     }
@@ -178,7 +178,7 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
 /// A pool name unique to this test process and `tag`.
 pub fn unique_pool(tag: &str) -> String {
     let mut name = format!("t{}-{tag}", std::process::id());
-    name.truncate(20); // the longest pool name
+    name.truncate(18); // the longest pool name
     name
 }
 

@@ -98,7 +98,7 @@ impl Isa {
             if std::arch::is_x86_feature_detected!("avx512f") {
                 return Isa::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
                 return Isa::Avx2;
             }
         }
@@ -189,7 +189,7 @@ pub fn commanded_torque(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &
         fill(trajectory, arm, dt, out)
     }
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn fill_avx2(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &mut [Vector2<f64>]) {
         fill(trajectory, arm, dt, out)
     }
@@ -241,7 +241,7 @@ unsafe fn lanes_avx512<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N];
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn lanes_avx2<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
     plan: &CommandPlan,
     arms: &LaneArms<N>,

@@ -263,11 +263,13 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                     model: CostModel::new(&problem, message.seed),
                 });
             }
+            let costing_started = Instant::now();
             let mut reply = ResultMessage {
                 run_id: message.run_id,
                 worker_id: id,
                 count: 0,
                 _reserved: 0,
+                compute_ns: 0,
                 items: [ResultItem::EMPTY; robopt_protocol::messages::MAX_BATCH_ITEMS],
             };
             for (slot, item) in reply.items.iter_mut().zip(message.items()) {
@@ -283,6 +285,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                 reply.count += 1;
             }
             items_costed += u64::from(reply.count);
+            reply.compute_ns = u64::try_from(costing_started.elapsed().as_nanos()).unwrap_or(u64::MAX);
             drop(sample);
             let sample = results
                 .loan_uninit()

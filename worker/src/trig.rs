@@ -42,13 +42,13 @@ pub fn sincos(x: f64) -> (f64, f64) {
 
     let z = r * r;
     // sin r = r + r³ (S1 + z (S2 + … )).
-    let sin_poly = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
-    let sin_r = r + (z * r) * (S1 + z * sin_poly);
+    let sin_poly = z.mul_add(z.mul_add(z.mul_add(z.mul_add(S6, S5), S4), S3), S2);
+    let sin_r = (z * r).mul_add(z.mul_add(sin_poly, S1), r);
     // cos r = w + (((1 − w) − z/2) + z² (C1 + z (C2 + …))), w = 1 − z/2.
-    let cos_poly = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let cos_poly = z * z.mul_add(z.mul_add(z.mul_add(z.mul_add(z.mul_add(C6, C5), C4), C3), C2), C1);
     let half_z = 0.5 * z;
     let w = 1.0 - half_z;
-    let cos_r = w + (((1.0 - w) - half_z) + z * cos_poly);
+    let cos_r = w + z.mul_add(cos_poly, (1.0 - w) - half_z);
 
     // Quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s).
     let odd = quadrant & 1;

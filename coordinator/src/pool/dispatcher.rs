@@ -25,9 +25,21 @@ pub enum DispatchError {
 /// What a transport observed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TransportEvent {
-    Joined { worker: WorkerId, pid: u32, cores: u32 },
-    Left { worker: WorkerId, died: bool },
-    Results { worker: WorkerId, items: Vec<ResultItem> },
+    Joined {
+        worker: WorkerId,
+        pid: u32,
+        cores: u32,
+    },
+    Left {
+        worker: WorkerId,
+        died: bool,
+    },
+    /// `compute_s`: the worker's own costing time for these items.
+    Results {
+        worker: WorkerId,
+        items: Vec<ResultItem>,
+        compute_s: f64,
+    },
 }
 
 /// Moves work to workers and events back; knows nothing of optimizers.
@@ -67,6 +79,9 @@ pub fn log_dropped(count: u64, what: &str) {
     }
 }
 
+/// The work one batch should carry.
+pub const TARGET_BATCH: Duration = Duration::from_millis(1);
+
 /// The floor of the re-send deadline: a worker this late is presumed stuck.
 pub const MIN_DEADLINE: Duration = Duration::from_secs(2);
 
@@ -74,7 +89,8 @@ pub const MIN_DEADLINE: Duration = Duration::from_secs(2);
 pub struct Dispatcher {
     workers: BTreeMap<WorkerId, WorkerSlot>,
     next_item_id: u64,
-    /// Seconds per item, smoothed over results (for the re-send deadline).
+    /// Seconds of worker time per item, smoothed over results (sizes the
+    /// batches and the re-send deadline).
     item_seconds: Option<f64>,
     pub stats: DispatchStats,
 }
@@ -141,7 +157,15 @@ impl Dispatcher {
             let events = transport.poll(Duration::from_millis(50))?;
             for event in events {
                 match event {
-                    TransportEvent::Results { worker, items: results } => {
+                    TransportEvent::Results {
+                        worker,
+                        items: results,
+                        compute_s,
+                    } => {
+                        if !results.is_empty() && compute_s.is_finite() && compute_s >= 0.0 {
+                            let seconds = compute_s / results.len() as f64;
+                            self.item_seconds = Some(self.item_seconds.map_or(seconds, |s| 0.8 * s + 0.2 * seconds));
+                        }
                         for result in results {
                             self.accept(worker, base, result, &mut done, &mut remaining)?;
                         }
@@ -177,14 +201,18 @@ impl Dispatcher {
         Ok(done.into_iter().map(|r| r.unwrap_or(ResultItem::EMPTY)).collect())
     }
 
-    /// Items per batch: about sixteen batches per core per call, so the tail
-    /// of a generation is shared out finely (40 candidates on 2 cores: 2
-    /// items, about 0.6 ms of work against a 60 µs event round trip; on the
-    /// heavy case 4-item batches gave 1.5×, 1-item batches 1.8× with 2
-    /// workers against 1).
+    /// Items per batch: enough for about [`TARGET_BATCH`] of work (an event
+    /// round trip costs about 60 µs), but no more than an even share of the
+    /// call per core, so every worker gets work; before any item time is
+    /// known, half a share.
     fn batch_size(&self, total: usize) -> usize {
         let cores: usize = self.workers.values().map(|w| w.cores as usize).sum::<usize>().max(1);
-        total.div_ceil(16 * cores).clamp(1, MAX_BATCH_ITEMS)
+        let share = total.div_ceil(cores).max(1);
+        let batch = match self.item_seconds {
+            Some(seconds) if seconds > 0.0 => (TARGET_BATCH.as_secs_f64() / seconds).ceil() as usize,
+            _ => share.div_ceil(2),
+        };
+        batch.clamp(1, share).min(MAX_BATCH_ITEMS)
     }
 
     fn assign(
@@ -195,19 +223,21 @@ impl Dispatcher {
         done: &[Option<ResultItem>],
     ) -> Result<(), RunError> {
         let batch = self.batch_size(items.len());
-        let ids: Vec<WorkerId> = self.workers.keys().copied().collect();
         let all_suspect = self.workers.values().all(|w| w.suspect);
-        for id in ids {
-            let Some(slot) = self.workers.get_mut(&id) else {
-                continue;
-            };
-            if slot.suspect && !all_suspect {
-                continue;
-            }
-            // Two batches per core in flight keep a worker busy across the
-            // round trip.
-            let credit = 2 * batch * slot.cores as usize;
-            while slot.outstanding.len() < credit && !pending.is_empty() {
+        // Round robin, one batch per worker per pass, so no worker's credit
+        // can swallow the whole call while another idles.
+        loop {
+            let mut sent_any = false;
+            for (&id, slot) in self.workers.iter_mut() {
+                if pending.is_empty() {
+                    break;
+                }
+                // Two batches per core in flight keep a worker busy across
+                // the round trip.
+                let credit = 2 * batch * slot.cores as usize;
+                if (slot.suspect && !all_suspect) || slot.outstanding.len() >= credit {
+                    continue;
+                }
                 let mut chosen = Vec::with_capacity(batch);
                 while chosen.len() < batch.min(credit - slot.outstanding.len()) {
                     match pending.pop_front() {
@@ -217,7 +247,7 @@ impl Dispatcher {
                     }
                 }
                 if chosen.is_empty() {
-                    break;
+                    continue;
                 }
                 let batch_items: Vec<WorkItem> = chosen.iter().map(|&i| items[i]).collect();
                 transport.send(id, &batch_items).map_err(RunError::failed)?;
@@ -226,6 +256,10 @@ impl Dispatcher {
                     slot.outstanding.insert(index, now);
                 }
                 self.stats.items_sent += batch_items.len() as u64;
+                sent_any = true;
+            }
+            if !sent_any || pending.is_empty() {
+                break;
             }
         }
         Ok(())
@@ -248,10 +282,10 @@ impl Dispatcher {
             );
             return Ok(());
         }
-        let sent_at = self.workers.get_mut(&worker).and_then(|slot| {
+        if let Some(slot) = self.workers.get_mut(&worker) {
             slot.suspect = false;
-            slot.outstanding.remove(&index)
-        });
+            slot.outstanding.remove(&index);
+        }
         if done[index].is_some() {
             self.stats.duplicate_results += 1;
             return Ok(());
@@ -285,10 +319,6 @@ impl Dispatcher {
                 ),
             );
             return Ok(());
-        }
-        if let Some(sent_at) = sent_at {
-            let seconds = sent_at.elapsed().as_secs_f64();
-            self.item_seconds = Some(self.item_seconds.map_or(seconds, |s| 0.9 * s + 0.1 * seconds));
         }
         done[index] = Some(result);
         *remaining -= 1;
@@ -367,8 +397,13 @@ mod tests {
                 events.push(TransportEvent::Results {
                     worker,
                     items: results.clone(),
+                    compute_s: 1e-4,
                 });
-                events.push(TransportEvent::Results { worker, items: results });
+                events.push(TransportEvent::Results {
+                    worker,
+                    items: results,
+                    compute_s: 1e-4,
+                });
             }
             Ok(events)
         }

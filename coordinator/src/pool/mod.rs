@@ -179,7 +179,7 @@ impl PoolEvaluator {
             let deadline = Instant::now() + Duration::from_secs(3);
             while transport.worker_count() > 0 && Instant::now() < deadline {
                 transport.exited_pids.extend(spawn::exited(&mut self.children));
-                if transport.poll(Duration::from_millis(20)).is_err() {
+                if transport.poll(Duration::from_millis(2)).is_err() {
                     break;
                 }
             }

@@ -273,6 +273,7 @@ impl ShmTransport {
             events.push(TransportEvent::Results {
                 worker: message.worker_id,
                 items: message.items().to_vec(),
+                compute_s: message.compute_ns as f64 * 1e-9,
             });
         }
         Ok(events)

@@ -70,7 +70,7 @@ pub fn exited(children: &mut [Child]) -> Vec<u32> {
 pub fn stop_children(children: &mut Vec<Child>, grace: Duration) {
     let deadline = Instant::now() + grace;
     while Instant::now() < deadline && children.iter_mut().any(|c| matches!(c.try_wait(), Ok(None))) {
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(1));
     }
     for child in children.iter_mut() {
         if matches!(child.try_wait(), Ok(None)) {

@@ -55,6 +55,8 @@ pub struct ResultMessage {
     /// Valid entries of `items`.
     pub count: u32,
     pub _reserved: u32,
+    /// Time the worker spent costing these items, ns (sizes batches).
+    pub compute_ns: u64,
     pub items: [ResultItem; super::MAX_BATCH_ITEMS],
 }
 

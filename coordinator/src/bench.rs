@@ -1,0 +1,236 @@
+//! `robopt bench`: the figures the speed targets are judged by, measured
+//! over repeated runs on this machine (medians):
+//! - the single-core throughput of the robust-cost kernel on
+//!   `paper:cubic-i` (random feasible designs, the full L8 cost with the
+//!   torque disturbance on, command plan included), in corner-steps/s,
+//!   beside the scalar reference simulation;
+//! - the end-to-end wall time of the study's DE case (cubic-i, NP 40, 50
+//!   generations) with 0, 1 and 2 workers, and peak memory.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use robopt_protocol::paper;
+use robopt_worker::kernel::Isa;
+use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
+use serde::Serialize;
+use serde_json::json;
+
+use crate::cli::BenchArgs;
+use crate::optimizer::optimizer_rng;
+use crate::run::{initial_population, search_box};
+use crate::RunError;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct KernelFigures {
+    pub isa: &'static str,
+    pub designs: usize,
+    pub rounds: usize,
+    pub corner_steps_per_s: f64,
+    pub ns_per_corner_step: f64,
+    pub min_corner_steps_per_s: f64,
+    pub max_corner_steps_per_s: f64,
+    /// The scalar reference simulation (simulation.rs), same work.
+    pub scalar_reference_corner_steps_per_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EndToEnd {
+    pub workers: usize,
+    /// Median over rounds of the process wall time (start to exit), s.
+    pub wall_s: f64,
+    pub runs_s: Vec<f64>,
+    pub best_cost_m: f64,
+    pub peak_rss_kb: u64,
+    pub worker_peak_rss_kb: u64,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Throughput of `CostModel::corner_errors` over `designs` random feasible
+/// designs of paper:cubic-i, `rounds` times.
+pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> {
+    let problem = paper::case("paper:cubic-i").map_err(RunError::failed)?;
+    let mut rng = optimizer_rng(2024);
+    let points = initial_population(&problem, &search_box(&problem), designs, &mut rng)?;
+    let designs_list: Vec<_> = points
+        .iter()
+        .map(|p| robopt_protocol::Design::new(p[0], p[1], p[2], p[3]))
+        .collect();
+    let mut model = CostModel::new(&problem, 1);
+    let corners: Vec<usize> = (0..8).collect();
+    let mut errors = [0.0; 8];
+    let steps_per_design = (8 * problem.steps()) as f64;
+    let mut rates = Vec::with_capacity(rounds);
+    let mut checksum = 0.0;
+    for _ in 0..rounds {
+        let started = Instant::now();
+        for &design in &designs_list {
+            model
+                .corner_errors(design, 0, &corners, &mut errors)
+                .map_err(RunError::failed)?;
+            checksum += errors[3];
+        }
+        rates.push(steps_per_design * designs_list.len() as f64 / started.elapsed().as_secs_f64());
+    }
+    // The scalar reference: one corner at a time through Arm (fewer rounds;
+    // it is several times slower).
+    let noise: Vec<Vec<[f64; 2]>> = (0..8)
+        .map(|c| robopt_worker::disturbance::realisation(1, c, 0, [0.01, 0.01], 0.8, problem.steps()))
+        .collect();
+    let mut scalar_rates = Vec::new();
+    for _ in 0..rounds.div_ceil(3) {
+        let started = Instant::now();
+        for &design in &designs_list {
+            let plan = CommandPlan::new(&problem, design).map_err(RunError::failed)?;
+            for (corner, d) in robopt_worker::corners::corner_designs(design, problem.tolerance.as_array())
+                .iter()
+                .enumerate()
+            {
+                checksum += simulate(&plan, &Arm::new(*d, &problem.simulation), Some(&noise[corner])).final_error_m;
+            }
+        }
+        scalar_rates.push(steps_per_design * designs_list.len() as f64 / started.elapsed().as_secs_f64());
+    }
+    std::hint::black_box(checksum);
+    let (min, max) = (
+        rates.iter().copied().fold(f64::INFINITY, f64::min),
+        rates.iter().copied().fold(0.0, f64::max),
+    );
+    let rate = median(&mut rates);
+    Ok(KernelFigures {
+        isa: Isa::detect().name(),
+        designs: designs_list.len(),
+        rounds,
+        corner_steps_per_s: rate,
+        ns_per_corner_step: 1e9 / rate,
+        min_corner_steps_per_s: min,
+        max_corner_steps_per_s: max,
+        scalar_reference_corner_steps_per_s: median(&mut scalar_rates),
+    })
+}
+
+/// The study's DE case through the real binary, `rounds` alternated runs
+/// per worker count.
+pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Result<Vec<EndToEnd>, RunError> {
+    let me = std::env::current_exe().map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
+    let mut runs: Vec<Vec<(f64, serde_json::Value)>> = vec![Vec::new(); worker_counts.len()];
+    for round in 0..rounds {
+        for (slot, &workers) in worker_counts.iter().enumerate() {
+            let out = scratch.join(format!("w{workers}-r{round}"));
+            let started = Instant::now();
+            let status = Command::new(&me)
+                .args([
+                    "run",
+                    "--task",
+                    "paper:cubic-i",
+                    "--seed",
+                    "1",
+                    "--force",
+                    "--workers",
+                    &workers.to_string(),
+                    "--out",
+                ])
+                .arg(&out)
+                .stdout(std::process::Stdio::null())
+                .status()
+                .map_err(|e| RunError::failed(format!("cannot start {}: {e}", me.display())))?;
+            let wall = started.elapsed().as_secs_f64();
+            if !status.success() {
+                return Err(RunError::failed(format!(
+                    "the benchmark run with {workers} workers failed ({status})"
+                )));
+            }
+            let text = std::fs::read_to_string(out.join("result.json")).map_err(RunError::failed)?;
+            let result: serde_json::Value = serde_json::from_str(&text).map_err(RunError::failed)?;
+            runs[slot].push((wall, result));
+        }
+    }
+    Ok(worker_counts
+        .iter()
+        .zip(runs)
+        .map(|(&workers, runs)| {
+            let mut walls: Vec<f64> = runs.iter().map(|r| r.0).collect();
+            let runs_s = walls.clone();
+            let peak = |key: &str| runs.iter().filter_map(|r| r.1[key].as_u64()).max().unwrap_or(0);
+            EndToEnd {
+                workers,
+                wall_s: median(&mut walls),
+                runs_s,
+                best_cost_m: runs
+                    .first()
+                    .and_then(|r| r.1["best_cost_m"].as_f64())
+                    .unwrap_or(f64::NAN),
+                peak_rss_kb: peak("peak_rss_kb"),
+                worker_peak_rss_kb: peak("worker_peak_rss_kb"),
+            }
+        })
+        .collect())
+}
+
+/// `robopt bench`.
+pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
+    if args.rounds == 0 {
+        return Err(RunError::bad_input("--rounds 0: a median needs at least one round"));
+    }
+    let kernel = kernel(64, args.rounds.max(3) * 3)?;
+    let scratch = std::env::temp_dir().join(format!("robopt-bench-{}", std::process::id()));
+    let e2e = if args.kernel_only {
+        Ok(Vec::new())
+    } else {
+        end_to_end(&[0, 1, 2], args.rounds, &scratch)
+    };
+    let _ = std::fs::remove_dir_all(&scratch);
+    let e2e = e2e?;
+    if args.json {
+        let value =
+            json!({ "kernel": kernel, "end_to_end": e2e, "case": "paper:cubic-i, DE NP 40, 50 generations, seed 1" });
+        return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "kernel ({}, one core, paper:cubic-i, full L8 cost with disturbance, {} designs × {} rounds)",
+        kernel.isa, kernel.designs, kernel.rounds
+    );
+    let _ = writeln!(
+        out,
+        "  median {:.1} M corner-steps/s = {:.2} ns per corner-step (min {:.1} M, max {:.1} M); scalar reference {:.1} M ({:.1}× slower)",
+        kernel.corner_steps_per_s / 1e6,
+        kernel.ns_per_corner_step,
+        kernel.min_corner_steps_per_s / 1e6,
+        kernel.max_corner_steps_per_s / 1e6,
+        kernel.scalar_reference_corner_steps_per_s / 1e6,
+        kernel.corner_steps_per_s / kernel.scalar_reference_corner_steps_per_s
+    );
+    if !e2e.is_empty() {
+        let _ = writeln!(
+            out,
+            "end to end: DE on paper:cubic-i, NP 40, 50 generations ({} alternated rounds, median process wall time)",
+            args.rounds
+        );
+        for e in &e2e {
+            let _ = writeln!(
+                out,
+                "  workers {}: {:.3} s   best cost {:.6e} m   peak memory coordinator {} kB, worker {} kB",
+                e.workers, e.wall_s, e.best_cost_m, e.peak_rss_kb, e.worker_peak_rss_kb
+            );
+        }
+        if let (Some(one), Some(two)) = (e2e.iter().find(|e| e.workers == 1), e2e.iter().find(|e| e.workers == 2)) {
+            let _ = writeln!(out, "  2 workers over 1: {:.2}×", one.wall_s / two.wall_s);
+        }
+    }
+    Ok(out)
+}
