@@ -11,7 +11,7 @@ use robopt_protocol::{Design, Problem};
 use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan, CostModel};
 use serde_json::json;
 
-use crate::checkpoint::{Checkpoint, Checkpointer, CHECKPOINT_FILE};
+use crate::checkpoint::{remove_checkpoints, Checkpoint, Checkpointer};
 use crate::cli::{CostArgs, ProblemArgs, RunArgs, SimulateArgs};
 use crate::evaluator::InProcess;
 use crate::input::{load_problem, parse_design, read_torque_noise, write_atomically, LoadedProblem};
@@ -355,7 +355,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     let mut hooks = Hooks {
         progress: Progress::new(&state),
         checkpoint: Checkpointer::new(
-            out_dir.join(CHECKPOINT_FILE),
+            &out_dir,
             Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
         ),
     };
@@ -383,7 +383,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     report.resumed = args.resume.is_some();
     let path = report::write_run(&out_dir, &report)?;
     // The result supersedes the checkpoint.
-    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
+    remove_checkpoints(&out_dir);
 
     let mut out = String::new();
     let _ = writeln!(

@@ -205,7 +205,14 @@ fn bad_run_settings_are_refused_and_leave_no_result() {
 
 fn numbers_of(result: &Value) -> Value {
     let mut v = result.clone();
-    for timing in ["wall_s", "cpu_s", "evaluations_per_s", "pool", "peak_rss_kb", "worker_peak_rss_kb"] {
+    for timing in [
+        "wall_s",
+        "cpu_s",
+        "evaluations_per_s",
+        "pool",
+        "peak_rss_kb",
+        "worker_peak_rss_kb",
+    ] {
         v.as_object_mut().unwrap().remove(timing);
     }
     v

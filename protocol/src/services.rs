@@ -281,5 +281,7 @@ pub fn remove_pool_files(pool: &PoolName) -> usize {
     if std::fs::remove_dir_all(pool.root_path()).is_ok() {
         removed += 1;
     }
+    // The user's folder of pools goes too once no pool is left in it.
+    let _ = std::fs::remove_dir(pool_root());
     removed
 }

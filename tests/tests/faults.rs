@@ -92,7 +92,10 @@ fn start_two_worker_run(dir: &Path, pool: &str) -> (Proc, PathBuf) {
         "two workers started"
     );
     assert!(
-        wait_until(Duration::from_secs(20), || out.join("checkpoint.bin").exists()),
+        wait_until(Duration::from_secs(20), || std::fs::metadata(
+            out.join("checkpoint.a.bin")
+        )
+        .is_ok_and(|m| m.len() > 0)),
         "the run is under way"
     );
     (robopt, out)
@@ -170,7 +173,7 @@ fn a_killed_coordinator_resumes_to_the_same_result() {
     assert_eq!(result["resumed"], Value::Bool(true));
     assert_eq!(numbers(&result), numbers(reference()));
     assert!(
-        !out.join("checkpoint.bin").exists(),
+        !out.join("checkpoint.a.bin").exists() && !out.join("checkpoint.b.bin").exists(),
         "the result supersedes the checkpoint"
     );
     assert_pool_gone(&pool);

@@ -15,7 +15,8 @@ pub type WorkerId = u64;
 /// Why a dispatch did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum DispatchError {
-    /// No worker was left for the idle limit; `remaining` items were uncosted.
+    /// No worker was left, or none answered, for the idle limit; `remaining`
+    /// items were uncosted.
     #[error("no worker left in the pool with {remaining} items still to cost")]
     NoWorkers { remaining: usize },
     #[error(transparent)]
@@ -80,7 +81,7 @@ pub fn log_dropped(count: u64, what: &str) {
 }
 
 /// The work one batch should carry.
-pub const TARGET_BATCH: Duration = Duration::from_millis(1);
+pub const TARGET_BATCH: Duration = Duration::from_millis(5);
 
 /// The floor of the re-send deadline: a worker this late is presumed stuck.
 pub const MIN_DEADLINE: Duration = Duration::from_secs(2);
@@ -105,6 +106,11 @@ impl Dispatcher {
 
     pub fn worker_count(&self) -> usize {
         self.workers.len()
+    }
+
+    /// Workers that have not missed a deadline since they last answered.
+    pub fn responsive_workers(&self) -> usize {
+        self.workers.values().filter(|w| !w.suspect).count()
     }
 
     /// Applies a join or leave outside a `run` (e.g. while waiting for the
@@ -151,6 +157,10 @@ impl Dispatcher {
         let mut remaining = items.len();
         let mut pending: VecDeque<usize> = (0..items.len()).collect();
         let mut idle_since = Instant::now();
+        // Whatever an earlier, abandoned call left outstanding is void.
+        for slot in self.workers.values_mut() {
+            slot.outstanding.clear();
+        }
 
         while remaining > 0 {
             self.assign(transport, items, &mut pending, &done)?;
@@ -186,12 +196,17 @@ impl Dispatcher {
                     joined @ TransportEvent::Joined { .. } => self.observe(&joined),
                 }
             }
-            if self.workers.is_empty() {
+            // No worker, or only ones that stopped answering: after the idle
+            // limit the caller costs the rest itself rather than hang.
+            let all_suspect = !self.workers.is_empty() && self.workers.values().all(|w| w.suspect);
+            if self.workers.is_empty() || all_suspect {
                 if idle_since.elapsed() > idle_limit {
                     return Err(DispatchError::NoWorkers { remaining });
                 }
             } else {
                 idle_since = Instant::now();
+            }
+            if !self.workers.is_empty() {
                 self.resend_overdue(items, &mut pending, &done);
             }
         }
@@ -482,6 +497,16 @@ mod tests {
         assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
         assert!(started.elapsed() >= MIN_DEADLINE);
         assert!(d.stats.redispatched_items > 0);
+    }
+
+    #[test]
+    fn when_every_worker_is_silent_the_dispatch_gives_up_after_the_idle_limit() {
+        let mut t = transport(&[1, 2]);
+        t.silent = vec![1, 2];
+        let e = Dispatcher::new()
+            .run(&mut t, &mut items(4), Duration::from_millis(100))
+            .unwrap_err();
+        assert!(matches!(e, DispatchError::NoWorkers { remaining: 4 }), "{e}");
     }
 
     #[test]

@@ -60,6 +60,10 @@ pub struct PoolReport {
     pub generations: u64,
 }
 
+/// Once the first worker joined, the run starts at most this much later
+/// even if others have not joined yet.
+pub const LATE_JOIN_GRACE: Duration = Duration::from_secs(2);
+
 /// With no worker left this long, the coordinator costs in-process.
 pub const FALLBACK_AFTER: Duration = Duration::from_secs(5);
 
@@ -143,15 +147,32 @@ impl PoolEvaluator {
             .ok_or_else(|| RunError::failed("the pool is already shut down"))
     }
 
+    /// Waits until `count` workers joined; once one has, at most
+    /// [`LATE_JOIN_GRACE`] longer (the others join when they can, or are
+    /// replaced). A spawned worker that exits before joining is replaced
+    /// while the replacement budget lasts.
     fn wait_for_workers(&mut self, count: usize) -> Result<(), RunError> {
         let started = Instant::now();
+        let mut first_joined: Option<Instant> = None;
         while self.dispatcher.worker_count() < count {
             let exited = spawn::exited(&mut self.children);
             if !exited.is_empty() {
-                return Err(RunError::failed(format!(
-                    "{} worker process(es) exited before joining the pool",
-                    exited.len()
-                )));
+                self.children.retain(|c| !exited.contains(&c.id()));
+                for _ in &exited {
+                    if self.replacements_left == 0 {
+                        return Err(RunError::failed(format!(
+                            "{} worker process(es) exited before joining the pool, and no replacement is left",
+                            exited.len()
+                        )));
+                    }
+                    self.replacements_left -= 1;
+                    self.report.replacement_workers += 1;
+                    let pool = self.transport()?.pool.clone();
+                    self.children.append(&mut spawn::spawn_workers(&pool, 1)?);
+                }
+            }
+            if first_joined.is_some_and(|t| t.elapsed() > LATE_JOIN_GRACE) {
+                break;
             }
             if started.elapsed() > self.join_timeout {
                 return Err(RunError::failed(format!(
@@ -164,6 +185,9 @@ impl PoolEvaluator {
             let events = self.transport()?.poll(Duration::from_millis(50))?;
             for event in &events {
                 self.dispatcher.observe(event);
+            }
+            if self.dispatcher.worker_count() > 0 && first_joined.is_none() {
+                first_joined = Some(Instant::now());
             }
         }
         Ok(())
@@ -270,6 +294,17 @@ impl Evaluator for PoolEvaluator {
             .transport
             .as_mut()
             .ok_or_else(|| RunError::failed("the pool is already shut down"))?;
+        if self.fallback.is_some() && self.dispatcher.responsive_workers() == 0 {
+            // Already costing here: take any worker that joined (or woke)
+            // meanwhile, without waiting for one.
+            for event in shm.poll(Duration::ZERO)? {
+                self.dispatcher.observe(&event);
+            }
+            if self.dispatcher.responsive_workers() == 0 {
+                self.report.jobs_costed_in_process += jobs.len() as u64;
+                return self.fallback.as_mut().map_or(Ok(Vec::new()), |f| f.evaluate(jobs));
+            }
+        }
         let mut transport = Supervised {
             shm,
             children: &mut self.children,
