@@ -25,6 +25,10 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// The robust cost of one design: its 8 L8 corners, their errors and the mean.
     Cost(CostArgs),
+    /// Run every case of the study with DE and GA, several seeds, Monte Carlo checks; tables and figures.
+    Study(StudyArgs),
+    /// Monte Carlo check of one design: l, m ~ N(nominal, (tol/3)²) and a fresh disturbance per sample.
+    Verify(VerifyArgs),
     /// Measure the kernel's throughput and the study's DE case end to end (medians).
     Bench(BenchArgs),
     /// Serve as a pool worker (what robopt-worker does; used when that binary is absent).
@@ -129,6 +133,45 @@ pub struct BenchArgs {
     /// Only the kernel, not the end-to-end runs.
     #[arg(long)]
     pub kernel_only: bool,
+    /// Print machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct StudyArgs {
+    /// The study: "paper".
+    pub name: String,
+    /// Seeds per case and optimizer.
+    #[arg(long, default_value_t = 5)]
+    pub seeds: usize,
+    /// Monte Carlo samples per robust optimum.
+    #[arg(long, default_value_t = 10_000)]
+    pub mc: usize,
+    /// Worker processes (default: one per available core); 0 costs in this process.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Output folder (default runs/study-paper).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Overwrite a finished study in the output folder.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct VerifyArgs {
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    /// The design l1,l2,m1,m2 in m, m, kg, kg.
+    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    pub design: String,
+    /// Samples.
+    #[arg(long, default_value_t = 10_000)]
+    pub mc: usize,
+    /// Seed of the sampling streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,

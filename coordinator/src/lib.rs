@@ -13,5 +13,7 @@ pub mod plot;
 pub mod pool;
 pub mod report;
 pub mod run;
+pub mod stats;
+pub mod study;
 
 pub use error::RunError;

@@ -14,6 +14,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => commands::simulate(args),
         Command::Cost(args) => commands::cost(args),
         Command::Bench(args) => robopt_coordinator::bench::bench(args),
+        Command::Study(args) => robopt_coordinator::study::study(args),
+        Command::Verify(args) => commands::verify(args),
         Command::Worker(args) => return ExitCode::from(robopt_worker::serve::run_cli(args)),
     };
     match result {

@@ -109,3 +109,75 @@ pub fn run_history(path: &Path, title: &str, history: &[GenerationRecord]) -> Re
         ],
     )
 }
+
+/// The arm in `design` at eleven instants of its nominal motion along the
+/// task (links as lines, base at the origin), with the end-effector path.
+pub fn arm_motion(
+    path: &Path,
+    problem: &robopt_protocol::Problem,
+    design: robopt_protocol::Design,
+) -> Result<(), RunError> {
+    use robopt_worker::kinematics::{forward_kinematics, inverse_kinematics};
+    use robopt_worker::trajectory::JointTrajectory;
+    let task = &problem.task;
+    let ik = |p| inverse_kinematics(design.l1, design.l2, p, task.elbow_sign);
+    let (Some(start), Some(end)) = (ik(task.start), ik(task.destination)) else {
+        return Err(RunError::failed(format!(
+            "cannot draw {}: the design does not reach the task",
+            path.display()
+        )));
+    };
+    let trajectory = JointTrajectory {
+        start,
+        end,
+        duration_s: task.duration,
+        law: task.trajectory,
+    };
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        let reach = design.l1 + design.l2;
+        let root = SVGBackend::new(path, (700, 700)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let title = format!(
+            "optimal arm (l1 {:.3} m, l2 {:.3} m, m1 {:.2} kg, m2 {:.2} kg) along its {} task",
+            design.l1, design.l2, design.m1, design.m2, task.trajectory
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(-reach..reach, -reach..reach)?;
+        chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw()?;
+        let path_points: Vec<(f64, f64)> = (0..=100)
+            .map(|i| {
+                let [x, y] = forward_kinematics(
+                    design.l1,
+                    design.l2,
+                    trajectory.sample(task.duration * i as f64 / 100.0).0,
+                );
+                (x, y)
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(path_points, PALETTE[3].stroke_width(2)))?
+            .label("end-effector path");
+        for i in 0..=10 {
+            let q = trajectory.sample(task.duration * i as f64 / 10.0).0;
+            let elbow = (design.l1 * q[0].cos(), design.l1 * q[0].sin());
+            let [x, y] = forward_kinematics(design.l1, design.l2, q);
+            let shade = PALETTE[0].mix(0.25 + 0.75 * i as f64 / 10.0);
+            chart.draw_series(LineSeries::new(vec![(0.0, 0.0), elbow, (x, y)], shade.stroke_width(2)))?;
+        }
+        for (label, p) in [("start", task.start), ("destination", task.destination)] {
+            chart.draw_series(std::iter::once(Circle::new((p[0], p[1]), 5, BLACK.filled())))?;
+            chart.draw_series(std::iter::once(Text::new(
+                label,
+                (p[0] + 0.02, p[1] + 0.02),
+                ("sans-serif", 14),
+            )))?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| RunError::failed(format!("cannot draw {}: {e}", path.display())))
+}

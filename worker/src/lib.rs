@@ -9,6 +9,7 @@ pub mod disturbance;
 pub mod dynamics;
 pub mod kernel;
 pub mod kinematics;
+pub mod montecarlo;
 pub mod serve;
 pub mod simulation;
 pub mod trajectory;

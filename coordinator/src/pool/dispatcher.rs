@@ -51,8 +51,10 @@ pub trait Transport {
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError>;
 }
 
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
 pub struct DispatchStats {
+    /// Worker time spent costing, as reported with the results, s.
+    pub worker_compute_s: f64,
     pub items_sent: u64,
     pub results_used: u64,
     pub duplicate_results: u64,
@@ -173,6 +175,7 @@ impl Dispatcher {
                         compute_s,
                     } => {
                         if !results.is_empty() && compute_s.is_finite() && compute_s >= 0.0 {
+                            self.stats.worker_compute_s += compute_s;
                             let seconds = compute_s / results.len() as f64;
                             self.item_seconds = Some(self.item_seconds.map_or(seconds, |s| 0.8 * s + 0.2 * seconds));
                         }

@@ -193,6 +193,24 @@ impl PoolEvaluator {
         Ok(())
     }
 
+    /// Costs later jobs for `problem` under `seed` (the pool stays up).
+    pub fn retarget(&mut self, problem: &Problem, seed: u64) {
+        let corner_count = CostModel::new(problem, seed).corner_count();
+        self.corner_count = corner_count;
+        self.corner_mask = (1u32 << corner_count) - 1;
+        self.problem = problem.clone();
+        self.seed = seed;
+        self.fallback = None;
+        if let Some(transport) = self.transport.as_mut() {
+            transport.set_run(seed, WireProblem::from(problem));
+        }
+    }
+
+    /// Seconds the workers spent costing, as they report it.
+    pub fn worker_compute_s(&self) -> f64 {
+        self.dispatcher.stats.worker_compute_s
+    }
+
     /// Stops the workers, waits for them, removes the pool's files, and
     /// returns what the pool did. Also runs on drop.
     pub fn finish(&mut self) -> PoolReport {

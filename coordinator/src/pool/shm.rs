@@ -158,6 +158,13 @@ impl ShmTransport {
             .notify_with_custom_event_id(PoolEvent::Control.into());
     }
 
+    /// Later work is for another problem or seed (a study reuses one pool
+    /// for many runs; the workers rebuild their cost model when these change).
+    pub fn set_run(&mut self, seed: u64, problem: WireProblem) {
+        self.seed = seed;
+        self.problem = problem;
+    }
+
     /// Tells every worker the run is over.
     pub fn stop_all(&self) {
         self.publish_control(ControlKind::Stop, 0);

@@ -1,0 +1,155 @@
+//! The Monte Carlo check of a design: does the 8-corner estimate tell the
+//! truth? Each sample builds the arm with l, m drawn from
+//! N(nominal, (tol/3)²) (tol being the ±3σ half-width) and drives it with a
+//! fresh torque disturbance; the statistics of the final error follow.
+//!
+//! Sample i draws its design from stream (seed, [`DESIGN_STREAM`], i) and its
+//! disturbance from stream (seed, [`NOISE_STREAM`], i), so the result does
+//! not depend on the number of threads or their order.
+
+use rand_distr::{Distribution, StandardNormal};
+use robopt_protocol::{Design, Problem};
+use serde::Serialize;
+
+use crate::disturbance;
+use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
+use crate::simulation::{CommandPlan, Unreachable};
+
+/// The "corner" numbers of the Monte Carlo streams (L8 uses 0–7).
+pub const DESIGN_STREAM: u32 = 1000;
+pub const NOISE_STREAM: u32 = 1001;
+
+/// Statistics of the final positional error over the samples, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct McStats {
+    pub samples: usize,
+    pub mean_m: f64,
+    /// Sample standard deviation (n − 1).
+    pub std_m: f64,
+    /// Nearest-rank percentiles.
+    pub p95_m: f64,
+    pub p99_m: f64,
+    pub max_m: f64,
+}
+
+const LANES: usize = 8;
+
+/// The errors of samples `first .. first + LANES` (some lanes may be past the
+/// end; their results are dropped by the caller).
+fn batch(
+    problem: &Problem,
+    plan: &CommandPlan,
+    nominal: Design,
+    seed: u64,
+    first: usize,
+    noise: &mut LaneNoise,
+    scratch: &mut Vec<[f64; 2]>,
+) -> [f64; LANES] {
+    let sigma = problem.tolerance.as_array().map(|t| t / 3.0);
+    let centre = nominal.to_array();
+    let designs: [Design; LANES] = std::array::from_fn(|l| {
+        let mut rng = disturbance::stream(seed, DESIGN_STREAM, (first + l) as u32);
+        Design::from_array(std::array::from_fn(|p| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            centre[p] + sigma[p] * z
+        }))
+    });
+    let arms = LaneArms::new(&designs, &problem.simulation);
+    let d = &problem.disturbance;
+    if d.is_off() {
+        return simulate_lanes(plan, &arms, None).final_error_m;
+    }
+    let steps = plan.steps();
+    scratch.resize(steps, [0.0; 2]);
+    noise.values.resize(steps * 2 * LANES, 0.0);
+    for l in 0..LANES {
+        let mut rng = disturbance::stream(seed, NOISE_STREAM, (first + l) as u32);
+        disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, scratch);
+        for (k, n) in scratch.iter().enumerate() {
+            noise.values[(k * 2) * LANES + l] = n[0];
+            noise.values[(k * 2 + 1) * LANES + l] = n[1];
+        }
+    }
+    simulate_lanes(plan, &arms, Some(noise)).final_error_m
+}
+
+/// `samples` Monte Carlo experiments of `nominal` on `threads` threads.
+pub fn monte_carlo(
+    problem: &Problem,
+    nominal: Design,
+    samples: usize,
+    seed: u64,
+    threads: usize,
+) -> Result<McStats, Unreachable> {
+    let plan = CommandPlan::new(problem, nominal)?;
+    let batches = samples.div_ceil(LANES);
+    let threads = threads.clamp(1, batches.max(1));
+    let mut errors = vec![0.0; batches * LANES];
+    std::thread::scope(|scope| {
+        let per_thread = batches.div_ceil(threads);
+        for (t, chunk) in errors.chunks_mut(per_thread * LANES).enumerate() {
+            let plan = &plan;
+            scope.spawn(move || {
+                let (mut noise, mut scratch) = (LaneNoise::default(), Vec::new());
+                for (b, out) in chunk.chunks_mut(LANES).enumerate() {
+                    let first = (t * per_thread + b) * LANES;
+                    out.copy_from_slice(&batch(problem, plan, nominal, seed, first, &mut noise, &mut scratch));
+                }
+            });
+        }
+    });
+    errors.truncate(samples);
+    Ok(statistics(&mut errors))
+}
+
+fn statistics(errors: &mut [f64]) -> McStats {
+    let n = errors.len();
+    let mean = errors.iter().sum::<f64>() / n as f64;
+    let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n.max(2) - 1) as f64;
+    errors.sort_by(f64::total_cmp);
+    let rank = |p: f64| errors[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
+    McStats {
+        samples: n,
+        mean_m: mean,
+        std_m: var.sqrt(),
+        p95_m: rank(0.95),
+        p99_m: rank(0.99),
+        max_m: errors[n - 1],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_result_does_not_depend_on_the_thread_count() {
+        let problem = Problem::default();
+        let design = Design::new(0.45, 0.4, 2.0, 1.5);
+        let one = monte_carlo(&problem, design, 203, 5, 1).unwrap();
+        let three = monte_carlo(&problem, design, 203, 5, 3).unwrap();
+        assert_eq!(one, three);
+        assert_eq!(one.samples, 203);
+        assert!(one.mean_m > 0.0 && one.std_m > 0.0 && one.p95_m <= one.p99_m && one.p99_m <= one.max_m);
+    }
+
+    #[test]
+    fn without_tolerance_or_noise_every_sample_is_the_nominal_simulation() {
+        let problem = robopt_protocol::paper::case("paper:det-cubic").unwrap();
+        let design = Design::new(0.45, 0.4, 2.0, 1.5);
+        let stats = monte_carlo(&problem, design, 16, 1, 2).unwrap();
+        let single = crate::CostModel::new(&problem, 1)
+            .evaluate(design, 0)
+            .mean_error_m
+            .unwrap();
+        assert!(stats.std_m < 1e-18, "{}", stats.std_m);
+        assert_eq!(stats.max_m, single);
+    }
+
+    #[test]
+    fn percentiles_are_nearest_rank() {
+        let mut errors: Vec<f64> = (1..=100).map(f64::from).collect();
+        let s = statistics(&mut errors);
+        assert_eq!((s.p95_m, s.p99_m, s.max_m, s.mean_m), (95.0, 99.0, 100.0, 50.5));
+    }
+}
