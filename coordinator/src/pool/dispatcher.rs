@@ -51,7 +51,7 @@ pub trait Transport {
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError>;
 }
 
-#[derive(Debug, Default, Clone, Copy, PartialEq)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct DispatchStats {
     /// Worker time spent costing, as reported with the results, s.
     pub worker_compute_s: f64,

@@ -40,18 +40,12 @@ pub struct PoolReport {
     pub spawned_workers: usize,
     /// Pids of the workers this run started (all stopped and reaped at its end).
     pub spawned_pids: Vec<u32>,
-    pub workers_joined: u64,
-    pub items_sent: u64,
-    pub results_used: u64,
-    pub duplicate_results: u64,
-    pub stray_results: u64,
-    pub redispatched_items: u64,
-    pub worker_failures: u64,
-    pub refused_workers: u64,
-    pub dropped_messages: u64,
-    /// What the workers report having costed (from their goodbyes).
-    pub items_costed_by_workers: u64,
-    pub worker_goodbyes: u64,
+    /// What the dispatcher did.
+    #[serde(flatten)]
+    pub dispatch: DispatchStats,
+    /// What the transport saw besides work.
+    #[serde(flatten)]
+    pub transport: shm::TransportStats,
     /// Workers started to replace ones that died.
     pub replacement_workers: u64,
     /// Jobs costed in the coordinator because no worker was left.
@@ -227,22 +221,8 @@ impl PoolEvaluator {
             }
             spawn::stop_children(&mut self.children, Duration::from_secs(2));
             let pool = transport.pool.clone();
-            let t = transport.stats;
-            let d: DispatchStats = self.dispatcher.stats;
-            self.report = PoolReport {
-                workers_joined: d.workers_joined,
-                items_sent: d.items_sent,
-                results_used: d.results_used,
-                duplicate_results: d.duplicate_results,
-                stray_results: d.stray_results,
-                redispatched_items: d.redispatched_items,
-                worker_failures: d.worker_failures,
-                refused_workers: t.refused_workers,
-                dropped_messages: t.dropped_messages,
-                items_costed_by_workers: t.items_costed_by_workers,
-                worker_goodbyes: t.goodbyes,
-                ..self.report.clone()
-            };
+            self.report.dispatch = self.dispatcher.stats;
+            self.report.transport = transport.stats;
             drop(transport);
             robopt_worker::serve::remove_pool_files_if_last(&pool);
         }

@@ -37,12 +37,13 @@ struct WorkerPorts {
 }
 
 /// What the transport saw besides work, for the run's report.
-#[derive(Debug, Default, Clone, Copy)]
+#[derive(Debug, Default, Clone, Copy, serde::Serialize)]
 pub struct TransportStats {
     pub refused_workers: u64,
     pub dropped_messages: u64,
     /// Sum of the items the workers that said goodbye report having costed.
     pub items_costed_by_workers: u64,
+    #[serde(rename = "worker_goodbyes")]
     pub goodbyes: u64,
 }
 
