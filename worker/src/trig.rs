@@ -9,7 +9,11 @@
 //! `__kernel_cos`. Error within about 1 ulp for the angles a manipulator
 //! reaches (the tests bound it against libm).
 
-const TWO_OVER_PI: f64 = 6.36619772367581382433e-01;
+// fdlibm's constants, written as it publishes them (more digits than an f64
+// holds, which is how they are quoted and checked).
+#![allow(clippy::excessive_precision)]
+
+const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 /// First 33 bits of π/2, so `n · PIO2_1` is exact for |n| < 2²⁰.
 const PIO2_1: f64 = 1.57079632673412561417e+00;
 /// π/2 − PIO2_1.
