@@ -1,0 +1,350 @@
+//! [`PoolEvaluator`]: the run loop's [`Evaluator`] backed by worker processes.
+
+use std::process::Child;
+use std::time::{Duration, Instant};
+
+use robopt_protocol::messages::{WireProblem, WorkItem};
+use robopt_protocol::services::PoolName;
+use robopt_protocol::Problem;
+use robopt_worker::{mean_error, CostModel};
+use serde::Serialize;
+
+use super::dispatcher::{DispatchError, DispatchStats, Dispatcher, Transport, TransportEvent, WorkerId};
+use super::shm::{self, ShmTransport};
+use super::spawn;
+use crate::evaluator::{Evaluator, Job};
+use crate::RunError;
+
+/// How the pool is formed.
+#[derive(Debug, Clone)]
+pub struct PoolOptions {
+    /// `None`: a fresh pool name for this run.
+    pub pool: Option<PoolName>,
+    /// Workers to start; with `spawn` false, workers started separately join.
+    pub workers: usize,
+    pub spawn: bool,
+    /// How long to wait for workers to join, and with none left, to return.
+    pub join_timeout: Duration,
+}
+
+/// What the pool did, for result.json.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct PoolReport {
+    pub pool: String,
+    pub spawned_workers: usize,
+    /// Pids of the workers this run started (all stopped and reaped at its end).
+    pub spawned_pids: Vec<u32>,
+    /// What the dispatcher did.
+    #[serde(flatten)]
+    pub dispatch: DispatchStats,
+    /// What the transport saw besides work.
+    #[serde(flatten)]
+    pub transport: shm::TransportStats,
+    /// Workers started to replace ones that died.
+    pub replacement_workers: u64,
+    /// Jobs costed in the coordinator because no worker was left.
+    pub jobs_costed_in_process: u64,
+    /// Generations dispatched to the pool.
+    pub generations: u64,
+}
+
+/// Once the first worker joined, the run starts at most this much later
+/// even if others have not joined yet.
+pub const LATE_JOIN_GRACE: Duration = Duration::from_secs(2);
+
+/// With no worker left this long, the coordinator costs in-process.
+pub const FALLBACK_AFTER: Duration = Duration::from_secs(5);
+
+pub struct PoolEvaluator {
+    transport: Option<ShmTransport>,
+    dispatcher: Dispatcher,
+    children: Vec<Child>,
+    /// Spawned mode: the workers to keep alive, and how many replacements
+    /// may still be started.
+    target_workers: usize,
+    replacements_left: usize,
+    /// Costs in this process when no worker is left.
+    fallback: Option<crate::evaluator::InProcess>,
+    problem: Problem,
+    seed: u64,
+    corner_mask: u32,
+    corner_count: usize,
+    join_timeout: Duration,
+    report: PoolReport,
+}
+
+/// A pool name of its own for this run: pid and start time, at most 18
+/// characters ("r" + 10 pid digits at most + "-" + 6 hex digits).
+fn fresh_pool_name() -> Result<PoolName, RunError> {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    PoolName::parse(&format!("r{}-{:06x}", std::process::id(), nanos & 0xff_ffff)).map_err(RunError::failed)
+}
+
+impl PoolEvaluator {
+    pub fn start(problem: &Problem, seed: u64, options: &PoolOptions) -> Result<PoolEvaluator, RunError> {
+        let pool = match &options.pool {
+            Some(pool) => pool.clone(),
+            None => fresh_pool_name()?,
+        };
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(1);
+        let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
+        let corner_count = CostModel::new(problem, seed).corner_count();
+        let transport = ShmTransport::open(pool.clone(), run_id, seed, WireProblem::from(problem))?;
+        let mut evaluator = PoolEvaluator {
+            transport: Some(transport),
+            dispatcher: Dispatcher::new(),
+            children: Vec::new(),
+            target_workers: if options.spawn { options.workers } else { 0 },
+            replacements_left: if options.spawn { 2 * options.workers + 2 } else { 0 },
+            fallback: None,
+            problem: problem.clone(),
+            seed,
+            corner_mask: (1u32 << corner_count) - 1,
+            corner_count,
+            join_timeout: options.join_timeout,
+            report: PoolReport {
+                pool: pool.as_str().to_string(),
+                ..PoolReport::default()
+            },
+        };
+        if options.spawn {
+            evaluator.children = spawn::spawn_workers(&pool, options.workers)?;
+            evaluator.report.spawned_workers = options.workers;
+            evaluator.report.spawned_pids = evaluator.children.iter().map(|c| c.id()).collect();
+            evaluator.wait_for_workers(options.workers)?;
+        } else {
+            eprintln!(
+                "robopt: waiting for workers to join pool {} (robopt-worker --pool {})",
+                pool.as_str(),
+                pool.as_str()
+            );
+            evaluator.wait_for_workers(options.workers.max(1))?;
+        }
+        Ok(evaluator)
+    }
+
+    fn transport(&mut self) -> Result<&mut ShmTransport, RunError> {
+        self.transport
+            .as_mut()
+            .ok_or_else(|| RunError::failed("the pool is already shut down"))
+    }
+
+    /// Waits until `count` workers joined; once one has, at most
+    /// [`LATE_JOIN_GRACE`] longer (the others join when they can, or are
+    /// replaced). A spawned worker that exits before joining is replaced
+    /// while the replacement budget lasts.
+    fn wait_for_workers(&mut self, count: usize) -> Result<(), RunError> {
+        let started = Instant::now();
+        let mut first_joined: Option<Instant> = None;
+        while self.dispatcher.worker_count() < count {
+            let exited = spawn::exited(&mut self.children);
+            if !exited.is_empty() {
+                self.children.retain(|c| !exited.contains(&c.id()));
+                for _ in &exited {
+                    if self.replacements_left == 0 {
+                        return Err(RunError::failed(format!(
+                            "{} worker process(es) exited before joining the pool, and no replacement is left",
+                            exited.len()
+                        )));
+                    }
+                    self.replacements_left -= 1;
+                    self.report.replacement_workers += 1;
+                    let pool = self.transport()?.pool.clone();
+                    self.children.append(&mut spawn::spawn_workers(&pool, 1)?);
+                }
+            }
+            if first_joined.is_some_and(|t| t.elapsed() > LATE_JOIN_GRACE) {
+                break;
+            }
+            if started.elapsed() > self.join_timeout {
+                return Err(RunError::failed(format!(
+                    "only {} of {count} workers joined pool {} within {:.0} s",
+                    self.dispatcher.worker_count(),
+                    self.report.pool,
+                    self.join_timeout.as_secs_f64()
+                )));
+            }
+            let events = self.transport()?.poll(Duration::from_millis(50))?;
+            for event in &events {
+                self.dispatcher.observe(event);
+            }
+            if self.dispatcher.worker_count() > 0 && first_joined.is_none() {
+                first_joined = Some(Instant::now());
+            }
+        }
+        Ok(())
+    }
+
+    /// Costs later jobs for `problem` under `seed` (the pool stays up).
+    pub fn retarget(&mut self, problem: &Problem, seed: u64) {
+        let corner_count = CostModel::new(problem, seed).corner_count();
+        self.corner_count = corner_count;
+        self.corner_mask = (1u32 << corner_count) - 1;
+        self.problem = problem.clone();
+        self.seed = seed;
+        self.fallback = None;
+        if let Some(transport) = self.transport.as_mut() {
+            transport.set_run(seed, WireProblem::from(problem));
+        }
+    }
+
+    /// Seconds the workers spent costing, as they report it.
+    pub fn worker_compute_s(&self) -> f64 {
+        self.dispatcher.stats.worker_compute_s
+    }
+
+    /// Stops the workers, waits for them, removes the pool's files, and
+    /// returns what the pool did. Also runs on drop.
+    pub fn finish(&mut self) -> PoolReport {
+        if let Some(mut transport) = self.transport.take() {
+            transport.stop_all();
+            // Collect goodbyes for a little while, so the workers' own counts
+            // reach the report.
+            let deadline = Instant::now() + Duration::from_secs(3);
+            while transport.worker_count() > 0 && Instant::now() < deadline {
+                transport.exited_pids.extend(spawn::exited(&mut self.children));
+                if transport.poll(Duration::from_millis(2)).is_err() {
+                    break;
+                }
+            }
+            spawn::stop_children(&mut self.children, Duration::from_secs(2));
+            let pool = transport.pool.clone();
+            self.report.dispatch = self.dispatcher.stats;
+            self.report.transport = transport.stats;
+            drop(transport);
+            robopt_worker::serve::remove_pool_files_if_last(&pool);
+        }
+        self.report.clone()
+    }
+}
+
+impl Drop for PoolEvaluator {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// The shared-memory transport with the pool's spawned workers under
+/// supervision: exits of children count as deaths, and a dead worker is
+/// replaced while the replacement budget lasts.
+struct Supervised<'a> {
+    shm: &'a mut ShmTransport,
+    children: &'a mut Vec<Child>,
+    target: usize,
+    replacements_left: &'a mut usize,
+    replacements: &'a mut u64,
+}
+
+impl Transport for Supervised<'_> {
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+        self.shm.send(worker, items)
+    }
+
+    fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
+        let exited = spawn::exited(self.children);
+        if !exited.is_empty() {
+            self.children.retain(|c| !exited.contains(&c.id()));
+            self.shm.exited_pids.extend(exited);
+        }
+        let events = self.shm.poll(timeout)?;
+        let deaths = events
+            .iter()
+            .filter(|e| matches!(e, TransportEvent::Left { died: true, .. }))
+            .count();
+        for _ in 0..deaths {
+            if self.children.len() < self.target && *self.replacements_left > 0 {
+                *self.replacements_left -= 1;
+                *self.replacements += 1;
+                match spawn::spawn_workers(&self.shm.pool, 1) {
+                    Ok(mut started) => self.children.append(&mut started),
+                    Err(e) => eprintln!("robopt: cannot start a replacement worker: {e}"),
+                }
+            }
+        }
+        Ok(events)
+    }
+}
+
+impl Evaluator for PoolEvaluator {
+    fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
+        let mut items: Vec<WorkItem> = jobs
+            .iter()
+            .map(|job| WorkItem {
+                design: job.design.to_array(),
+                replicate: job.replicate,
+                corner_mask: self.corner_mask,
+                ..WorkItem::EMPTY
+            })
+            .collect();
+        let shm = self
+            .transport
+            .as_mut()
+            .ok_or_else(|| RunError::failed("the pool is already shut down"))?;
+        if self.fallback.is_some() && self.dispatcher.responsive_workers() == 0 {
+            // Already costing here: take any worker that joined (or woke)
+            // meanwhile, without waiting for one.
+            for event in shm.poll(Duration::ZERO)? {
+                self.dispatcher.observe(&event);
+            }
+            if self.dispatcher.responsive_workers() == 0 {
+                self.report.jobs_costed_in_process += jobs.len() as u64;
+                return self.fallback.as_mut().map_or(Ok(Vec::new()), |f| f.evaluate(jobs));
+            }
+        }
+        let mut transport = Supervised {
+            shm,
+            children: &mut self.children,
+            target: self.target_workers,
+            replacements_left: &mut self.replacements_left,
+            replacements: &mut self.report.replacement_workers,
+        };
+        self.report.generations += 1;
+        match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
+            Ok(results) => {
+                let n = self.corner_count;
+                Ok(results.iter().map(|r| mean_error(&r.errors_m[..n])).collect())
+            }
+            Err(DispatchError::NoWorkers { remaining }) => {
+                // The same library, so the same numbers: re-cost the whole
+                // generation here rather than hang.
+                eprintln!(
+                    "robopt: no worker left in pool {} for {:.0} s ({remaining} items uncosted): costing in this process",
+                    self.report.pool,
+                    FALLBACK_AFTER.as_secs_f64()
+                );
+                self.report.jobs_costed_in_process += jobs.len() as u64;
+                let (problem, seed) = (&self.problem, self.seed);
+                self.fallback
+                    .get_or_insert_with(|| crate::evaluator::InProcess::new(problem, seed))
+                    .evaluate(jobs)
+            }
+            Err(DispatchError::Run(e)) => Err(e),
+        }
+    }
+
+    fn corner_count(&self) -> usize {
+        self.corner_count
+    }
+
+    fn workers(&self) -> usize {
+        self.dispatcher.worker_count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn fresh_pool_names_are_valid_and_differ_over_time() {
+        let a = super::fresh_pool_name().unwrap();
+        std::thread::sleep(std::time::Duration::from_micros(50));
+        let b = super::fresh_pool_name().unwrap();
+        assert_ne!(a, b);
+        assert!(a.as_str().starts_with(&format!("r{}-", std::process::id())));
+    }
+}
