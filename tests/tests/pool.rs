@@ -287,3 +287,64 @@ fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
     );
     assert_pool_gone(&pool);
 }
+
+#[test]
+fn a_worker_leaves_on_sigterm_and_sigint_within_a_second() {
+    for (tag, signal) in [("term", libc::SIGTERM), ("int", libc::SIGINT)] {
+        let pool = unique_pool(&format!("sig{tag}"));
+        let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]);
+        assert!(
+            wait_until(Duration::from_secs(10), || !pool_files(&pool).is_empty()),
+            "the worker is up"
+        );
+        worker.signal(signal);
+        let started = std::time::Instant::now();
+        let (code, _, stderr) = worker.finish(Duration::from_secs(5));
+        assert_eq!(code, Some(0), "{tag}: {stderr}");
+        assert!(
+            started.elapsed() < Duration::from_secs(1),
+            "{tag}: left after {:?}",
+            started.elapsed()
+        );
+        assert_pool_gone(&pool);
+    }
+}
+
+#[test]
+fn the_next_coordinator_clears_what_killed_processes_left() {
+    let dir = scratch("leftovers");
+    let pool = unique_pool("leftovers");
+    // A worker and a coordinator, both killed without a chance to clean up.
+    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]);
+    let coordinator = Proc::start(
+        "robopt",
+        &[
+            "run",
+            "--task",
+            "paper:quintic-vi",
+            "--generations",
+            "100000",
+            "--pool",
+            &pool,
+            "--no-spawn",
+            "--out",
+            dir.join("a").to_str().unwrap(),
+        ],
+    );
+    assert!(
+        wait_until(Duration::from_secs(10), || dir
+            .join("a/checkpoint.a.bin")
+            .metadata()
+            .is_ok_and(|m| m.len() > 0)),
+        "the run is under way"
+    );
+    worker.signal(libc::SIGKILL);
+    coordinator.signal(libc::SIGKILL);
+    let _ = worker.finish(Duration::from_secs(5));
+    let _ = coordinator.finish(Duration::from_secs(5));
+    assert!(!pool_files(&pool).is_empty(), "a SIGKILL leaves files behind");
+    // The next run on that pool clears them and leaves nothing itself.
+    let result = run(&dir, "b", &["--pool", &pool, "--workers", "1"]);
+    assert!(result["best_cost_m"].is_number());
+    assert_pool_gone(&pool);
+}
