@@ -160,15 +160,15 @@ pub fn simulate_lanes_on<const N: usize>(
                 "AVX-512 is not available"
             );
             // SAFETY: the processor supports AVX-512F (checked above).
-            unsafe { lanes_avx512(plan, arms, noise, &mut |_, _, _, _| {}) }
+            unsafe { lanes_avx512(plan, arms, noise) }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => {
             assert!(std::arch::is_x86_feature_detected!("avx2"), "AVX2 is not available");
             // SAFETY: the processor supports AVX2 (checked above).
-            unsafe { lanes_avx2(plan, arms, noise, &mut |_, _, _, _| {}) }
+            unsafe { lanes_avx2(plan, arms, noise) }
         }
-        _ => lanes(plan, arms, noise, &mut |_, _, _, _| {}),
+        _ => lanes(plan, arms, noise),
     }
 }
 
@@ -204,62 +204,26 @@ pub fn commanded_torque(trajectory: &JointTrajectory, arm: &Arm, dt: f64, out: &
     }
 }
 
-/// One experiment (N = 1) reporting every step to `observe` as
-/// (step, q, q̇, applied torque): for trajectory files, not for speed.
-pub fn simulate_observed<F: FnMut(usize, [f64; 2], [f64; 2], [f64; 2])>(
-    plan: &CommandPlan,
-    arm: &LaneArms<1>,
-    noise: Option<&LaneNoise>,
-    mut observe: F,
-) -> LaneOutcome<1> {
-    if let Some(noise) = noise {
-        assert_eq!(
-            noise.values.len(),
-            plan.steps() * 2,
-            "a disturbance needs one entry per step and joint"
-        );
-    }
-    lanes(
-        plan,
-        arm,
-        noise.map(|n| n.values.as_slice()),
-        &mut |k, q, qd, tau: [[f64; 1]; 2]| {
-            observe(k, [q[0][0], q[1][0]], [qd[0][0], qd[1][0]], [tau[0][0], tau[1][0]])
-        },
-    )
-}
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn lanes_avx512<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
+unsafe fn lanes_avx512<const N: usize>(
     plan: &CommandPlan,
     arms: &LaneArms<N>,
     noise: Option<&[f64]>,
-    observe: &mut F,
 ) -> LaneOutcome<N> {
-    lanes(plan, arms, noise, observe)
+    lanes(plan, arms, noise)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn lanes_avx2<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
-    plan: &CommandPlan,
-    arms: &LaneArms<N>,
-    noise: Option<&[f64]>,
-    observe: &mut F,
-) -> LaneOutcome<N> {
-    lanes(plan, arms, noise, observe)
+unsafe fn lanes_avx2<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&[f64]>) -> LaneOutcome<N> {
+    lanes(plan, arms, noise)
 }
 
 /// For k = 0 … N−1: `τa = τc(k) + n_k`; `q̈ = FD(arm; q_k, q̇_k, τa)`;
 /// `q_{k+1} = q_k + dt·q̇_k`; `q̇_{k+1} = q̇_k + dt·q̈` — in every lane.
 #[inline(always)]
-fn lanes<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]; 2])>(
-    plan: &CommandPlan,
-    arms: &LaneArms<N>,
-    noise: Option<&[f64]>,
-    observe: &mut F,
-) -> LaneOutcome<N> {
+fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&[f64]>) -> LaneOutcome<N> {
     let dt = plan.dt;
     let [b1, b2] = arms.friction;
     let mut q1 = [plan.start_q[0]; N];
@@ -276,7 +240,6 @@ fn lanes<const N: usize, F: FnMut(usize, [[f64; N]; 2], [[f64; N]; 2], [[f64; N]
                 tau2[l] = commanded[1] + step[N + l];
             }
         }
-        observe(k, [q1, q2], [qd1, qd2], [tau1, tau2]);
         for l in 0..N {
             let (s1, c1) = sincos(q1[l]);
             let (s2, c2) = sincos(q2[l]);
