@@ -297,6 +297,10 @@ fn a_worker_leaves_on_sigterm_and_sigint_within_a_second() {
             wait_until(Duration::from_secs(10), || !pool_files(&pool).is_empty()),
             "the worker is up"
         );
+        // iceoryx2 installs its signal handler while the node is created,
+        // after its first files appear; a signal before that ends the
+        // process the default way.
+        std::thread::sleep(Duration::from_millis(300));
         worker.signal(signal);
         let started = std::time::Instant::now();
         let (code, _, stderr) = worker.finish(Duration::from_secs(5));

@@ -182,15 +182,27 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
     let started = Instant::now();
     let mut welcomed: Option<(u64, u32)> = None; // (run id, coordinator pid)
     let mut last_check = Instant::now() - LIVENESS_PERIOD;
+    // Until admitted, hellos go out after 1, 2, 4 … ms, then every
+    // LIVENESS_PERIOD: a worker started with its coordinator joins at once,
+    // one waiting for a coordinator costs nothing.
+    let mut hello_every = Duration::from_millis(1);
     let mut cache: Option<RunCache> = None;
     let mut items_costed = 0u64;
 
     let end = loop {
-        if last_check.elapsed() >= LIVENESS_PERIOD {
+        let period = if welcomed.is_none() {
+            hello_every
+        } else {
+            LIVENESS_PERIOD
+        };
+        if last_check.elapsed() >= period {
             last_check = Instant::now();
             match welcomed {
                 None if started.elapsed() > options.join_timeout => break ServeEnd::NoCoordinator,
-                None => announce(HelloKind::Hello, 0),
+                None => {
+                    announce(HelloKind::Hello, 0);
+                    hello_every = (hello_every * 2).min(LIVENESS_PERIOD);
+                }
                 Some((_, pid)) => {
                     let alive = services::pool_nodes(&options.pool)
                         .map(|nodes| {
@@ -205,7 +217,12 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                 }
             }
         }
-        let waited = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, LIVENESS_PERIOD);
+        let period = if welcomed.is_none() {
+            hello_every
+        } else {
+            LIVENESS_PERIOD
+        };
+        let waited = waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, period);
         match waited {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break ServeEnd::Signalled,
             Ok(_) => {}

@@ -95,11 +95,24 @@ impl PoolEvaluator {
             .unwrap_or(1);
         let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
         let corner_count = CostModel::new(problem, seed).corner_count();
-        let transport = ShmTransport::open(pool.clone(), run_id, seed, WireProblem::from(problem))?;
+        // Workers first: their start-up (process, iceoryx2 node) overlaps
+        // the coordinator's; they say hello until admitted.
+        let mut children = if options.spawn {
+            spawn::spawn_workers(&pool, options.workers)?
+        } else {
+            Vec::new()
+        };
+        let transport = match ShmTransport::open(pool.clone(), run_id, seed, WireProblem::from(problem)) {
+            Ok(transport) => transport,
+            Err(e) => {
+                spawn::stop_children(&mut children, Duration::ZERO);
+                return Err(e);
+            }
+        };
         let mut evaluator = PoolEvaluator {
             transport: Some(transport),
             dispatcher: Dispatcher::new(),
-            children: Vec::new(),
+            children,
             target_workers: if options.spawn { options.workers } else { 0 },
             replacements_left: if options.spawn { 2 * options.workers + 2 } else { 0 },
             fallback: None,
@@ -114,7 +127,6 @@ impl PoolEvaluator {
             },
         };
         if options.spawn {
-            evaluator.children = spawn::spawn_workers(&pool, options.workers)?;
             evaluator.report.spawned_workers = options.workers;
             evaluator.report.spawned_pids = evaluator.children.iter().map(|c| c.id()).collect();
             evaluator.wait_for_workers(options.workers)?;
