@@ -17,7 +17,7 @@ use crate::evaluator::InProcess;
 use crate::input::{load_problem, parse_design, read_torque_noise, write_atomically, LoadedProblem};
 use crate::pool::{PoolEvaluator, PoolOptions};
 use crate::report::{self, reconstructed_note, RunReport};
-use crate::run::{check_settings, run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
+use crate::run::{run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
 use crate::RunError;
 use robopt_protocol::services::PoolName;
 use std::time::Duration;
@@ -305,7 +305,6 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
                 generations: args.generations,
                 seed: args.seed,
             };
-            check_settings(&settings)?;
             let state = RunState::new(&loaded.problem, &settings)?;
             let out_dir = args.out.clone().unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))
@@ -392,11 +391,11 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         settings.optimizer.name().to_uppercase(),
         source,
         settings.seed,
-        report.best_cost_m,
-        report.nof,
-        report.corner_simulations
+        report.outcome.best_cost_m,
+        report.outcome.nof,
+        report.outcome.corner_simulations
     );
-    let _ = writeln!(out, "best design  {}", report.best_design);
+    let _ = writeln!(out, "best design  {}", report.outcome.best_design);
     let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
     if let Some(note) = report.note {
         let _ = writeln!(out, "note         {note}");

@@ -20,8 +20,6 @@ pub trait Evaluator {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError>;
     /// Simulations per job: 8, or 1 in the deterministic case.
     fn corner_count(&self) -> usize;
-    /// Worker processes used (0: in-process).
-    fn workers(&self) -> usize;
 }
 
 /// Costs in this process, through the same library the workers use.
@@ -54,9 +52,5 @@ impl Evaluator for InProcess {
 
     fn corner_count(&self) -> usize {
         self.corners.len()
-    }
-
-    fn workers(&self) -> usize {
-        0
     }
 }

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use robopt_protocol::{paper::RECONSTRUCTED_NOTE, Design, Problem};
+use robopt_protocol::{paper::RECONSTRUCTED_NOTE, Problem};
 use serde::Serialize;
 
 use crate::input::write_atomically;
@@ -20,17 +20,14 @@ pub struct RunReport {
     pub version: &'static str,
     pub task: String,
     pub source: String,
-    pub optimizer: String,
-    pub seed: u64,
-    pub population: usize,
-    pub generations: usize,
+    /// optimizer, population, generations, seed.
+    #[serde(flatten)]
+    pub settings: RunSettings,
     pub workers: usize,
-    pub best_design: Design,
-    pub best_cost_m: f64,
-    pub best_replicate: u32,
-    pub nof: u64,
-    pub corner_simulations: u64,
-    pub infeasible_candidates: u64,
+    /// best_design, best_cost_m, best_replicate, nof, corner_simulations,
+    /// infeasible_candidates, history.
+    #[serde(flatten)]
+    pub outcome: RunOutcome,
     pub wall_s: f64,
     pub cpu_s: f64,
     /// Peak resident memory of the coordinator, kB.
@@ -38,7 +35,6 @@ pub struct RunReport {
     /// Peak resident memory of the largest worker process it started, kB.
     pub worker_peak_rss_kb: u64,
     pub evaluations_per_s: f64,
-    pub history: Vec<GenerationRecord>,
     pub problem: Problem,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<&'static str>,
@@ -70,27 +66,19 @@ impl RunReport {
         wall_s: f64,
         cpu_s: f64,
     ) -> RunReport {
+        let (peak_rss_kb, worker_peak_rss_kb) = peak_rss_kb();
         RunReport {
             version: env!("CARGO_PKG_VERSION"),
             task: label.to_string(),
             source: source.to_string(),
-            optimizer: settings.optimizer.name().to_string(),
-            seed: settings.seed,
-            population: settings.population,
-            generations: settings.generations,
+            settings: *settings,
             workers,
-            best_design: outcome.best_design,
-            best_cost_m: outcome.best_cost_m,
-            best_replicate: outcome.best_replicate,
-            nof: outcome.nof,
-            corner_simulations: outcome.corner_simulations,
-            infeasible_candidates: outcome.infeasible_candidates,
+            evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
+            outcome,
             wall_s,
             cpu_s,
-            peak_rss_kb: peak_rss_kb().0,
-            worker_peak_rss_kb: peak_rss_kb().1,
-            evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
-            history: outcome.history,
+            peak_rss_kb,
+            worker_peak_rss_kb,
             problem: problem.clone(),
             note: reconstructed_note(problem),
             resumed: false,
@@ -133,16 +121,19 @@ pub fn history_csv(history: &[GenerationRecord]) -> String {
 /// Writes the history files, then `result.json`. Returns the result path.
 pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     let io = |what: &str, e: std::io::Error| RunError::failed(format!("cannot write {what} in {}: {e}", dir.display()));
-    write_atomically(&dir.join("history.csv"), history_csv(&report.history).as_bytes())
-        .map_err(|e| io("history.csv", e))?;
+    write_atomically(
+        &dir.join("history.csv"),
+        history_csv(&report.outcome.history).as_bytes(),
+    )
+    .map_err(|e| io("history.csv", e))?;
     let title = format!(
         "{} — {}, seed {}",
         report.task,
-        report.optimizer.to_uppercase(),
-        report.seed
+        report.settings.optimizer.name().to_uppercase(),
+        report.settings.seed
     );
     let svg = dir.join("history.svg");
-    plot::run_history(&svg, &title, &report.history)?;
+    plot::run_history(&svg, &title, &report.outcome.history)?;
     let json =
         serde_json::to_string_pretty(report).map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
     let path = dir.join(RESULT_FILE);
@@ -150,30 +141,24 @@ pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     Ok(path)
 }
 
+/// getrusage of this process or of its waited-for children; None if the
+/// call fails.
+fn rusage(who: libc::c_int) -> Option<libc::rusage> {
+    // SAFETY: getrusage only writes into the struct we hand it.
+    let mut r: libc::rusage = unsafe { std::mem::zeroed() };
+    (unsafe { libc::getrusage(who, &mut r) } == 0).then_some(r)
+}
+
 /// Peak resident memory of this process and of its largest waited-for
 /// child (a worker), kB.
 pub fn peak_rss_kb() -> (u64, u64) {
-    let max_rss = |who| {
-        // SAFETY: getrusage only writes into the struct we hand it.
-        let mut r: libc::rusage = unsafe { std::mem::zeroed() };
-        if unsafe { libc::getrusage(who, &mut r) } != 0 {
-            return 0;
-        }
-        r.ru_maxrss.max(0) as u64
-    };
+    let max_rss = |who| rusage(who).map_or(0, |r| r.ru_maxrss.max(0) as u64);
     (max_rss(libc::RUSAGE_SELF), max_rss(libc::RUSAGE_CHILDREN))
 }
 
 /// CPU time of this process and its waited-for children, s.
 pub fn cpu_seconds() -> f64 {
-    let usage = |who| {
-        // SAFETY: getrusage only writes into the struct we hand it.
-        let mut r: libc::rusage = unsafe { std::mem::zeroed() };
-        if unsafe { libc::getrusage(who, &mut r) } != 0 {
-            return 0.0;
-        }
-        let t = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 * 1e-6;
-        t(r.ru_utime) + t(r.ru_stime)
-    };
+    let seconds = |tv: libc::timeval| tv.tv_sec as f64 + tv.tv_usec as f64 * 1e-6;
+    let usage = |who| rusage(who).map_or(0.0, |r| seconds(r.ru_utime) + seconds(r.ru_stime));
     usage(libc::RUSAGE_SELF) + usage(libc::RUSAGE_CHILDREN)
 }

@@ -42,7 +42,7 @@ pub struct GenerationRecord {
 }
 
 /// What a finished optimisation found.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunOutcome {
     pub best_design: Design,
     pub best_cost_m: f64,

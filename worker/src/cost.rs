@@ -70,23 +70,12 @@ impl CostModel {
         let d = &self.problem.disturbance;
         let (steps, lanes) = (self.problem.steps(), self.corner_count());
         self.fresh_corner.resize(steps, [0.0; 2]);
-        out.values.resize(steps * 2 * lanes, 0.0);
+        out.resize(steps, lanes);
         for corner in 0..lanes {
             let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
             disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_corner);
-            for (k, n) in self.fresh_corner.iter().enumerate() {
-                out.values[(k * 2) * lanes + corner] = n[0];
-                out.values[(k * 2 + 1) * lanes + corner] = n[1];
-            }
+            out.set_lane(lanes, corner, &self.fresh_corner);
         }
-    }
-
-    pub fn problem(&self) -> &Problem {
-        &self.problem
-    }
-
-    pub fn seed(&self) -> u64 {
-        self.seed
     }
 
     /// 8 corners, or 1 in the deterministic case.

@@ -70,15 +70,25 @@ pub struct LaneNoise {
 impl LaneNoise {
     /// From one realisation per lane, each one entry per step.
     pub fn from_lanes<const N: usize>(lanes: &[&[[f64; 2]]; N]) -> LaneNoise {
-        let steps = lanes.first().map_or(0, |l| l.len());
-        let mut values = vec![0.0; steps * 2 * N];
+        let mut noise = LaneNoise::default();
+        noise.resize(lanes.first().map_or(0, |l| l.len()), N);
         for (l, lane) in lanes.iter().enumerate() {
-            for (k, n) in lane.iter().enumerate() {
-                values[(k * 2) * N + l] = n[0];
-                values[(k * 2 + 1) * N + l] = n[1];
-            }
+            noise.set_lane(N, l, lane);
         }
-        LaneNoise { values }
+        noise
+    }
+
+    /// Room for `steps` steps of `lanes` lanes (reusing the buffer).
+    pub fn resize(&mut self, steps: usize, lanes: usize) {
+        self.values.resize(steps * 2 * lanes, 0.0);
+    }
+
+    /// Lane `lane` of `lanes` becomes `realisation` (one entry per step).
+    pub fn set_lane(&mut self, lanes: usize, lane: usize, realisation: &[[f64; 2]]) {
+        for (k, n) in realisation.iter().enumerate() {
+            self.values[(k * 2) * lanes + lane] = n[0];
+            self.values[(k * 2 + 1) * lanes + lane] = n[1];
+        }
     }
 }
 

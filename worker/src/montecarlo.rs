@@ -61,14 +61,11 @@ fn batch(
     }
     let steps = plan.steps();
     scratch.resize(steps, [0.0; 2]);
-    noise.values.resize(steps * 2 * LANES, 0.0);
+    noise.resize(steps, LANES);
     for l in 0..LANES {
         let mut rng = disturbance::stream(seed, NOISE_STREAM, (first + l) as u32);
         disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, scratch);
-        for (k, n) in scratch.iter().enumerate() {
-            noise.values[(k * 2) * LANES + l] = n[0];
-            noise.values[(k * 2 + 1) * LANES + l] = n[1];
-        }
+        noise.set_lane(LANES, l, scratch);
     }
     simulate_lanes(plan, &arms, Some(noise)).final_error_m
 }

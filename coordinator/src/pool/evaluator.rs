@@ -62,7 +62,7 @@ pub struct PoolEvaluator {
     /// Spawned mode: the workers to keep alive, and how many replacements
     /// may still be started.
     target_workers: usize,
-    replacements_left: usize,
+    replacements: spawn::Replacements,
     /// Costs in this process when no worker is left.
     fallback: Option<crate::evaluator::InProcess>,
     problem: Problem,
@@ -114,7 +114,10 @@ impl PoolEvaluator {
             dispatcher: Dispatcher::new(),
             children,
             target_workers: if options.spawn { options.workers } else { 0 },
-            replacements_left: if options.spawn { 2 * options.workers + 2 } else { 0 },
+            replacements: spawn::Replacements {
+                left: if options.spawn { 2 * options.workers + 2 } else { 0 },
+                started: 0,
+            },
             fallback: None,
             problem: problem.clone(),
             seed,
@@ -158,17 +161,14 @@ impl PoolEvaluator {
             let exited = spawn::exited(&mut self.children);
             if !exited.is_empty() {
                 self.children.retain(|c| !exited.contains(&c.id()));
+                let pool = self.transport()?.pool.clone();
                 for _ in &exited {
-                    if self.replacements_left == 0 {
+                    if !self.replacements.replace_one(&pool, &mut self.children)? {
                         return Err(RunError::failed(format!(
                             "{} worker process(es) exited before joining the pool, and no replacement is left",
                             exited.len()
                         )));
                     }
-                    self.replacements_left -= 1;
-                    self.report.replacement_workers += 1;
-                    let pool = self.transport()?.pool.clone();
-                    self.children.append(&mut spawn::spawn_workers(&pool, 1)?);
                 }
             }
             if first_joined.is_some_and(|t| t.elapsed() > LATE_JOIN_GRACE) {
@@ -228,6 +228,7 @@ impl PoolEvaluator {
             spawn::stop_children(&mut self.children, Duration::from_secs(2));
             let pool = transport.pool.clone();
             self.report.dispatch = self.dispatcher.stats;
+            self.report.replacement_workers = self.replacements.started;
             self.report.transport = transport.stats;
             drop(transport);
             robopt_worker::serve::remove_pool_files_if_last(&pool);
@@ -249,8 +250,7 @@ struct Supervised<'a> {
     shm: &'a mut ShmTransport,
     children: &'a mut Vec<Child>,
     target: usize,
-    replacements_left: &'a mut usize,
-    replacements: &'a mut u64,
+    replacements: &'a mut spawn::Replacements,
 }
 
 impl Transport for Supervised<'_> {
@@ -270,12 +270,9 @@ impl Transport for Supervised<'_> {
             .filter(|e| matches!(e, TransportEvent::Left { died: true, .. }))
             .count();
         for _ in 0..deaths {
-            if self.children.len() < self.target && *self.replacements_left > 0 {
-                *self.replacements_left -= 1;
-                *self.replacements += 1;
-                match spawn::spawn_workers(&self.shm.pool, 1) {
-                    Ok(mut started) => self.children.append(&mut started),
-                    Err(e) => eprintln!("robopt: cannot start a replacement worker: {e}"),
+            if self.children.len() < self.target {
+                if let Err(e) = self.replacements.replace_one(&self.shm.pool, self.children) {
+                    eprintln!("robopt: cannot start a replacement worker: {e}");
                 }
             }
         }
@@ -313,8 +310,7 @@ impl Evaluator for PoolEvaluator {
             shm,
             children: &mut self.children,
             target: self.target_workers,
-            replacements_left: &mut self.replacements_left,
-            replacements: &mut self.report.replacement_workers,
+            replacements: &mut self.replacements,
         };
         self.report.generations += 1;
         match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
@@ -342,10 +338,6 @@ impl Evaluator for PoolEvaluator {
 
     fn corner_count(&self) -> usize {
         self.corner_count
-    }
-
-    fn workers(&self) -> usize {
-        self.dispatcher.worker_count()
     }
 }
 

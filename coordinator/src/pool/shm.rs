@@ -175,10 +175,6 @@ impl ShmTransport {
         self.workers.len()
     }
 
-    pub fn worker_pids(&self) -> Vec<u32> {
-        self.workers.values().map(|w| w.pid).collect()
-    }
-
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
         if hello.protocol_version != PROTOCOL_VERSION {
             eprintln!(

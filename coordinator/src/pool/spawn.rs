@@ -80,3 +80,25 @@ pub fn stop_children(children: &mut Vec<Child>, grace: Duration) {
     }
     children.clear();
 }
+
+/// How many workers may still be started to replace ones that died, and how
+/// many were.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Replacements {
+    pub left: usize,
+    pub started: u64,
+}
+
+impl Replacements {
+    /// Starts one replacement worker on `pool` if the budget allows;
+    /// Ok(false) when it is spent.
+    pub fn replace_one(&mut self, pool: &PoolName, children: &mut Vec<Child>) -> Result<bool, RunError> {
+        if self.left == 0 {
+            return Ok(false);
+        }
+        self.left -= 1;
+        self.started += 1;
+        children.append(&mut spawn_workers(pool, 1)?);
+        Ok(true)
+    }
+}
