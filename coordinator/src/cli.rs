@@ -123,6 +123,26 @@ pub struct RunArgs {
     /// Seconds to wait for workers to join (and, with none left, to come back).
     #[arg(long, default_value_t = 60.0)]
     pub join_timeout_s: f64,
+    #[command(flatten)]
+    pub listen: ListenArgs,
+}
+
+/// Workers on other hosts, through zenoh.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ListenArgs {
+    /// Also accept workers on other hosts at this zenoh endpoint, e.g. tcp/10.0.0.1:7447
+    /// (they run `robopt-worker --connect ENDPOINT`).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// A file holding one line user:password: only workers presenting it are admitted.
+    #[arg(long, value_name = "FILE", requires = "listen")]
+    pub credentials: Option<PathBuf>,
+    /// Listen on a non-loopback address without --credentials (anyone who reaches it may join).
+    #[arg(long, requires = "listen", conflicts_with = "credentials")]
+    pub insecure: bool,
+    /// Remote workers to wait for before starting (default 1 with --workers 0, else 0; more join at any time).
+    #[arg(long, requires = "listen")]
+    pub remote_workers: Option<usize>,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -157,6 +177,8 @@ pub struct StudyArgs {
     /// Overwrite a finished study in the output folder.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub listen: ListenArgs,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -175,4 +197,45 @@ pub struct VerifyArgs {
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+impl ListenArgs {
+    /// The checked remote side of the pool, if any: a valid endpoint,
+    /// readable credentials, and no open door unless asked for.
+    pub fn resolve(&self, local_workers: usize) -> Result<Option<crate::pool::Listen>, crate::RunError> {
+        use robopt_protocol::remote::{Credentials, Endpoint};
+        let Some(text) = &self.listen else {
+            return Ok(None);
+        };
+        let endpoint = Endpoint::parse(text, "--listen").map_err(crate::RunError::bad_input)?;
+        let credentials = self
+            .credentials
+            .as_deref()
+            .map(|path| Credentials::load(path, "--credentials"))
+            .transpose()
+            .map_err(crate::RunError::bad_input)?;
+        if credentials.is_none() && !self.insecure && !endpoint.is_loopback() {
+            return Err(crate::RunError::bad_input(format!(
+                "--listen {endpoint}: a non-loopback address without --credentials admits anyone who can reach it; \
+                 give --credentials FILE (one line user:password), or --insecure to accept that"
+            )));
+        }
+        let wait_for = self.remote_workers.unwrap_or(usize::from(local_workers == 0));
+        if wait_for == 0 && local_workers == 0 {
+            return Err(crate::RunError::bad_input(
+                "--remote-workers 0 with --workers 0: no worker would cost the run",
+            ));
+        }
+        if wait_for > robopt_protocol::services::MAX_WORKERS {
+            return Err(crate::RunError::bad_input(format!(
+                "--remote-workers {wait_for}: a pool takes at most {}",
+                robopt_protocol::services::MAX_WORKERS
+            )));
+        }
+        Ok(Some(crate::pool::Listen {
+            endpoint,
+            credentials,
+            wait_for,
+        }))
+    }
 }

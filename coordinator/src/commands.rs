@@ -344,7 +344,8 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             args.join_timeout_s
         )));
     }
-    let use_pool = workers > 0 || args.no_spawn;
+    let listen = args.listen.resolve(if args.no_spawn { 1 } else { workers })?;
+    let use_pool = workers > 0 || args.no_spawn || listen.is_some();
     if args.resume.is_none() {
         report::prepare_output(&out_dir, args.force)?;
     }
@@ -364,6 +365,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             workers,
             spawn: !args.no_spawn,
             join_timeout: Duration::from_secs_f64(args.join_timeout_s),
+            listen,
         };
         let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
         let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);

@@ -127,7 +127,8 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     );
     let mut progress = Bar(bar);
     let first = paper::case("paper:det-cubic").map_err(RunError::failed)?;
-    let mut pool = if workers > 0 {
+    let listen = args.listen.resolve(workers)?;
+    let mut pool = if workers > 0 || listen.is_some() {
         Some(PoolEvaluator::start(
             &first,
             1,
@@ -136,6 +137,7 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 workers,
                 spawn: true,
                 join_timeout: Duration::from_secs(60),
+                listen,
             },
         )?)
     } else {

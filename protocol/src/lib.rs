@@ -8,6 +8,7 @@ pub mod error;
 pub mod messages;
 pub mod paper;
 pub mod problem;
+pub mod remote;
 pub mod services;
 
 pub use design::{Design, DesignError};

@@ -10,6 +10,7 @@ pub mod dynamics;
 pub mod kernel;
 pub mod kinematics;
 pub mod montecarlo;
+pub mod remote;
 pub mod serve;
 pub mod simulation;
 pub mod trajectory;

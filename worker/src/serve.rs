@@ -42,8 +42,11 @@ pub enum ServeEnd {
     CoordinatorGone,
     /// No coordinator admitted this worker in time.
     NoCoordinator,
-    /// The coordinator refused this worker (another protocol version).
+    /// The coordinator refused this worker (another protocol version, or
+    /// over zenoh, its credentials).
     Refused(String),
+    /// The worker could not go on (e.g. its results could not be sent).
+    Failed(String),
 }
 
 impl ServeEnd {
@@ -52,7 +55,7 @@ impl ServeEnd {
         match self {
             ServeEnd::Stopped | ServeEnd::Signalled | ServeEnd::CoordinatorGone => 0,
             ServeEnd::Refused(_) => 2,
-            ServeEnd::NoCoordinator => 1,
+            ServeEnd::NoCoordinator | ServeEnd::Failed(_) => 1,
         }
     }
 }
@@ -62,7 +65,7 @@ impl ServeEnd {
 const LIVENESS_PERIOD: Duration = Duration::from_millis(250);
 
 /// The cost model of the run being served, rebuilt when the run changes.
-struct RunCache {
+pub(crate) struct RunCache {
     run_id: u64,
     seed: u64,
     problem: WireProblem,
@@ -110,6 +113,36 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
         Err(_) => {}
     }
     result
+}
+
+/// Costs every item of `message` into `reply`, rebuilding the cost model
+/// when the message is for another run, seed or problem. A problem that
+/// does not validate has every item rejected.
+pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, reply: &mut ResultMessage) {
+    let fresh = cache
+        .as_ref()
+        .is_none_or(|c| c.run_id != message.run_id || c.seed != message.seed || c.problem != message.problem);
+    if fresh {
+        *cache = message.problem.to_problem().ok().map(|problem| RunCache {
+            run_id: message.run_id,
+            seed: message.seed,
+            problem: message.problem,
+            model: CostModel::new(&problem, message.seed),
+        });
+    }
+    reply.count = 0;
+    for (slot, item) in reply.items.iter_mut().zip(message.items()) {
+        *slot = match cache.as_mut() {
+            Some(cache) => cost_item(cache, item),
+            None => ResultItem {
+                item_id: item.item_id,
+                status: ItemStatus::Rejected as u32,
+                corner_mask: item.corner_mask,
+                errors_m: [0.0; MAX_CORNERS],
+            },
+        };
+        reply.count += 1;
+    }
 }
 
 /// Serves one coordinator until the run ends.
@@ -269,17 +302,6 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
             if welcomed.is_none_or(|(run, _)| run != message.run_id) {
                 continue; // not for the run this worker serves
             }
-            let fresh = cache
-                .as_ref()
-                .is_none_or(|c| c.run_id != message.run_id || c.seed != message.seed || c.problem != message.problem);
-            if fresh {
-                cache = message.problem.to_problem().ok().map(|problem| RunCache {
-                    run_id: message.run_id,
-                    seed: message.seed,
-                    problem: message.problem,
-                    model: CostModel::new(&problem, message.seed),
-                });
-            }
             let costing_started = Instant::now();
             let mut reply = ResultMessage {
                 run_id: message.run_id,
@@ -289,18 +311,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
                 compute_ns: 0,
                 items: [ResultItem::EMPTY; robopt_protocol::messages::MAX_BATCH_ITEMS],
             };
-            for (slot, item) in reply.items.iter_mut().zip(message.items()) {
-                *slot = match cache.as_mut() {
-                    Some(cache) => cost_item(cache, item),
-                    None => ResultItem {
-                        item_id: item.item_id,
-                        status: ItemStatus::Rejected as u32,
-                        corner_mask: item.corner_mask,
-                        errors_m: [0.0; MAX_CORNERS],
-                    },
-                };
-                reply.count += 1;
-            }
+            cost_batch(&mut cache, message, &mut reply);
             items_costed += u64::from(reply.count);
             reply.compute_ns = u64::try_from(costing_started.elapsed().as_nanos()).unwrap_or(u64::MAX);
             drop(sample);
@@ -342,10 +353,20 @@ pub fn remove_pool_files_if_last(pool: &PoolName) {
 
 /// The worker's command line, shared by `robopt-worker` and `robopt worker`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(group(clap::ArgGroup::new("coordinator").required(true).args(["pool", "connect"])))]
 pub struct WorkerArgs {
-    /// The pool to join (the coordinator's --pool).
-    #[arg(long)]
-    pub pool: String,
+    /// The shared-memory pool to join on this host (the coordinator's --pool).
+    #[arg(long, conflicts_with = "connect")]
+    pub pool: Option<String>,
+    /// The zenoh endpoint of a coordinator on another host (its --listen), e.g. tcp/10.0.0.1:7447.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Option<String>,
+    /// With --connect: a file holding one line user:password, as the coordinator's.
+    #[arg(long, value_name = "FILE", requires = "connect")]
+    pub credentials: Option<std::path::PathBuf>,
+    /// With --connect: costing threads (default: one per available core).
+    #[arg(long, requires = "connect")]
+    pub threads: Option<usize>,
     /// Give up when no coordinator admits this worker within this many seconds.
     #[arg(long, default_value_t = 600.0)]
     pub join_timeout_s: f64,
@@ -357,42 +378,16 @@ pub struct WorkerArgs {
     pub announce_protocol_version: Option<u32>,
 }
 
-/// Runs a worker to its end and returns the process exit code.
-pub fn run_cli(args: &WorkerArgs) -> u8 {
-    let pool = match PoolName::parse(&args.pool) {
-        Ok(pool) => pool,
-        Err(message) => {
-            eprintln!("robopt-worker: {message}");
-            return 2;
-        }
-    };
-    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
-        eprintln!(
-            "robopt-worker: --join-timeout-s {}: must be a positive number of seconds",
-            args.join_timeout_s
-        );
-        return 2;
-    }
-    let options = ServeOptions {
-        pool: pool.clone(),
-        cores: 1,
-        join_timeout: Duration::from_secs_f64(args.join_timeout_s),
-        announced_version: args
-            .announce_protocol_version
-            .unwrap_or(robopt_protocol::PROTOCOL_VERSION),
-        verbose: args.verbose,
-    };
-    let outcome = serve(&options);
-    remove_pool_files_if_last(&pool);
+/// Reports how a worker ended and returns its exit code.
+fn finish(outcome: Result<(ServeEnd, u64), String>, joined: &str, join_timeout_s: f64) -> u8 {
     match outcome {
         Ok((end, _)) => {
             match &end {
                 ServeEnd::Refused(message) => eprintln!("robopt-worker: refused: {message}"),
-                ServeEnd::NoCoordinator => eprintln!(
-                    "robopt-worker: no coordinator admitted this worker to pool {} in {} s",
-                    pool.as_str(),
-                    args.join_timeout_s
-                ),
+                ServeEnd::Failed(message) => eprintln!("robopt-worker: {message}"),
+                ServeEnd::NoCoordinator => {
+                    eprintln!("robopt-worker: no coordinator admitted this worker to {joined} in {join_timeout_s} s")
+                }
                 _ => {}
             }
             end.exit_code()
@@ -402,4 +397,79 @@ pub fn run_cli(args: &WorkerArgs) -> u8 {
             1
         }
     }
+}
+
+/// Runs a worker to its end and returns the process exit code.
+pub fn run_cli(args: &WorkerArgs) -> u8 {
+    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
+        eprintln!(
+            "robopt-worker: --join-timeout-s {}: must be a positive number of seconds",
+            args.join_timeout_s
+        );
+        return 2;
+    }
+    let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
+    let announced_version = args
+        .announce_protocol_version
+        .unwrap_or(robopt_protocol::PROTOCOL_VERSION);
+    if let Some(connect) = &args.connect {
+        let options = match remote_options(args, connect, join_timeout, announced_version) {
+            Ok(options) => options,
+            Err(message) => {
+                eprintln!("robopt-worker: {message}");
+                return 2;
+            }
+        };
+        let outcome = crate::remote::serve_remote(&options);
+        return finish(outcome, &format!("the coordinator at {connect}"), args.join_timeout_s);
+    }
+    let pool = match args.pool.as_deref().map(PoolName::parse) {
+        Some(Ok(pool)) => pool,
+        Some(Err(message)) => {
+            eprintln!("robopt-worker: {message}");
+            return 2;
+        }
+        None => {
+            eprintln!("robopt-worker: give --pool NAME (this host) or --connect ENDPOINT (another host)");
+            return 2;
+        }
+    };
+    let options = ServeOptions {
+        pool: pool.clone(),
+        cores: 1,
+        join_timeout,
+        announced_version,
+        verbose: args.verbose,
+    };
+    let outcome = serve(&options);
+    remove_pool_files_if_last(&pool);
+    finish(outcome, &format!("pool {}", pool.as_str()), args.join_timeout_s)
+}
+
+fn remote_options(
+    args: &WorkerArgs,
+    connect: &str,
+    join_timeout: Duration,
+    announced_version: u32,
+) -> Result<crate::remote::RemoteOptions, String> {
+    let endpoint = robopt_protocol::remote::Endpoint::parse(connect, "--connect")?;
+    let credentials = args
+        .credentials
+        .as_deref()
+        .map(|path| robopt_protocol::remote::Credentials::load(path, "--credentials"))
+        .transpose()?;
+    let threads = match args.threads {
+        Some(0) => return Err("--threads 0: a worker needs at least one costing thread".to_string()),
+        Some(n) if n > 1024 => return Err(format!("--threads {n}: at most 1024")),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    Ok(crate::remote::RemoteOptions {
+        endpoint,
+        credentials,
+        threads,
+        join_timeout,
+        announced_version,
+        verbose: args.verbose,
+    })
 }

@@ -119,13 +119,16 @@ impl Dispatcher {
     /// first workers).
     pub fn observe(&mut self, event: &TransportEvent) {
         match event {
+            // A worker repeats its hello until welcomed: one join each.
             TransportEvent::Joined { worker, cores, .. } => {
-                self.workers.entry(*worker).or_insert_with(|| WorkerSlot {
-                    cores: (*cores).max(1),
-                    outstanding: BTreeMap::new(),
-                    suspect: false,
-                });
-                self.stats.workers_joined += 1;
+                if let std::collections::btree_map::Entry::Vacant(entry) = self.workers.entry(*worker) {
+                    entry.insert(WorkerSlot {
+                        cores: (*cores).max(1),
+                        outstanding: BTreeMap::new(),
+                        suspect: false,
+                    });
+                    self.stats.workers_joined += 1;
+                }
             }
             TransportEvent::Left { worker, died } => {
                 if self.workers.remove(worker).is_some() && *died {

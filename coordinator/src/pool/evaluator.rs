@@ -10,6 +10,7 @@ use robopt_worker::{mean_error, CostModel};
 use serde::Serialize;
 
 use super::dispatcher::{DispatchError, DispatchStats, Dispatcher, Transport, TransportEvent, WorkerId};
+use super::remote::{self, RemoteTransport};
 use super::shm::{self, ShmTransport};
 use super::spawn;
 use crate::evaluator::{Evaluator, Job};
@@ -25,6 +26,28 @@ pub struct PoolOptions {
     pub spawn: bool,
     /// How long to wait for workers to join, and with none left, to return.
     pub join_timeout: Duration,
+    /// Also accept workers on other hosts at a zenoh endpoint.
+    pub listen: Option<Listen>,
+}
+
+/// Where and how remote workers join.
+#[derive(Debug, Clone)]
+pub struct Listen {
+    pub endpoint: robopt_protocol::remote::Endpoint,
+    /// Only sessions presenting these are admitted; `None` admits any.
+    pub credentials: Option<robopt_protocol::remote::Credentials>,
+    /// Remote workers to wait for before the first generation (more may
+    /// join at any time).
+    pub wait_for: usize,
+}
+
+/// What the zenoh side of the pool did, for result.json.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RemoteReport {
+    pub listen: String,
+    pub authenticated: bool,
+    #[serde(flatten)]
+    pub transport: shm::TransportStats,
 }
 
 /// What the pool did, for result.json.
@@ -46,6 +69,9 @@ pub struct PoolReport {
     pub jobs_costed_in_process: u64,
     /// Generations dispatched to the pool.
     pub generations: u64,
+    /// The zenoh side, with --listen.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remote: Option<RemoteReport>,
 }
 
 /// Once the first worker joined, the run starts at most this much later
@@ -57,6 +83,7 @@ pub const FALLBACK_AFTER: Duration = Duration::from_secs(5);
 
 pub struct PoolEvaluator {
     transport: Option<ShmTransport>,
+    remote: Option<RemoteTransport>,
     dispatcher: Dispatcher,
     children: Vec<Child>,
     /// Spawned mode: the workers to keep alive, and how many replacements
@@ -109,8 +136,25 @@ impl PoolEvaluator {
                 return Err(e);
             }
         };
+        let remote = match &options.listen {
+            Some(listen) => match RemoteTransport::open(
+                listen.endpoint.clone(),
+                listen.credentials.as_ref(),
+                run_id,
+                seed,
+                WireProblem::from(problem),
+            ) {
+                Ok(remote) => Some(remote),
+                Err(e) => {
+                    spawn::stop_children(&mut children, Duration::ZERO);
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
         let mut evaluator = PoolEvaluator {
             transport: Some(transport),
+            remote,
             dispatcher: Dispatcher::new(),
             children,
             target_workers: if options.spawn { options.workers } else { 0 },
@@ -126,13 +170,31 @@ impl PoolEvaluator {
             join_timeout: options.join_timeout,
             report: PoolReport {
                 pool: pool.as_str().to_string(),
+                remote: options.listen.as_ref().map(|listen| RemoteReport {
+                    listen: listen.endpoint.to_string(),
+                    authenticated: listen.credentials.is_some(),
+                    ..RemoteReport::default()
+                }),
                 ..PoolReport::default()
             },
         };
+        let remote_wait = options.listen.as_ref().map_or(0, |l| l.wait_for);
+        if let Some(listen) = &options.listen {
+            eprintln!(
+                "robopt: accepting remote workers at {} (robopt-worker --connect {}{})",
+                listen.endpoint,
+                listen.endpoint,
+                if listen.credentials.is_some() {
+                    " --credentials FILE"
+                } else {
+                    ""
+                }
+            );
+        }
         if options.spawn {
             evaluator.report.spawned_workers = options.workers;
             evaluator.report.spawned_pids = evaluator.children.iter().map(|c| c.id()).collect();
-            evaluator.wait_for_workers(options.workers)?;
+            evaluator.wait_for_workers(options.workers + remote_wait)?;
         } else {
             eprintln!(
                 "robopt: waiting for workers to join pool {} (robopt-worker --pool {})",
@@ -148,6 +210,15 @@ impl PoolEvaluator {
         self.transport
             .as_mut()
             .ok_or_else(|| RunError::failed("the pool is already shut down"))
+    }
+
+    /// Events of both transports, waiting up to `timeout` for the first.
+    fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
+        let shm = self
+            .transport
+            .as_mut()
+            .ok_or_else(|| RunError::failed("the pool is already shut down"))?;
+        poll_both(shm, self.remote.as_mut(), timeout)
     }
 
     /// Waits until `count` workers joined; once one has, at most
@@ -182,7 +253,7 @@ impl PoolEvaluator {
                     self.join_timeout.as_secs_f64()
                 )));
             }
-            let events = self.transport()?.poll(Duration::from_millis(50))?;
+            let events = self.poll(Duration::from_millis(50))?;
             for event in &events {
                 self.dispatcher.observe(event);
             }
@@ -204,6 +275,9 @@ impl PoolEvaluator {
         if let Some(transport) = self.transport.as_mut() {
             transport.set_run(seed, WireProblem::from(problem));
         }
+        if let Some(remote) = self.remote.as_mut() {
+            remote.set_run(seed, WireProblem::from(problem));
+        }
     }
 
     /// Seconds the workers spent costing, as they report it.
@@ -216,14 +290,27 @@ impl PoolEvaluator {
     pub fn finish(&mut self) -> PoolReport {
         if let Some(mut transport) = self.transport.take() {
             transport.stop_all();
+            let mut remote = self.remote.take();
+            if let Some(remote) = &remote {
+                remote.stop_all();
+            }
             // Collect goodbyes for a little while, so the workers' own counts
             // reach the report.
             let deadline = Instant::now() + Duration::from_secs(3);
-            while transport.worker_count() > 0 && Instant::now() < deadline {
+            let members = |t: &ShmTransport, r: &mut Option<RemoteTransport>| {
+                t.worker_count() + r.as_mut().map_or(0, |r| r.goodbyes_due())
+            };
+            while members(&transport, &mut remote) > 0 && Instant::now() < deadline {
                 transport.exited_pids.extend(spawn::exited(&mut self.children));
-                if transport.poll(Duration::from_millis(2)).is_err() {
+                if poll_both(&mut transport, remote.as_mut(), Duration::from_millis(2)).is_err() {
                     break;
                 }
+            }
+            if let Some(remote) = remote.take() {
+                if let Some(report) = self.report.remote.as_mut() {
+                    report.transport = remote.stats;
+                }
+                remote.close();
             }
             spawn::stop_children(&mut self.children, Duration::from_secs(2));
             let pool = transport.pool.clone();
@@ -243,11 +330,34 @@ impl Drop for PoolEvaluator {
     }
 }
 
-/// The shared-memory transport with the pool's spawned workers under
-/// supervision: exits of children count as deaths, and a dead worker is
-/// replaced while the replacement budget lasts.
+/// The events of the shared-memory transport and, with --listen, of the
+/// zenoh one: one wait for both (zenoh's arrivals wake the wait set).
+fn poll_both(
+    shm: &mut ShmTransport,
+    mut remote: Option<&mut RemoteTransport>,
+    timeout: Duration,
+) -> Result<Vec<TransportEvent>, RunError> {
+    let mut events = shm.drain()?;
+    if let Some(remote) = remote.as_deref_mut() {
+        events.extend(remote.drain()?);
+    }
+    if events.is_empty() {
+        shm.wait(timeout, remote.as_deref().map(|r| &r.wake))?;
+        events = shm.drain()?;
+        if let Some(remote) = remote.as_deref_mut() {
+            events.extend(remote.drain()?);
+        }
+    }
+    events.extend(shm.liveness_events());
+    Ok(events)
+}
+
+/// Both transports behind one, with the pool's spawned workers under
+/// supervision: exits of children count as deaths, and a dead local worker
+/// is replaced while the replacement budget lasts.
 struct Supervised<'a> {
     shm: &'a mut ShmTransport,
+    remote: Option<&'a mut RemoteTransport>,
     children: &'a mut Vec<Child>,
     target: usize,
     replacements: &'a mut spawn::Replacements,
@@ -255,7 +365,10 @@ struct Supervised<'a> {
 
 impl Transport for Supervised<'_> {
     fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
-        self.shm.send(worker, items)
+        match self.remote.as_deref_mut() {
+            Some(remote) if remote::is_remote(worker) => remote.send(worker, items),
+            _ => self.shm.send(worker, items),
+        }
     }
 
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
@@ -264,10 +377,11 @@ impl Transport for Supervised<'_> {
             self.children.retain(|c| !exited.contains(&c.id()));
             self.shm.exited_pids.extend(exited);
         }
-        let events = self.shm.poll(timeout)?;
+        let events = poll_both(self.shm, self.remote.as_deref_mut(), timeout)?;
+        // Remote workers are the remote hosts' to restart.
         let deaths = events
             .iter()
-            .filter(|e| matches!(e, TransportEvent::Left { died: true, .. }))
+            .filter(|e| matches!(e, TransportEvent::Left { died: true, worker } if !remote::is_remote(*worker)))
             .count();
         for _ in 0..deaths {
             if self.children.len() < self.target {
@@ -298,7 +412,7 @@ impl Evaluator for PoolEvaluator {
         if self.fallback.is_some() && self.dispatcher.responsive_workers() == 0 {
             // Already costing here: take any worker that joined (or woke)
             // meanwhile, without waiting for one.
-            for event in shm.poll(Duration::ZERO)? {
+            for event in poll_both(shm, self.remote.as_mut(), Duration::ZERO)? {
                 self.dispatcher.observe(&event);
             }
             if self.dispatcher.responsive_workers() == 0 {
@@ -308,6 +422,7 @@ impl Evaluator for PoolEvaluator {
         }
         let mut transport = Supervised {
             shm,
+            remote: self.remote.as_mut(),
             children: &mut self.children,
             target: self.target_workers,
             replacements: &mut self.replacements,

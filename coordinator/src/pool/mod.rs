@@ -5,7 +5,8 @@
 
 pub mod dispatcher;
 mod evaluator;
+pub mod remote;
 pub mod shm;
 pub mod spawn;
 
-pub use evaluator::{PoolEvaluator, PoolOptions, PoolReport, FALLBACK_AFTER, LATE_JOIN_GRACE};
+pub use evaluator::{Listen, PoolEvaluator, PoolOptions, PoolReport, RemoteReport, FALLBACK_AFTER, LATE_JOIN_GRACE};

@@ -12,6 +12,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
     ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
     MAX_BATCH_ITEMS,
@@ -185,9 +186,12 @@ impl ShmTransport {
             self.publish_control(ControlKind::Refuse, hello.worker_id);
             return Ok(None);
         }
-        if hello.worker_id == 0 {
+        if hello.worker_id == 0 || hello.worker_id & super::remote::REMOTE_ID_BIT != 0 {
             self.stats.dropped_messages += 1;
-            log_dropped(self.stats.dropped_messages, "a hello with worker id 0");
+            log_dropped(
+                self.stats.dropped_messages,
+                &format!("a hello with worker id {:016x}", hello.worker_id),
+            );
             return Ok(None);
         }
         if !self.workers.contains_key(&hello.worker_id) {
@@ -226,7 +230,8 @@ impl ShmTransport {
         }))
     }
 
-    fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
+    /// What arrived since the last call, without waiting.
+    pub fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
         let mut events = Vec::new();
         let _ = self.listener.try_wait(|_| {});
         loop {
@@ -349,30 +354,49 @@ impl Transport for ShmTransport {
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
         let mut events = self.drain()?;
         if events.is_empty() {
-            let guard = self
-                .waitset
-                .attach_notification(&self.listener)
-                .map_err(|e| RunError::failed(format!("cannot wait for workers: {e:?}")))?;
-            let waited = self
-                .waitset
-                .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
-            drop(guard);
-            match waited {
-                // iceoryx2 reports a SIGINT seen before the wait as a
-                // termination request, so the two are not told apart.
-                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
-                    return Err(RunError::failed(
-                        "interrupted by a signal (SIGINT or SIGTERM): the pool was shut down",
-                    ));
-                }
-                Ok(_) => {}
-                Err(e) => return Err(RunError::failed(format!("cannot wait for workers: {e:?}"))),
-            }
+            self.wait(timeout, None)?;
             events = self.drain()?;
         }
-        if self.last_liveness.elapsed() >= Duration::from_millis(100) || !self.exited_pids.is_empty() {
-            events.extend(self.check_liveness());
-        }
+        events.extend(self.liveness_events());
         Ok(events)
+    }
+}
+
+impl ShmTransport {
+    /// Blocks until a worker signals, `extra` becomes readable, or `timeout`
+    /// passes.
+    pub fn wait(&mut self, timeout: Duration, extra: Option<&StreamingSocket>) -> Result<(), RunError> {
+        let wait_error = |e: &dyn std::fmt::Debug| RunError::failed(format!("cannot wait for workers: {e:?}"));
+        let guard = self
+            .waitset
+            .attach_notification(&self.listener)
+            .map_err(|e| wait_error(&e))?;
+        let extra_guard = match extra {
+            Some(socket) => Some(self.waitset.attach_notification(socket).map_err(|e| wait_error(&e))?),
+            None => None,
+        };
+        let waited = self
+            .waitset
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
+        drop(extra_guard);
+        drop(guard);
+        match waited {
+            // iceoryx2 reports a SIGINT seen before the wait as a
+            // termination request, so the two are not told apart.
+            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Err(RunError::failed(
+                "interrupted by a signal (SIGINT or SIGTERM): the pool was shut down",
+            )),
+            Ok(_) => Ok(()),
+            Err(e) => Err(wait_error(&e)),
+        }
+    }
+
+    /// Deaths, looked for at most every 100 ms, or at once when a child exited.
+    pub fn liveness_events(&mut self) -> Vec<TransportEvent> {
+        if self.last_liveness.elapsed() >= Duration::from_millis(100) || !self.exited_pids.is_empty() {
+            self.check_liveness()
+        } else {
+            Vec::new()
+        }
     }
 }

@@ -14,7 +14,7 @@ pub enum ControlKind {
 }
 
 /// Layout frozen across protocol versions: never reorder or resize.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.PoolControl")]
 #[repr(C)]
 pub struct PoolControl {

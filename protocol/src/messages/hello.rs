@@ -12,7 +12,7 @@ pub enum HelloKind {
 }
 
 /// Layout frozen across protocol versions: never reorder or resize.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.WorkerHello")]
 #[repr(C)]
 pub struct WorkerHello {

@@ -15,7 +15,7 @@ pub enum ItemStatus {
     Rejected = 2,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.ResultItem.v1")]
 #[repr(C)]
 pub struct ResultItem {
@@ -46,7 +46,7 @@ impl ResultItem {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.ResultMessage.v1")]
 #[repr(C)]
 pub struct ResultMessage {

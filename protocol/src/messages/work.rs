@@ -6,7 +6,7 @@ use iceoryx2::prelude::*;
 use crate::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};
 
 /// The problem in plain fields (SPEC §5 meaning, same units).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.WireProblem.v1")]
 #[repr(C)]
 pub struct WireProblem {
@@ -111,7 +111,7 @@ impl WireProblem {
 }
 
 /// One design to cost, on the corners its mask names.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.WorkItem.v1")]
 #[repr(C)]
 pub struct WorkItem {
@@ -128,7 +128,7 @@ pub struct WorkItem {
 }
 
 /// A batch of work for one worker.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("robopt.WorkMessage.v1")]
 #[repr(C)]
 pub struct WorkMessage {

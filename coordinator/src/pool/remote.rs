@@ -1,0 +1,362 @@
+//! The dispatcher's transport over zenoh, for workers on other hosts: one
+//! work topic per worker, one results topic per worker, hellos and goodbyes
+//! as on shared memory, and liveliness tokens for joins and deaths. The
+//! session listens on the `--listen` endpoint and, with credentials, admits
+//! only sessions that authenticate (zenoh's user/password authentication).
+//!
+//! Zenoh delivers on its own threads; the callbacks queue what arrived and
+//! write a byte to a socket the coordinator's wait set watches, so one wait
+//! serves both transports.
+
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use iceoryx2_bb_posix::socket_pair::StreamingSocket;
+use robopt_protocol::messages::{
+    ControlKind, HelloKind, PoolControl, WireProblem, WorkItem, WorkMessage, WorkerHello, MAX_BATCH_ITEMS,
+};
+use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
+use robopt_protocol::services::MAX_WORKERS;
+use robopt_protocol::PROTOCOL_VERSION;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+use super::dispatcher::{log_dropped, TransportEvent, WorkerId};
+use super::shm::TransportStats;
+use crate::RunError;
+
+/// Set in the dispatcher's id of every remote worker (and never in a
+/// local worker's, or a remote worker's own): the two transports' ids never
+/// meet.
+pub const REMOTE_ID_BIT: u64 = 1 << 63;
+
+/// Whether the dispatcher's worker id is a remote worker's.
+pub fn is_remote(worker: WorkerId) -> bool {
+    worker & REMOTE_ID_BIT != 0
+}
+
+/// How long a goodbye may trail the end of its worker's token.
+const GOODBYE_GRACE: Duration = Duration::from_millis(500);
+
+/// What a zenoh callback received.
+enum Incoming {
+    Hello(Vec<u8>),
+    Results { key: String, bytes: Vec<u8> },
+    Token { worker: Option<u64>, alive: bool },
+}
+
+/// Filled by zenoh's threads, emptied by the coordinator's.
+struct Inbox {
+    queue: Mutex<VecDeque<Incoming>>,
+    wake: Mutex<StreamingSocket>,
+}
+
+impl Inbox {
+    fn push(&self, incoming: Incoming) {
+        if let Ok(mut queue) = self.queue.lock() {
+            queue.push_back(incoming);
+        }
+        if let Ok(wake) = self.wake.lock() {
+            // A full socket already holds a wake-up.
+            let _ = wake.try_send(&[1]);
+        }
+    }
+}
+
+struct RemoteWorker {
+    work: Publisher<'static>,
+}
+
+pub struct RemoteTransport {
+    pub endpoint: Endpoint,
+    run_id: u64,
+    seed: u64,
+    problem: WireProblem,
+    session: zenoh::Session,
+    inbox: Arc<Inbox>,
+    /// The wait set's end of the wake-up socket.
+    pub wake: StreamingSocket,
+    workers: BTreeMap<u64, RemoteWorker>,
+    /// Workers whose liveliness token is present.
+    alive: BTreeSet<u64>,
+    /// Workers whose token went before their goodbye came (zenoh may
+    /// deliver a token's end before the worker's last message), since when.
+    departed: BTreeMap<u64, Instant>,
+    control: Publisher<'static>,
+    pub stats: TransportStats,
+    _hello: Subscriber<()>,
+    _results: Subscriber<()>,
+    _tokens: Subscriber<()>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+fn zenoh_error(what: &str) -> impl Fn(zenoh::Error) -> RunError + '_ {
+    move |e| RunError::failed(format!("cannot declare the coordinator's {what}: {e}"))
+}
+
+impl RemoteTransport {
+    /// Listens on `endpoint`; with `credentials`, only workers presenting
+    /// them can open a session.
+    pub fn open(
+        endpoint: Endpoint,
+        credentials: Option<&Credentials>,
+        run_id: u64,
+        seed: u64,
+        problem: WireProblem,
+    ) -> Result<RemoteTransport, RunError> {
+        let config = remote::coordinator_config(&endpoint, credentials).map_err(RunError::bad_input)?;
+        let session = zenoh::open(config)
+            .wait()
+            .map_err(|e| RunError::bad_input(format!("--listen {endpoint}: cannot listen there: {e}")))?;
+        let (wake, wake_writer) = StreamingSocket::create_pair()
+            .map_err(|e| RunError::failed(format!("cannot create the zenoh wake-up socket: {e:?}")))?;
+        let inbox = Arc::new(Inbox {
+            queue: Mutex::new(VecDeque::new()),
+            wake: Mutex::new(wake_writer),
+        });
+        let to = Arc::clone(&inbox);
+        let hello = session
+            .declare_subscriber(keys::HELLO)
+            .callback(move |sample| to.push(Incoming::Hello(sample.payload().to_bytes().into_owned())))
+            .wait()
+            .map_err(zenoh_error("hello subscriber"))?;
+        let to = Arc::clone(&inbox);
+        let results = session
+            .declare_subscriber(keys::all_results())
+            .callback(move |sample| {
+                to.push(Incoming::Results {
+                    key: sample.key_expr().as_str().to_string(),
+                    bytes: sample.payload().to_bytes().into_owned(),
+                })
+            })
+            .wait()
+            .map_err(zenoh_error("results subscriber"))?;
+        let to = Arc::clone(&inbox);
+        let tokens = session
+            .liveliness()
+            .declare_subscriber(keys::WORKERS)
+            .history(true)
+            .callback(move |sample| {
+                to.push(Incoming::Token {
+                    worker: keys::worker_of(sample.key_expr().as_str()),
+                    alive: sample.kind() == SampleKind::Put,
+                })
+            })
+            .wait()
+            .map_err(zenoh_error("liveliness subscriber"))?;
+        let control = session
+            .declare_publisher(keys::CONTROL)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zenoh_error("control publisher"))?;
+        let token = session
+            .liveliness()
+            .declare_token(keys::COORDINATOR)
+            .wait()
+            .map_err(zenoh_error("liveliness token"))?;
+        Ok(RemoteTransport {
+            endpoint,
+            run_id,
+            seed,
+            problem,
+            session,
+            inbox,
+            wake,
+            workers: BTreeMap::new(),
+            alive: BTreeSet::new(),
+            departed: BTreeMap::new(),
+            control,
+            stats: TransportStats::default(),
+            _hello: hello,
+            _results: results,
+            _tokens: tokens,
+            _token: token,
+        })
+    }
+
+    pub fn set_run(&mut self, seed: u64, problem: WireProblem) {
+        self.seed = seed;
+        self.problem = problem;
+    }
+
+    pub fn worker_count(&self) -> usize {
+        self.workers.len()
+    }
+
+    /// Workers whose goodbye may still come: the admitted ones, and those
+    /// whose token went less than [`GOODBYE_GRACE`] ago.
+    pub fn goodbyes_due(&mut self) -> usize {
+        self.departed.retain(|_, since| since.elapsed() < GOODBYE_GRACE);
+        self.workers.len() + self.departed.len()
+    }
+
+    fn publish_control(&self, kind: ControlKind, worker_id: u64) {
+        let message = PoolControl {
+            protocol_version: PROTOCOL_VERSION,
+            kind: kind as u32,
+            worker_id,
+            run_id: self.run_id,
+            coordinator_pid: std::process::id(),
+            _reserved: 0,
+        };
+        let _ = self.control.put(remote::bytes_of(&message)).wait();
+    }
+
+    pub fn stop_all(&self) {
+        self.publish_control(ControlKind::Stop, 0);
+    }
+
+    fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
+        if hello.protocol_version != PROTOCOL_VERSION {
+            eprintln!(
+                "robopt: refused a remote worker (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
+                hello.pid, hello.protocol_version
+            );
+            self.stats.refused_workers += 1;
+            self.publish_control(ControlKind::Refuse, hello.worker_id);
+            return Ok(None);
+        }
+        // Admitted only with its liveliness token present, so that its
+        // death is seen; it repeats its hello until welcomed.
+        if hello.worker_id == 0 || hello.worker_id & REMOTE_ID_BIT != 0 {
+            self.stats.dropped_messages += 1;
+            return Ok(None);
+        }
+        if !self.alive.contains(&hello.worker_id) {
+            return Ok(None);
+        }
+        if !self.workers.contains_key(&hello.worker_id) {
+            if self.workers.len() >= MAX_WORKERS {
+                self.stats.dropped_messages += 1;
+                return Ok(None);
+            }
+            let work = self
+                .session
+                .declare_publisher(keys::work(hello.worker_id))
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(zenoh_error("work publisher"))?;
+            self.workers.insert(hello.worker_id, RemoteWorker { work });
+        }
+        self.publish_control(ControlKind::Welcome, hello.worker_id);
+        Ok(Some(TransportEvent::Joined {
+            worker: hello.worker_id | REMOTE_ID_BIT,
+            pid: hello.pid,
+            cores: hello.cores.clamp(1, 1024),
+        }))
+    }
+
+    /// What arrived since the last call.
+    pub fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
+        let mut byte = [0u8; 256];
+        while self.wake.try_receive(&mut byte).is_ok_and(|n| n > 0) {}
+        let incoming: Vec<Incoming> = match self.inbox.queue.lock() {
+            Ok(mut queue) => queue.drain(..).collect(),
+            Err(_) => return Err(RunError::failed("the zenoh inbox is poisoned")),
+        };
+        let mut events = Vec::new();
+        for item in incoming {
+            match item {
+                Incoming::Token {
+                    worker: Some(id),
+                    alive: true,
+                } => {
+                    self.alive.insert(id);
+                }
+                Incoming::Token {
+                    worker: Some(id),
+                    alive: false,
+                } => {
+                    self.alive.remove(&id);
+                    if self.workers.remove(&id).is_some() {
+                        self.departed.insert(id, Instant::now());
+                        events.push(TransportEvent::Left {
+                            worker: id | REMOTE_ID_BIT,
+                            died: true,
+                        });
+                    }
+                }
+                Incoming::Token { worker: None, .. } => self.stats.dropped_messages += 1,
+                Incoming::Hello(bytes) => {
+                    let Some(hello) = remote::hello_from_bytes(&bytes) else {
+                        self.stats.dropped_messages += 1;
+                        log_dropped(self.stats.dropped_messages, "a malformed remote hello");
+                        continue;
+                    };
+                    match hello.kind() {
+                        Some(HelloKind::Hello) => events.extend(self.admit(&hello)?),
+                        Some(HelloKind::Goodbye) if hello.protocol_version == PROTOCOL_VERSION => {
+                            let admitted = self.workers.remove(&hello.worker_id).is_some();
+                            if admitted || self.departed.remove(&hello.worker_id).is_some() {
+                                self.stats.goodbyes += 1;
+                                self.stats.items_costed_by_workers += hello.items_costed;
+                            }
+                            if admitted {
+                                events.push(TransportEvent::Left {
+                                    worker: hello.worker_id | REMOTE_ID_BIT,
+                                    died: false,
+                                });
+                            }
+                        }
+                        _ => self.stats.dropped_messages += 1,
+                    }
+                }
+                Incoming::Results { key, bytes } => {
+                    let message = remote::results_from_bytes(&bytes);
+                    let from = keys::worker_of(&key);
+                    let usable = message.as_ref().filter(|m| {
+                        m.run_id == self.run_id && from == Some(m.worker_id) && self.workers.contains_key(&m.worker_id)
+                    });
+                    let Some(message) = usable else {
+                        self.stats.dropped_messages += 1;
+                        log_dropped(
+                            self.stats.dropped_messages,
+                            &format!(
+                                "remote results on {key}: malformed, of another run, or from a worker not admitted"
+                            ),
+                        );
+                        continue;
+                    };
+                    events.push(TransportEvent::Results {
+                        worker: message.worker_id | REMOTE_ID_BIT,
+                        items: message.items().to_vec(),
+                        compute_s: message.compute_ns as f64 * 1e-9,
+                    });
+                }
+            }
+        }
+        Ok(events)
+    }
+
+    pub fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+        let Some(remote) = self.workers.get(&(worker & !REMOTE_ID_BIT)) else {
+            return Ok(()); // it left; the dispatcher re-sends its items
+        };
+        for chunk in items.chunks(MAX_BATCH_ITEMS) {
+            let mut message = WorkMessage {
+                run_id: self.run_id,
+                seed: self.seed,
+                problem: self.problem,
+                count: chunk.len() as u32,
+                _reserved: 0,
+                items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
+            };
+            message.items[..chunk.len()].copy_from_slice(chunk);
+            remote
+                .work
+                .put(remote::work_bytes(&message))
+                .wait()
+                .map_err(|e| format!("cannot send work to a remote worker: {e}"))?;
+        }
+        Ok(())
+    }
+
+    /// Closes the session: every remote worker sees the coordinator's token
+    /// go and leaves.
+    pub fn close(self) {
+        let _ = self.session.close().wait();
+    }
+}

@@ -1,0 +1,451 @@
+//! The pool over zenoh, for workers on other hosts: endpoints, credentials,
+//! key expressions, the two session configurations, and the messages as
+//! bytes.
+//!
+//! A message crosses the network as the bytes it has in shared memory, cut
+//! after its last valid item: the work item a remote worker costs is the
+//! very record a local one reads. Those bytes are little-endian; robopt
+//! builds on little-endian targets only (x86-64, aarch64), so two hosts
+//! never disagree on them.
+
+use std::fmt;
+use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
+use std::path::{Path, PathBuf};
+
+use bytemuck::Pod;
+
+use crate::messages::{PoolControl, ResultItem, ResultMessage, WorkItem, WorkMessage, WorkerHello, MAX_BATCH_ITEMS};
+
+#[cfg(target_endian = "big")]
+compile_error!("robopt's remote messages are little-endian records; big-endian targets are not supported");
+
+/// Zenoh's customary port, the default of `--listen`/`--connect` without one.
+pub const DEFAULT_PORT: u16 = 7447;
+
+/// Link lease, ms: a host that sends nothing (not even a keep-alive) for
+/// this long is dropped, and its worker counts as dead.
+pub const LINK_LEASE_MS: u64 = 2000;
+
+/// A zenoh TCP endpoint, `tcp/HOST:PORT`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Endpoint {
+    host: String,
+    port: u16,
+}
+
+impl Endpoint {
+    /// Parses `tcp/HOST:PORT` (`tcp/[v6]:PORT` for IPv6); `flag` names the
+    /// option in errors.
+    pub fn parse(text: &str, flag: &str) -> Result<Endpoint, String> {
+        let bad =
+            |why: &str| format!("{flag} {text:?}: {why} (expected tcp/HOST:PORT, e.g. tcp/10.0.0.1:{DEFAULT_PORT})");
+        let Some(address) = text.strip_prefix("tcp/") else {
+            return Err(bad("only tcp/ endpoints are supported"));
+        };
+        let Some((host, port)) = address.rsplit_once(':') else {
+            return Err(bad("no port"));
+        };
+        let port: u16 = port
+            .parse()
+            .map_err(|_| bad("the port is not a number from 0 to 65535"))?;
+        let host = match host.strip_prefix('[') {
+            Some(inner) => inner
+                .strip_suffix(']')
+                .filter(|h| h.parse::<std::net::Ipv6Addr>().is_ok())
+                .ok_or_else(|| bad("not an IPv6 address in brackets"))?,
+            None => host,
+        };
+        let valid_name = !host.is_empty()
+            && host
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-'))
+            || host.parse::<std::net::Ipv6Addr>().is_ok() && address.starts_with('[');
+        if !valid_name {
+            return Err(bad("not a host name or address"));
+        }
+        Ok(Endpoint {
+            host: host.to_string(),
+            port,
+        })
+    }
+
+    pub fn port(&self) -> u16 {
+        self.port
+    }
+
+    /// Only this host can reach it: a loopback address or `localhost`.
+    pub fn is_loopback(&self) -> bool {
+        match self.host.parse::<IpAddr>() {
+            Ok(ip) => ip.is_loopback(),
+            Err(_) => self.host.eq_ignore_ascii_case("localhost"),
+        }
+    }
+
+    /// The addresses the host name resolves to.
+    pub fn socket_addrs(&self) -> Result<Vec<SocketAddr>, String> {
+        (self.host.as_str(), self.port)
+            .to_socket_addrs()
+            .map(|a| a.collect())
+            .map_err(|e| format!("cannot resolve {}: {e}", self.host))
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.host.contains(':') {
+            write!(f, "tcp/[{}]:{}", self.host, self.port)
+        } else {
+            write!(f, "tcp/{}:{}", self.host, self.port)
+        }
+    }
+}
+
+/// A `user:password` pair read from a credentials file.
+#[derive(Clone)]
+pub struct Credentials {
+    pub user: String,
+    password: String,
+    pub path: PathBuf,
+}
+
+impl fmt::Debug for Credentials {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Credentials")
+            .field("user", &self.user)
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Credentials {
+    /// Reads the file: exactly one non-empty line `user:password`, neither
+    /// part empty, no white space around them. The password is never shown.
+    pub fn load(path: &Path, flag: &str) -> Result<Credentials, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{flag} {}: cannot read: {e}", path.display()))?;
+        let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+        let [line] = lines.as_slice() else {
+            return Err(format!(
+                "{flag} {}: holds {} non-empty lines; it must hold exactly one, user:password",
+                path.display(),
+                lines.len()
+            ));
+        };
+        let Some((user, password)) = line.split_once(':') else {
+            return Err(format!(
+                "{flag} {}: the line has no ':'; it must be user:password",
+                path.display()
+            ));
+        };
+        if user.is_empty() || password.is_empty() {
+            return Err(format!(
+                "{flag} {}: the user or the password is empty; the line must be user:password",
+                path.display()
+            ));
+        }
+        if user.trim() != user || password.trim() != password {
+            return Err(format!(
+                "{flag} {}: white space around the user or the password; the line must be user:password",
+                path.display()
+            ));
+        }
+        Ok(Credentials {
+            user: user.to_string(),
+            password: password.to_string(),
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// Key expressions. Hello, control and the liveliness tokens keep their
+/// names across versions (like their layouts), so a worker of another
+/// version is told why it is refused; work and results carry the version.
+pub mod keys {
+    use crate::PROTOCOL_VERSION;
+
+    pub const HELLO: &str = "robopt/hello";
+    pub const CONTROL: &str = "robopt/control";
+    /// The coordinator's liveliness token: its workers leave when it goes.
+    pub const COORDINATOR: &str = "robopt/coordinator";
+    /// Every worker's liveliness token.
+    pub const WORKERS: &str = "robopt/worker/*";
+
+    pub fn worker(id: u64) -> String {
+        format!("robopt/worker/{id:016x}")
+    }
+
+    pub fn work(id: u64) -> String {
+        format!("robopt/v{PROTOCOL_VERSION}/work/{id:016x}")
+    }
+
+    pub fn results(id: u64) -> String {
+        format!("robopt/v{PROTOCOL_VERSION}/results/{id:016x}")
+    }
+
+    pub fn all_results() -> String {
+        format!("robopt/v{PROTOCOL_VERSION}/results/*")
+    }
+
+    /// The worker id a worker token or results key ends with.
+    pub fn worker_of(key: &str) -> Option<u64> {
+        let (_, id) = key.rsplit_once('/')?;
+        if id.len() != 16 {
+            return None;
+        }
+        u64::from_str_radix(id, 16).ok()
+    }
+}
+
+fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, String> {
+    let mut config = zenoh::Config::default();
+    let settings = [
+        ("mode", format!("{mode:?}")),
+        ("scouting/multicast/enabled", "false".to_string()),
+        ("scouting/gossip/enabled", "false".to_string()),
+        // No scouting to wait for: open returns at once (500 ms otherwise).
+        ("scouting/delay", "0".to_string()),
+        ("transport/link/tx/lease", lease_ms.to_string()),
+        ("transport/link/tx/keep_alive", "4".to_string()),
+    ];
+    for (key, value) in settings {
+        config
+            .insert_json5(key, &value)
+            .map_err(|e| format!("zenoh configuration {key} = {value}: {e}"))?;
+    }
+    Ok(config)
+}
+
+/// The coordinator's session: a router listening on `listen`, admitting
+/// only sessions that authenticate against the credentials file.
+pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
+    let mut config = base_config("router", LINK_LEASE_MS)?;
+    let endpoints = format!("[{:?}]", listen.to_string());
+    config
+        .insert_json5("listen/endpoints", &endpoints)
+        .map_err(|e| format!("zenoh configuration listen/endpoints = {endpoints}: {e}"))?;
+    config
+        .insert_json5("connect/endpoints", "[]")
+        .map_err(|e| format!("zenoh configuration connect/endpoints: {e}"))?;
+    if let Some(credentials) = credentials {
+        let path = credentials
+            .path
+            .canonicalize()
+            .map_err(|e| format!("--credentials {}: {e}", credentials.path.display()))?;
+        let value = format!("{:?}", path.display().to_string());
+        config
+            .insert_json5("transport/auth/usrpwd/dictionary_file", &value)
+            .map_err(|e| format!("zenoh configuration dictionary_file = {value}: {e}"))?;
+    }
+    Ok(config)
+}
+
+/// A remote worker's session: a client of the coordinator at `connect`.
+pub fn worker_config(connect: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
+    let mut config = base_config("client", LINK_LEASE_MS)?;
+    let endpoints = format!("[{:?}]", connect.to_string());
+    config
+        .insert_json5("connect/endpoints", &endpoints)
+        .map_err(|e| format!("zenoh configuration connect/endpoints = {endpoints}: {e}"))?;
+    if let Some(credentials) = credentials {
+        for (key, value) in [
+            ("transport/auth/usrpwd/user", &credentials.user),
+            ("transport/auth/usrpwd/password", &credentials.password),
+        ] {
+            config
+                .insert_json5(key, &format!("{value:?}"))
+                .map_err(|e| format!("zenoh configuration {key}: {e}"))?;
+        }
+    }
+    Ok(config)
+}
+
+/// The bytes of a whole fixed-size message.
+pub fn bytes_of<T: Pod>(message: &T) -> &[u8] {
+    bytemuck::bytes_of(message)
+}
+
+/// A whole fixed-size message from exactly its bytes.
+pub fn from_bytes<T: Pod>(bytes: &[u8]) -> Option<T> {
+    (bytes.len() == std::mem::size_of::<T>()).then(|| bytemuck::pod_read_unaligned(bytes))
+}
+
+/// A message with a trailing item array: its bytes up to its last valid
+/// item.
+fn prefix<T: Pod>(message: &T, header: usize, items: usize, item_size: usize) -> &[u8] {
+    &bytemuck::bytes_of(message)[..header + items * item_size]
+}
+
+/// The message whose bytes up to its last valid item these are: exactly
+/// that length for the count it states, else `None`.
+fn from_prefix<T: Pod>(bytes: &[u8], header: usize, item_size: usize, count: impl Fn(&T) -> usize) -> Option<T> {
+    if bytes.len() < header || bytes.len() > std::mem::size_of::<T>() {
+        return None;
+    }
+    let mut message = T::zeroed();
+    bytemuck::bytes_of_mut(&mut message)[..bytes.len()].copy_from_slice(bytes);
+    let n = count(&message);
+    (n <= MAX_BATCH_ITEMS && bytes.len() == header + n * item_size).then_some(message)
+}
+
+const WORK_HEADER: usize = std::mem::offset_of!(WorkMessage, items);
+const RESULTS_HEADER: usize = std::mem::offset_of!(ResultMessage, items);
+
+pub fn work_bytes(message: &WorkMessage) -> &[u8] {
+    let n = (message.count as usize).min(MAX_BATCH_ITEMS);
+    prefix(message, WORK_HEADER, n, std::mem::size_of::<WorkItem>())
+}
+
+pub fn work_from_bytes(bytes: &[u8]) -> Option<WorkMessage> {
+    from_prefix(
+        bytes,
+        WORK_HEADER,
+        std::mem::size_of::<WorkItem>(),
+        |m: &WorkMessage| m.count as usize,
+    )
+}
+
+pub fn results_bytes(message: &ResultMessage) -> &[u8] {
+    let n = (message.count as usize).min(MAX_BATCH_ITEMS);
+    prefix(message, RESULTS_HEADER, n, std::mem::size_of::<ResultItem>())
+}
+
+pub fn results_from_bytes(bytes: &[u8]) -> Option<ResultMessage> {
+    from_prefix(
+        bytes,
+        RESULTS_HEADER,
+        std::mem::size_of::<ResultItem>(),
+        |m: &ResultMessage| m.count as usize,
+    )
+}
+
+pub fn hello_from_bytes(bytes: &[u8]) -> Option<WorkerHello> {
+    from_bytes(bytes)
+}
+
+pub fn control_from_bytes(bytes: &[u8]) -> Option<PoolControl> {
+    from_bytes(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::WireProblem;
+    use crate::Problem;
+
+    #[test]
+    fn endpoints_parse_and_say_what_is_wrong() {
+        let e = Endpoint::parse("tcp/10.0.0.1:7447", "--listen").unwrap();
+        assert_eq!((e.to_string().as_str(), e.is_loopback()), ("tcp/10.0.0.1:7447", false));
+        assert!(Endpoint::parse("tcp/127.0.0.1:9000", "--listen").unwrap().is_loopback());
+        assert!(Endpoint::parse("tcp/localhost:9000", "--listen").unwrap().is_loopback());
+        let v6 = Endpoint::parse("tcp/[::1]:7447", "--listen").unwrap();
+        assert!(v6.is_loopback());
+        assert_eq!(v6.to_string(), "tcp/[::1]:7447");
+        assert!(!Endpoint::parse("tcp/0.0.0.0:7447", "--listen").unwrap().is_loopback());
+        for (text, why) in [
+            ("udp/10.0.0.1:7447", "only tcp/"),
+            ("tcp/10.0.0.1", "no port"),
+            ("tcp/10.0.0.1:99999", "the port"),
+            ("tcp/[zz]:1", "IPv6"),
+            ("tcp/a b:1", "host name"),
+            ("tcp/::1:7447", "host name"),
+        ] {
+            let message = Endpoint::parse(text, "--connect").unwrap_err();
+            assert!(
+                message.contains(why) && message.contains("--connect"),
+                "{text}: {message}"
+            );
+        }
+    }
+
+    #[test]
+    fn credentials_are_one_user_password_line_and_the_password_is_never_shown() {
+        let dir = std::env::temp_dir().join(format!("robopt-cred-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("c");
+        std::fs::write(&file, "alice:s3cret\n").unwrap();
+        let c = Credentials::load(&file, "--credentials").unwrap();
+        assert_eq!(c.user, "alice");
+        assert!(!format!("{c:?}").contains("s3cret"));
+        for (text, why) in [
+            ("", "0 non-empty lines"),
+            ("a:b\nc:d\n", "2 non-empty lines"),
+            ("alice\n", "no ':'"),
+            (":pw\n", "empty"),
+            ("alice :pw\n", "white space"),
+        ] {
+            std::fs::write(&file, text).unwrap();
+            let message = Credentials::load(&file, "--credentials").unwrap_err();
+            assert!(
+                message.contains(why) && message.contains("--credentials"),
+                "{text:?}: {message}"
+            );
+            assert!(!message.contains("pw"), "{message}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(Credentials::load(&file, "--credentials")
+            .unwrap_err()
+            .contains("cannot read"));
+    }
+
+    #[test]
+    fn a_message_on_the_network_is_its_shared_memory_bytes_up_to_the_last_item() {
+        let mut work = WorkMessage {
+            run_id: 7,
+            seed: 9,
+            problem: WireProblem::from(&Problem::default()),
+            count: 3,
+            _reserved: 0,
+            items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
+        };
+        for (i, item) in work.items.iter_mut().take(3).enumerate() {
+            item.item_id = 100 + i as u64;
+            item.design = [0.3, 0.2 + i as f64, 1.5, 0.75];
+            item.corner_mask = 0xff;
+        }
+        let bytes = work_bytes(&work);
+        assert_eq!(bytes.len(), WORK_HEADER + 3 * std::mem::size_of::<WorkItem>());
+        // The same bytes as the record in memory.
+        assert_eq!(bytes, &bytemuck::bytes_of(&work)[..bytes.len()]);
+        assert_eq!(work_from_bytes(bytes), Some(work));
+        // A count that does not match the length, a truncated or an overlong
+        // message are refused.
+        assert_eq!(work_from_bytes(&bytes[..bytes.len() - 1]), None);
+        let mut lying = work;
+        lying.count = 4;
+        assert_eq!(work_from_bytes(&bytemuck::bytes_of(&lying)[..bytes.len()]), None);
+        lying.count = 1000;
+        assert_eq!(work_from_bytes(bytemuck::bytes_of(&lying)), None);
+        assert_eq!(work_from_bytes(&[0u8; 4]), None);
+
+        let mut results = ResultMessage {
+            run_id: 7,
+            worker_id: 5,
+            count: 1,
+            _reserved: 0,
+            compute_ns: 1234,
+            items: [ResultItem::EMPTY; MAX_BATCH_ITEMS],
+        };
+        results.items[0].errors_m[3] = 1.25e-4;
+        let bytes = results_bytes(&results);
+        assert_eq!(bytes.len(), RESULTS_HEADER + std::mem::size_of::<ResultItem>());
+        assert_eq!(results_from_bytes(bytes), Some(results));
+
+        let hello = WorkerHello {
+            protocol_version: 1,
+            kind: 1,
+            worker_id: 42,
+            pid: 3,
+            cores: 8,
+            items_costed: 0,
+        };
+        assert_eq!(hello_from_bytes(bytes_of(&hello)), Some(hello));
+        assert_eq!(hello_from_bytes(&bytes_of(&hello)[1..]), None);
+    }
+
+    #[test]
+    fn keys_name_their_worker() {
+        assert_eq!(keys::worker_of(&keys::results(0xabc)), Some(0xabc));
+        assert_eq!(keys::worker_of(&keys::worker(u64::MAX)), Some(u64::MAX));
+        assert_eq!(keys::worker_of("robopt/worker/xyz"), None);
+    }
+}
