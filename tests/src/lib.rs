@@ -40,6 +40,35 @@ impl Proc {
         Proc { child: Some(child) }
     }
 
+    /// Starts `program` with `args`, inside network namespace `netns` when
+    /// given, with its stderr written to `stderr_log` when given (so a test
+    /// can watch it while the process runs).
+    pub fn start_in(netns: Option<&str>, program: &str, args: &[&str], stderr_log: Option<&std::path::Path>) -> Proc {
+        let mut command = match netns {
+            Some(ns) => {
+                // `ip netns exec` execs the program: the pid is the program's.
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(bin(program));
+                c
+            }
+            None => Command::new(bin(program)),
+        };
+        command.args(args).stdin(Stdio::null()).stdout(Stdio::piped());
+        match stderr_log {
+            Some(path) => {
+                let file = std::fs::File::create(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                command.stderr(file);
+            }
+            None => {
+                command.stderr(Stdio::piped());
+            }
+        }
+        let child = command
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+        Proc { child: Some(child) }
+    }
+
     pub fn pid(&self) -> u32 {
         self.child.as_ref().map_or(0, |c| c.id())
     }

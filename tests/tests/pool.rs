@@ -67,14 +67,18 @@ fn assert_pool_gone(pool: &str) {
 fn assert_costed_exactly_once(result: &Value) {
     let pool = &result["pool"];
     let costed = result["nof"].as_u64().unwrap() - result["infeasible_candidates"].as_u64().unwrap();
+    let hedged = pool["hedged_items"].as_u64().unwrap();
     assert_eq!(pool["results_used"].as_u64(), Some(costed), "{pool}");
-    assert_eq!(pool["items_sent"].as_u64(), Some(costed), "nothing sent twice: {pool}");
+    // Sent twice only when hedged: an idle worker took what a slower one
+    // held at the end of a generation.
+    assert_eq!(pool["items_sent"].as_u64(), Some(costed + hedged), "{pool}");
     assert_eq!(
         pool["items_costed_by_workers"].as_u64(),
-        Some(costed),
+        Some(costed + hedged),
         "the workers' own count: {pool}"
     );
-    assert_eq!(pool["duplicate_results"].as_u64(), Some(0));
+    let extra = pool["duplicate_results"].as_u64().unwrap() + pool["stray_results"].as_u64().unwrap();
+    assert!(extra <= hedged, "{pool}");
     assert_eq!(pool["redispatched_items"].as_u64(), Some(0));
 }
 

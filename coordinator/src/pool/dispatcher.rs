@@ -6,7 +6,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{ItemStatus, ResultItem, WorkItem, MAX_BATCH_ITEMS};
+use robopt_protocol::messages::{ItemStatus, ResultItem, WorkItem};
 
 use crate::RunError;
 
@@ -60,6 +60,8 @@ pub struct DispatchStats {
     pub duplicate_results: u64,
     pub stray_results: u64,
     pub redispatched_items: u64,
+    /// Items also sent to an idle worker while a slower one still had them.
+    pub hedged_items: u64,
     pub worker_failures: u64,
     pub workers_joined: u64,
 }
@@ -72,6 +74,29 @@ struct WorkerSlot {
     /// Missed a deadline and has not answered since: gets no new work while
     /// another worker can take it.
     suspect: bool,
+    /// Seconds a batch spends in transit (there and back, queueing
+    /// included), besides its costing: falls at once to a lower sample,
+    /// rises slowly.
+    transit_s: Option<f64>,
+}
+
+impl WorkerSlot {
+    fn new(cores: u32) -> WorkerSlot {
+        WorkerSlot {
+            cores: cores.max(1),
+            outstanding: BTreeMap::new(),
+            suspect: false,
+            transit_s: None,
+        }
+    }
+
+    fn observe_transit(&mut self, seconds: f64) {
+        let seconds = seconds.max(0.0);
+        self.transit_s = Some(match self.transit_s {
+            Some(t) if seconds >= t => 0.9 * t + 0.1 * seconds,
+            _ => seconds,
+        });
+    }
 }
 
 /// Reports the first few messages dropped as untrustworthy on stderr (the
@@ -122,11 +147,7 @@ impl Dispatcher {
             // A worker repeats its hello until welcomed: one join each.
             TransportEvent::Joined { worker, cores, .. } => {
                 if let std::collections::btree_map::Entry::Vacant(entry) = self.workers.entry(*worker) {
-                    entry.insert(WorkerSlot {
-                        cores: (*cores).max(1),
-                        outstanding: BTreeMap::new(),
-                        suspect: false,
-                    });
+                    entry.insert(WorkerSlot::new(*cores));
                     self.stats.workers_joined += 1;
                 }
             }
@@ -167,8 +188,12 @@ impl Dispatcher {
             slot.outstanding.clear();
         }
 
+        let mut hedged = vec![false; items.len()];
         while remaining > 0 {
             self.assign(transport, items, &mut pending, &done)?;
+            if pending.is_empty() {
+                self.hedge(transport, items, &done, &mut hedged)?;
+            }
             let events = transport.poll(Duration::from_millis(50))?;
             for event in events {
                 match event {
@@ -181,6 +206,7 @@ impl Dispatcher {
                             self.stats.worker_compute_s += compute_s;
                             let seconds = compute_s / results.len() as f64;
                             self.item_seconds = Some(self.item_seconds.map_or(seconds, |s| 0.8 * s + 0.2 * seconds));
+                            self.observe_round_trip(worker, base, &results, compute_s);
                         }
                         for result in results {
                             self.accept(worker, base, result, &mut done, &mut remaining)?;
@@ -222,18 +248,93 @@ impl Dispatcher {
         Ok(done.into_iter().map(|r| r.unwrap_or(ResultItem::EMPTY)).collect())
     }
 
-    /// Items per batch: enough for about [`TARGET_BATCH`] of work (an event
-    /// round trip costs about 60 µs), but no more than an even share of the
-    /// call per core, so every worker gets work; before any item time is
-    /// known, half a share.
-    fn batch_size(&self, total: usize) -> usize {
+    /// A batch came back: its round trip less its costing is the worker's
+    /// transit time.
+    fn observe_round_trip(&mut self, worker: WorkerId, base: u64, results: &[ResultItem], compute_s: f64) {
+        let Some(slot) = self.workers.get_mut(&worker) else {
+            return;
+        };
+        let sent = results
+            .iter()
+            .filter_map(|r| slot.outstanding.get(&(r.item_id.wrapping_sub(base) as usize)))
+            .min();
+        if let Some(sent) = sent {
+            slot.observe_transit(sent.elapsed().as_secs_f64() - compute_s);
+        }
+    }
+
+    /// Items per batch for a worker: enough for [`TARGET_BATCH`] of work
+    /// (an event round trip costs about 60 µs on one host), or for twice
+    /// its transit time when that is longer (a remote worker), so that its
+    /// two batches per core in flight keep it busy across the link; but no
+    /// more than an even share of the call per core, so every worker gets
+    /// work. Before any item time is known, half a share.
+    fn batch_size(&self, total: usize, transit_s: Option<f64>) -> usize {
         let cores: usize = self.workers.values().map(|w| w.cores as usize).sum::<usize>().max(1);
         let share = total.div_ceil(cores).max(1);
+        let work_s = TARGET_BATCH.as_secs_f64().max(2.0 * transit_s.unwrap_or(0.0));
         let batch = match self.item_seconds {
-            Some(seconds) if seconds > 0.0 => (TARGET_BATCH.as_secs_f64() / seconds).ceil() as usize,
+            Some(seconds) if seconds > 0.0 => (work_s / seconds).ceil() as usize,
             _ => share.div_ceil(2),
         };
-        batch.clamp(1, share).min(MAX_BATCH_ITEMS)
+        // A transport splits a batch into messages of MAX_BATCH_ITEMS.
+        batch.clamp(1, share)
+    }
+
+    /// When every item is out and a worker is idle, it also takes the items
+    /// a slower worker has held for three times its expected round trip
+    /// (the first result wins, and both are the same numbers): a slow link
+    /// or host does not hold up a generation while others wait.
+    fn hedge(
+        &mut self,
+        transport: &mut dyn Transport,
+        items: &[WorkItem],
+        done: &[Option<ResultItem>],
+        hedged: &mut Vec<bool>,
+    ) -> Result<(), RunError> {
+        let Some(item_s) = self.item_seconds.filter(|s| *s > 0.0) else {
+            return Ok(());
+        };
+        let idle: Vec<WorkerId> = self
+            .workers
+            .iter()
+            .filter(|(_, w)| !w.suspect && w.outstanding.is_empty())
+            .map(|(&id, _)| id)
+            .collect();
+        for id in idle {
+            let mut late = Vec::new();
+            for (&other, slot) in &self.workers {
+                if other == id {
+                    continue;
+                }
+                let queued_s = slot.outstanding.len() as f64 * item_s / f64::from(slot.cores);
+                let expected = 3.0 * (slot.transit_s.unwrap_or(0.0) + queued_s);
+                late.extend(
+                    slot.outstanding
+                        .iter()
+                        .filter(|(&i, sent)| done[i].is_none() && !hedged[i] && sent.elapsed().as_secs_f64() > expected)
+                        .map(|(&i, _)| i),
+                );
+            }
+            let Some(slot) = self.workers.get(&id) else { continue };
+            let batch = self.batch_size(items.len(), slot.transit_s);
+            late.truncate(2 * batch * slot.cores as usize);
+            if late.is_empty() {
+                continue;
+            }
+            let batch_items: Vec<WorkItem> = late.iter().map(|&i| items[i]).collect();
+            transport.send(id, &batch_items).map_err(RunError::failed)?;
+            let now = Instant::now();
+            if let Some(slot) = self.workers.get_mut(&id) {
+                for &i in &late {
+                    slot.outstanding.insert(i, now);
+                    hedged[i] = true;
+                }
+            }
+            self.stats.items_sent += late.len() as u64;
+            self.stats.hedged_items += late.len() as u64;
+        }
+        Ok(())
     }
 
     fn assign(
@@ -243,8 +344,13 @@ impl Dispatcher {
         pending: &mut VecDeque<usize>,
         done: &[Option<ResultItem>],
     ) -> Result<(), RunError> {
-        let batch = self.batch_size(items.len());
+        let total = items.len();
         let all_suspect = self.workers.values().all(|w| w.suspect);
+        let batches: BTreeMap<WorkerId, usize> = self
+            .workers
+            .iter()
+            .map(|(&id, w)| (id, self.batch_size(total, w.transit_s)))
+            .collect();
         // Round robin, one batch per worker per pass, so no worker's credit
         // can swallow the whole call while another idles.
         loop {
@@ -255,6 +361,7 @@ impl Dispatcher {
                 }
                 // Two batches per core in flight keep a worker busy across
                 // the round trip.
+                let batch = batches.get(&id).copied().unwrap_or(1);
                 let credit = 2 * batch * slot.cores as usize;
                 if (slot.suspect && !all_suspect) || slot.outstanding.len() >= credit {
                     continue;
@@ -351,7 +458,7 @@ impl Dispatcher {
     /// to whichever worker has room (possibly again the slow one: the first
     /// result wins either way).
     fn resend_overdue(&mut self, items: &[WorkItem], pending: &mut VecDeque<usize>, done: &[Option<ResultItem>]) {
-        let deadline = self.deadline(self.batch_size(items.len()));
+        let deadline = self.deadline(self.batch_size(items.len(), None));
         for slot in self.workers.values_mut() {
             let overdue: Vec<usize> = slot
                 .outstanding
@@ -379,7 +486,11 @@ mod tests {
     /// die, may never answer, and every item's answer is a function of it.
     struct FakeTransport {
         joined: Vec<TransportEvent>,
-        queue: Vec<(WorkerId, Vec<WorkItem>)>,
+        queue: Vec<(WorkerId, Vec<WorkItem>, Instant)>,
+        /// This worker answers only this long after a send.
+        slow: Option<(WorkerId, Duration)>,
+        /// Reported with every result (NaN: no usable costing time).
+        compute_s: f64,
         silent: Vec<WorkerId>,
         kill_after_first_batch: Option<WorkerId>,
         sent_per_worker: BTreeMap<WorkerId, usize>,
@@ -399,12 +510,19 @@ mod tests {
     impl Transport for FakeTransport {
         fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
             *self.sent_per_worker.entry(worker).or_default() += items.len();
-            self.queue.push((worker, items.to_vec()));
+            self.queue.push((worker, items.to_vec(), Instant::now()));
             Ok(())
         }
         fn poll(&mut self, _timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
             let mut events = std::mem::take(&mut self.joined);
-            for (worker, items) in std::mem::take(&mut self.queue) {
+            for (worker, items, sent) in std::mem::take(&mut self.queue) {
+                if self
+                    .slow
+                    .is_some_and(|(w, delay)| w == worker && sent.elapsed() < delay)
+                {
+                    self.queue.push((worker, items, sent));
+                    continue;
+                }
                 if self.kill_after_first_batch == Some(worker) {
                     events.push(TransportEvent::Left { worker, died: true });
                     self.kill_after_first_batch = None;
@@ -418,12 +536,12 @@ mod tests {
                 events.push(TransportEvent::Results {
                     worker,
                     items: results.clone(),
-                    compute_s: 1e-4,
+                    compute_s: self.compute_s,
                 });
                 events.push(TransportEvent::Results {
                     worker,
                     items: results,
-                    compute_s: 1e-4,
+                    compute_s: self.compute_s,
                 });
             }
             Ok(events)
@@ -451,6 +569,8 @@ mod tests {
                 })
                 .collect(),
             queue: Vec::new(),
+            slow: None,
+            compute_s: 1e-4,
             silent: Vec::new(),
             kill_after_first_batch: None,
             sent_per_worker: BTreeMap::new(),
@@ -497,12 +617,56 @@ mod tests {
     fn a_silent_worker_has_its_items_resent_after_the_deadline() {
         let mut t = transport(&[1, 2]);
         t.silent = vec![1];
+        // Without an item time no item is hedged: only the deadline helps.
+        t.compute_s = f64::NAN;
         let mut d = Dispatcher::new();
         let started = Instant::now();
         let results = d.run(&mut t, &mut items(8), Duration::from_secs(1)).unwrap();
         assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
         assert!(started.elapsed() >= MIN_DEADLINE);
         assert!(d.stats.redispatched_items > 0);
+    }
+
+    #[test]
+    fn an_idle_worker_takes_over_what_a_slow_one_holds() {
+        let mut t = transport(&[1, 2]);
+        t.slow = Some((2, Duration::from_millis(600)));
+        let mut d = Dispatcher::new();
+        let started = Instant::now();
+        let results = d.run(&mut t, &mut items(16), Duration::from_secs(1)).unwrap();
+        assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
+        assert!(d.stats.hedged_items > 0, "{:?}", d.stats);
+        assert!(
+            started.elapsed() < Duration::from_millis(500),
+            "waited {:?} for the slow worker",
+            started.elapsed()
+        );
+        assert_eq!(d.stats.results_used, 16);
+    }
+
+    #[test]
+    fn a_worker_behind_a_slow_link_gets_larger_batches() {
+        let mut d = Dispatcher::new();
+        for id in [1, 2] {
+            d.observe(&TransportEvent::Joined {
+                worker: id,
+                pid: 1,
+                cores: 1,
+            });
+        }
+        d.item_seconds = Some(1e-4);
+        let (near, far) = (d.batch_size(10_000, Some(1e-4)), d.batch_size(10_000, Some(0.05)));
+        // 5 ms of work for the near one, twice the 50 ms transit for the far one.
+        assert_eq!((near, far), (50, 1000));
+        // Never more than an even share of the call.
+        assert_eq!(d.batch_size(100, Some(0.05)), 50);
+        // The transit estimate follows a drop at once and a rise slowly.
+        let mut slot = WorkerSlot::new(1);
+        slot.observe_transit(0.01);
+        slot.observe_transit(0.001);
+        assert_eq!(slot.transit_s, Some(0.001));
+        slot.observe_transit(0.011);
+        assert!((slot.transit_s.unwrap() - 0.002).abs() < 1e-12);
     }
 
     #[test]
