@@ -208,6 +208,12 @@ impl ListenArgs {
             return Ok(None);
         };
         let endpoint = Endpoint::parse(text, "--listen").map_err(crate::RunError::bad_input)?;
+        if endpoint.port() == 0 {
+            return Err(crate::RunError::bad_input(format!(
+                "--listen {endpoint}: port 0 would be a random port the workers cannot know; give one, e.g. {}",
+                robopt_protocol::remote::DEFAULT_PORT
+            )));
+        }
         let credentials = self
             .credentials
             .as_deref()
@@ -219,6 +225,15 @@ impl ListenArgs {
                 "--listen {endpoint}: a non-loopback address without --credentials admits anyone who can reach it; \
                  give --credentials FILE (one line user:password), or --insecure to accept that"
             )));
+        }
+        // Refused now rather than after the output folder is made: a port
+        // in use, or an address not of this host. (Zenoh binds it again.)
+        for address in endpoint
+            .socket_addrs()
+            .map_err(|e| crate::RunError::bad_input(format!("--listen {endpoint}: {e}")))?
+        {
+            std::net::TcpListener::bind(address)
+                .map_err(|e| crate::RunError::bad_input(format!("--listen {endpoint}: cannot listen there: {e}")))?;
         }
         let wait_for = self.remote_workers.unwrap_or(usize::from(local_workers == 0));
         if wait_for == 0 && local_workers == 0 {

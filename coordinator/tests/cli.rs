@@ -377,3 +377,82 @@ fn simulate_with_a_noise_file_agrees_with_the_reference() {
     }
     assert!(checked >= 3);
 }
+
+#[test]
+fn bad_remote_settings_are_refused_before_anything_starts() {
+    let dir = scratch("remote");
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    let t = ["run", "--task", "paper:det-cubic", "--out", o, "--workers", "0"];
+    let with = |extra: &[&str]| robopt(&[&t[..], extra].concat());
+    assert_refused(
+        &with(&["--listen", "tcp/10.1.2.3:7447"]),
+        "--listen tcp/10.1.2.3:7447: a non-loopback address without --credentials",
+    );
+    assert_refused(&with(&["--listen", "udp/10.1.2.3:7447"]), "only tcp/ endpoints");
+    assert_refused(&with(&["--listen", "tcp/10.1.2.3"]), "no port");
+    let missing = dir.join("missing").to_string_lossy().into_owned();
+    assert_refused(
+        &with(&["--listen", "tcp/127.0.0.1:7447", "--credentials", &missing]),
+        &format!("--credentials {missing}: cannot read"),
+    );
+    let two = write(&dir, "two", "a:b\nc:d\n");
+    assert_refused(
+        &with(&["--listen", "tcp/127.0.0.1:7447", "--credentials", &two]),
+        "exactly one, user:password",
+    );
+    assert_refused(
+        &with(&["--listen", "tcp/127.0.0.1:7447", "--remote-workers", "0"]),
+        "--remote-workers 0 with --workers 0",
+    );
+    // Options that only mean something with --listen.
+    let good = write(&dir, "good", "a:b\n");
+    assert_refused(&with(&["--credentials", &good]), "--listen");
+    assert_refused(&with(&["--insecure"]), "--listen");
+    assert_refused(
+        &with(&["--listen", "tcp/10.1.2.3:7447", "--insecure", "--credentials", &good]),
+        "cannot be used with",
+    );
+    // A port already taken.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp/{}", taken.local_addr().unwrap());
+    assert_refused(
+        &with(&["--listen", &endpoint]),
+        &format!("--listen {endpoint}: cannot listen there"),
+    );
+    assert!(!out.exists(), "nothing written");
+
+    // The worker's side (the same arguments as robopt-worker).
+    assert_refused(
+        &robopt(&["worker", "--connect", "tcp/10.1.2.3"]),
+        "--connect \"tcp/10.1.2.3\": no port",
+    );
+    assert_refused(
+        &robopt(&["worker", "--connect", "tcp/127.0.0.1:7447", "--threads", "0"]),
+        "--threads 0",
+    );
+    assert_refused(
+        &robopt(&["worker", "--connect", "tcp/127.0.0.1:7447", "--credentials", &two]),
+        "exactly one",
+    );
+    assert_refused(&robopt(&["worker", "--credentials", &good]), "--connect");
+    assert_refused(&robopt(&["worker"]), "--pool");
+    // Nobody listening: the worker gives up after its join timeout.
+    let closed = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap()
+    };
+    let output = robopt(&[
+        "worker",
+        "--connect",
+        &format!("tcp/{closed}"),
+        "--join-timeout-s",
+        "0.3",
+    ]);
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("no coordinator admitted"),
+        "{}",
+        stderr(&output)
+    );
+}
