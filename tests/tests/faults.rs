@@ -144,11 +144,16 @@ fn sigstop_of_one_of_two_workers_changes_no_number() {
     assert_eq!(code, Some(0), "{stderr}");
     let result = read_result(&out);
     assert_eq!(numbers(&result), numbers(reference()));
-    assert!(
-        result["pool"]["redispatched_items"].as_u64() >= Some(1),
-        "{}",
-        result["pool"]
+    let pool_report = &result["pool"];
+    let (resent, hedged) = (
+        pool_report["redispatched_items"].as_u64().unwrap(),
+        pool_report["hedged_items"].as_u64().unwrap(),
     );
+    assert!(resent + hedged >= 1, "{pool_report}");
+    // The stopped worker is suspect after its first silent generation and
+    // gets no more work: not half of every generation, hedged each time.
+    let used = pool_report["results_used"].as_u64().unwrap();
+    assert!(resent + hedged < used / 10, "{pool_report}");
     assert_pool_gone(&pool);
 }
 

@@ -78,6 +78,8 @@ struct WorkerSlot {
     /// included), besides its costing: falls at once to a lower sample,
     /// rises slowly.
     transit_s: Option<f64>,
+    /// Answered anything during the current call.
+    answered: bool,
 }
 
 impl WorkerSlot {
@@ -87,6 +89,7 @@ impl WorkerSlot {
             outstanding: BTreeMap::new(),
             suspect: false,
             transit_s: None,
+            answered: false,
         }
     }
 
@@ -186,6 +189,7 @@ impl Dispatcher {
         // Whatever an earlier, abandoned call left outstanding is void.
         for slot in self.workers.values_mut() {
             slot.outstanding.clear();
+            slot.answered = false;
         }
 
         let mut hedged = vec![false; items.len()];
@@ -242,7 +246,11 @@ impl Dispatcher {
                 self.resend_overdue(items, &mut pending, &done);
             }
         }
+        // A worker that held items all through the call and answered none
+        // (others did them) is suspect: no new work while others can take
+        // it, until it answers again.
         for slot in self.workers.values_mut() {
+            slot.suspect |= !slot.answered && !slot.outstanding.is_empty();
             slot.outstanding.clear();
         }
         Ok(done.into_iter().map(|r| r.unwrap_or(ResultItem::EMPTY)).collect())
@@ -402,6 +410,11 @@ impl Dispatcher {
         remaining: &mut usize,
     ) -> Result<(), RunError> {
         let index = result.item_id.wrapping_sub(base) as usize;
+        // Any answer, even a late one, shows the worker is alive.
+        if let Some(slot) = self.workers.get_mut(&worker) {
+            slot.suspect = false;
+            slot.answered = true;
+        }
         if result.item_id < base || index >= done.len() {
             self.stats.stray_results += 1;
             log_dropped(
@@ -411,7 +424,6 @@ impl Dispatcher {
             return Ok(());
         }
         if let Some(slot) = self.workers.get_mut(&worker) {
-            slot.suspect = false;
             slot.outstanding.remove(&index);
         }
         if done[index].is_some() {
@@ -642,6 +654,23 @@ mod tests {
             started.elapsed()
         );
         assert_eq!(d.stats.results_used, 16);
+    }
+
+    #[test]
+    fn a_worker_silent_through_a_call_gets_no_work_in_the_next() {
+        let mut t = transport(&[1, 2]);
+        t.silent = vec![1];
+        let mut d = Dispatcher::new();
+        // The first call teaches the item time; in the second the silent
+        // worker's items are hedged, and it turns suspect.
+        for _ in 0..2 {
+            d.run(&mut t, &mut items(16), Duration::from_secs(1)).unwrap();
+        }
+        let before = t.sent_per_worker.get(&1).copied().unwrap_or(0);
+        assert!(before > 0);
+        let results = d.run(&mut t, &mut items(16), Duration::from_secs(1)).unwrap();
+        assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
+        assert_eq!(t.sent_per_worker.get(&1).copied().unwrap_or(0), before, "{:?}", d.stats);
     }
 
     #[test]
