@@ -298,7 +298,7 @@ impl Dispatcher {
         transport: &mut dyn Transport,
         items: &[WorkItem],
         done: &[Option<ResultItem>],
-        hedged: &mut Vec<bool>,
+        hedged: &mut [bool],
     ) -> Result<(), RunError> {
         let Some(item_s) = self.item_seconds.filter(|s| *s > 0.0) else {
             return Ok(());

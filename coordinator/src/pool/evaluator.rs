@@ -344,7 +344,7 @@ fn poll_both(
     if events.is_empty() {
         shm.wait(timeout, remote.as_deref().map(|r| &r.wake))?;
         events = shm.drain()?;
-        if let Some(remote) = remote.as_deref_mut() {
+        if let Some(remote) = remote {
             events.extend(remote.drain()?);
         }
     }

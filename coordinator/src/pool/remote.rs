@@ -360,3 +360,167 @@ impl RemoteTransport {
         let _ = self.session.close().wait();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::mpsc;
+    use std::time::{Duration, Instant};
+
+    use robopt_protocol::messages::{ResultItem, ResultMessage, WireProblem, WorkerHello, MAX_BATCH_ITEMS};
+    use robopt_protocol::remote::{self, keys, Endpoint};
+    use robopt_protocol::{Problem, PROTOCOL_VERSION};
+    use zenoh::Wait;
+
+    use super::*;
+
+    const RUN: u64 = 77;
+
+    fn free_port() -> u16 {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        listener.local_addr().unwrap().port()
+    }
+
+    fn results(worker_id: u64, run_id: u64) -> ResultMessage {
+        let mut message = ResultMessage {
+            run_id,
+            worker_id,
+            count: 1,
+            _reserved: 0,
+            compute_ns: 1000,
+            items: [ResultItem::EMPTY; MAX_BATCH_ITEMS],
+        };
+        message.items[0].item_id = worker_id;
+        message
+    }
+
+    fn hello(worker_id: u64, version: u32) -> WorkerHello {
+        WorkerHello {
+            protocol_version: version,
+            kind: HelloKind::Hello as u32,
+            worker_id,
+            pid: 1,
+            cores: 3,
+            items_costed: 0,
+        }
+    }
+
+    /// Drains until `stop` says so, at most 5 s.
+    fn drain_until(
+        t: &mut RemoteTransport,
+        mut stop: impl FnMut(&RemoteTransport, &[TransportEvent]) -> bool,
+    ) -> Vec<TransportEvent> {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        let mut all = Vec::new();
+        while Instant::now() < deadline {
+            all.extend(t.drain().unwrap());
+            if stop(t, &all) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        all
+    }
+
+    #[test]
+    fn results_from_a_peer_that_is_not_an_admitted_worker_are_never_used() {
+        let endpoint = Endpoint::parse(&format!("tcp/127.0.0.1:{}", free_port()), "--listen").unwrap();
+        let problem = WireProblem::from(&Problem::default());
+        let mut t = RemoteTransport::open(endpoint.clone(), None, RUN, 1, problem).unwrap();
+        let peer = zenoh::open(remote::worker_config(&endpoint, None).unwrap())
+            .wait()
+            .unwrap();
+        let (tx, control) = mpsc::channel();
+        let _control = peer
+            .declare_subscriber(keys::CONTROL)
+            .callback(move |s| {
+                let _ = tx.send(remote::control_from_bytes(&s.payload().to_bytes()));
+            })
+            .wait()
+            .unwrap();
+
+        // A hello without a liveliness token is not admitted.
+        peer.put(keys::HELLO, remote::bytes_of(&hello(9, PROTOCOL_VERSION)))
+            .wait()
+            .unwrap();
+        // Results of a worker that never joined are dropped.
+        peer.put(keys::results(5), remote::results_bytes(&results(5, RUN)))
+            .wait()
+            .unwrap();
+        let events = drain_until(&mut t, |t, _| t.stats.dropped_messages >= 1);
+        assert!(events.is_empty(), "{events:?}");
+
+        // Worker 9 joins properly: token, then hellos until welcomed.
+        let token = peer.liveliness().declare_token(keys::worker(9)).wait().unwrap();
+        let joined = drain_until(&mut t, |_, events| {
+            let _ = peer
+                .put(keys::HELLO, remote::bytes_of(&hello(9, PROTOCOL_VERSION)))
+                .wait();
+            events.iter().any(|e| matches!(e, TransportEvent::Joined { .. }))
+        });
+        assert!(
+            joined.contains(&TransportEvent::Joined {
+                worker: 9 | REMOTE_ID_BIT,
+                pid: 1,
+                cores: 3
+            }),
+            "{joined:?}"
+        );
+        let welcomed = control
+            .recv_timeout(Duration::from_secs(5))
+            .ok()
+            .flatten()
+            .is_some_and(|m| m.kind() == Some(ControlKind::Welcome) && m.worker_id == 9);
+        assert!(welcomed);
+
+        // Under its key but naming another worker, of another run, or
+        // malformed: dropped. Only the genuine message is used.
+        let dropped_before = t.stats.dropped_messages;
+        peer.put(keys::results(9), remote::results_bytes(&results(5, RUN)))
+            .wait()
+            .unwrap();
+        peer.put(keys::results(9), remote::results_bytes(&results(9, RUN + 1)))
+            .wait()
+            .unwrap();
+        peer.put(keys::results(9), &b"not a message"[..]).wait().unwrap();
+        peer.put(keys::results(9), remote::results_bytes(&results(9, RUN)))
+            .wait()
+            .unwrap();
+        let events = drain_until(&mut t, |_, events| !events.is_empty());
+        std::thread::sleep(Duration::from_millis(100));
+        let mut events = events;
+        events.extend(t.drain().unwrap());
+        assert_eq!(t.stats.dropped_messages - dropped_before, 3, "{events:?}");
+        let used: Vec<_> = events
+            .iter()
+            .filter_map(|e| match e {
+                TransportEvent::Results { worker, items, .. } => Some((*worker, items[0].item_id)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(used, vec![(9 | REMOTE_ID_BIT, 9)]);
+
+        // A worker of another protocol version is told why it is refused.
+        let _other = peer.liveliness().declare_token(keys::worker(11)).wait().unwrap();
+        peer.put(keys::HELLO, remote::bytes_of(&hello(11, PROTOCOL_VERSION + 1)))
+            .wait()
+            .unwrap();
+        let _ = drain_until(&mut t, |t, _| t.stats.refused_workers >= 1);
+        let refused = (0..20).find_map(|_| {
+            let m = control.recv_timeout(Duration::from_millis(250)).ok().flatten()?;
+            (m.kind() == Some(ControlKind::Refuse) && m.worker_id == 11).then_some(m)
+        });
+        assert!(refused.is_some_and(|m| m.protocol_version == PROTOCOL_VERSION));
+
+        // The worker's token going is its death.
+        drop(token);
+        let left = drain_until(&mut t, |_, events| {
+            events.iter().any(|e| matches!(e, TransportEvent::Left { .. }))
+        });
+        assert!(left.contains(&TransportEvent::Left {
+            worker: 9 | REMOTE_ID_BIT,
+            died: true
+        }));
+        let _ = peer.close().wait();
+        t.close();
+    }
+}
