@@ -122,6 +122,18 @@ impl PoolEvaluator {
             .unwrap_or(1);
         let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
         let corner_count = CostModel::new(problem, seed).corner_count();
+        // The zenoh side first: it can fail on what the user gave (the
+        // endpoint), and then nothing else exists yet to clean up.
+        let remote = match &options.listen {
+            Some(listen) => Some(RemoteTransport::open(
+                listen.endpoint.clone(),
+                listen.credentials.as_ref(),
+                run_id,
+                seed,
+                WireProblem::from(problem),
+            )?),
+            None => None,
+        };
         // Workers first: their start-up (process, iceoryx2 node) overlaps
         // the coordinator's; they say hello until admitted.
         let mut children = if options.spawn {
@@ -135,22 +147,6 @@ impl PoolEvaluator {
                 spawn::stop_children(&mut children, Duration::ZERO);
                 return Err(e);
             }
-        };
-        let remote = match &options.listen {
-            Some(listen) => match RemoteTransport::open(
-                listen.endpoint.clone(),
-                listen.credentials.as_ref(),
-                run_id,
-                seed,
-                WireProblem::from(problem),
-            ) {
-                Ok(remote) => Some(remote),
-                Err(e) => {
-                    spawn::stop_children(&mut children, Duration::ZERO);
-                    return Err(e);
-                }
-            },
-            None => None,
         };
         let mut evaluator = PoolEvaluator {
             transport: Some(transport),
