@@ -218,3 +218,15 @@ pub fn scratch(tag: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("scratch folder");
     dir
 }
+
+/// The `result.json` a run wrote into `dir`.
+pub fn read_result(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("result.json")).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+}
+
+/// What must not depend on how a run was costed: its best design and cost,
+/// its history, its number of corner simulations.
+pub fn result_numbers(result: &serde_json::Value) -> [serde_json::Value; 4] {
+    ["best_design", "best_cost_m", "history", "corner_simulations"].map(|key| result[key].clone())
+}

@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use robopt_tests::{
-    pool_file_modes, pool_files, processes_mentioning, scratch, unique_pool, wait_until, worker_pids, Proc,
+    pool_file_modes, pool_files, processes_mentioning, read_result, result_numbers, scratch, unique_pool, wait_until,
+    worker_pids, Proc,
 };
 use serde_json::Value;
 
@@ -20,20 +21,6 @@ fn problem_file(dir: &Path) -> String {
     let path = dir.join("heavy.toml");
     std::fs::write(&path, HEAVY).unwrap();
     path.to_string_lossy().into_owned()
-}
-
-fn read_result(dir: &Path) -> Value {
-    let text = std::fs::read_to_string(dir.join("result.json")).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-    serde_json::from_str(&text).unwrap()
-}
-
-fn numbers(result: &Value) -> (Value, Value, Value, Value) {
-    (
-        result["best_design"].clone(),
-        result["best_cost_m"].clone(),
-        result["history"].clone(),
-        result["corner_simulations"].clone(),
-    )
 }
 
 fn run_args<'a>(problem: &'a str, out: &'a str, seed: &'a str) -> Vec<&'a str> {
@@ -116,7 +103,7 @@ fn sigkill_of_one_of_two_workers_changes_no_number() {
     let (code, _, stderr) = robopt.finish(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "{stderr}");
     let result = read_result(&out);
-    assert_eq!(numbers(&result), numbers(reference()));
+    assert_eq!(result_numbers(&result), result_numbers(reference()));
     assert!(
         result["pool"]["worker_failures"].as_u64() >= Some(1),
         "{}",
@@ -143,7 +130,7 @@ fn sigstop_of_one_of_two_workers_changes_no_number() {
     unsafe { libc::kill(victim as i32, libc::SIGKILL) };
     assert_eq!(code, Some(0), "{stderr}");
     let result = read_result(&out);
-    assert_eq!(numbers(&result), numbers(reference()));
+    assert_eq!(result_numbers(&result), result_numbers(reference()));
     let pool_report = &result["pool"];
     let (resent, hedged) = (
         pool_report["redispatched_items"].as_u64().unwrap(),
@@ -176,7 +163,7 @@ fn a_killed_coordinator_resumes_to_the_same_result() {
     assert_eq!(code, Some(0), "{stderr}");
     let result = read_result(&out);
     assert_eq!(result["resumed"], Value::Bool(true));
-    assert_eq!(numbers(&result), numbers(reference()));
+    assert_eq!(result_numbers(&result), result_numbers(reference()));
     assert!(
         !out.join("checkpoint.a.bin").exists() && !out.join("checkpoint.b.bin").exists(),
         "the result supersedes the checkpoint"
@@ -228,8 +215,8 @@ fn two_runs_at_once_each_equal_their_solo_run() {
         let (code, _, stderr) = start(args(seed, &solo, "0")).finish(RUN_TIMEOUT);
         assert_eq!(code, Some(0), "{stderr}");
         assert_eq!(
-            numbers(&read_result(&dir.join(name))),
-            numbers(&read_result(&solo)),
+            result_numbers(&read_result(&dir.join(name))),
+            result_numbers(&read_result(&solo)),
             "run {name}"
         );
         let pool = read_result(&dir.join(name))["pool"]["pool"]

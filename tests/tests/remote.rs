@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use robopt_tests::{pool_files, processes_mentioning, scratch, wait_until, Proc};
+use robopt_tests::{pool_files, processes_mentioning, read_result, result_numbers, scratch, wait_until, Proc};
 use serde_json::Value;
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(90);
@@ -104,20 +104,6 @@ impl Drop for Hosts {
     }
 }
 
-fn read_result(dir: &Path) -> Value {
-    let text = std::fs::read_to_string(dir.join("result.json")).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-    serde_json::from_str(&text).unwrap()
-}
-
-fn numbers(result: &Value) -> (Value, Value, Value, Value) {
-    (
-        result["best_design"].clone(),
-        result["best_cost_m"].clone(),
-        result["history"].clone(),
-        result["corner_simulations"].clone(),
-    )
-}
-
 fn run_args<'a>(problem: &'a str, out: &'a str) -> Vec<&'a str> {
     vec![
         "run",
@@ -196,8 +182,8 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     assert_eq!(code, Some(0), "the worker leaves when told: {worker_err}");
     let remote = read_result(&remote_dir);
     assert_eq!(
-        numbers(&remote),
-        numbers(&reference),
+        result_numbers(&remote),
+        result_numbers(&reference),
         "remote worker against --workers 0"
     );
     let pool = &remote["pool"];
@@ -252,7 +238,11 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     let (code, _, survivor_err) = survivor.finish(Duration::from_secs(10));
     assert_eq!(code, Some(0), "{survivor_err}");
     let killed = read_result(&killed_dir);
-    assert_eq!(numbers(&killed), numbers(&reference), "a remote worker killed mid-run");
+    assert_eq!(
+        result_numbers(&killed),
+        result_numbers(&reference),
+        "a remote worker killed mid-run"
+    );
     let pool = &killed["pool"];
     assert!(
         pool["worker_failures"].as_u64() >= Some(1),
@@ -293,7 +283,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     assert_eq!(code, Some(0), "{stderr}");
     let _ = admitted.finish(Duration::from_secs(10));
     let guarded = read_result(&guarded_dir);
-    assert_eq!(numbers(&guarded), numbers(&reference));
+    assert_eq!(result_numbers(&guarded), result_numbers(&reference));
     assert_eq!(guarded["pool"]["workers_joined"], 1, "only the admitted worker joined");
     assert_nothing_left(&guarded, &endpoint);
 

@@ -11,9 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{
-    ControlKind, HelloKind, ResultItem, ResultMessage, WorkMessage, WorkerHello, MAX_BATCH_ITEMS,
-};
+use robopt_protocol::messages::{ControlKind, HelloKind, WorkMessage, WorkerHello};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -188,17 +186,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
                         Err(_) => return,
                     };
                     let Ok(message) = message else { return };
-                    let started = Instant::now();
-                    let mut reply = ResultMessage {
-                        run_id: message.run_id,
-                        worker_id: id,
-                        count: 0,
-                        _reserved: 0,
-                        compute_ns: 0,
-                        items: [ResultItem::EMPTY; MAX_BATCH_ITEMS],
-                    };
-                    cost_batch(&mut cache, &message, &mut reply);
-                    reply.compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
+                    let reply = cost_batch(&mut cache, &message, id);
                     counted.fetch_add(u64::from(reply.count), Ordering::Relaxed);
                     if let Err(e) = results.put(remote::results_bytes(&reply)).wait() {
                         if let Ok(mut failed) = failed.lock() {

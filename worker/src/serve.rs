@@ -115,10 +115,20 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
     result
 }
 
-/// Costs every item of `message` into `reply`, rebuilding the cost model
-/// when the message is for another run, seed or problem. A problem that
-/// does not validate has every item rejected.
-pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, reply: &mut ResultMessage) {
+/// The reply of worker `worker_id` to `message`: every item costed, and the
+/// time that took. The cost model is rebuilt when the message is for another
+/// run, seed or problem; a problem that does not validate has every item
+/// rejected.
+pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, worker_id: u64) -> ResultMessage {
+    let started = Instant::now();
+    let mut reply = ResultMessage {
+        run_id: message.run_id,
+        worker_id,
+        count: 0,
+        _reserved: 0,
+        compute_ns: 0,
+        items: [ResultItem::EMPTY; robopt_protocol::messages::MAX_BATCH_ITEMS],
+    };
     let fresh = cache
         .as_ref()
         .is_none_or(|c| c.run_id != message.run_id || c.seed != message.seed || c.problem != message.problem);
@@ -130,7 +140,6 @@ pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, re
             model: CostModel::new(&problem, message.seed),
         });
     }
-    reply.count = 0;
     for (slot, item) in reply.items.iter_mut().zip(message.items()) {
         *slot = match cache.as_mut() {
             Some(cache) => cost_item(cache, item),
@@ -143,6 +152,8 @@ pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, re
         };
         reply.count += 1;
     }
+    reply.compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
+    reply
 }
 
 /// Serves one coordinator until the run ends.
@@ -302,18 +313,8 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
             if welcomed.is_none_or(|(run, _)| run != message.run_id) {
                 continue; // not for the run this worker serves
             }
-            let costing_started = Instant::now();
-            let mut reply = ResultMessage {
-                run_id: message.run_id,
-                worker_id: id,
-                count: 0,
-                _reserved: 0,
-                compute_ns: 0,
-                items: [ResultItem::EMPTY; robopt_protocol::messages::MAX_BATCH_ITEMS],
-            };
-            cost_batch(&mut cache, message, &mut reply);
+            let reply = cost_batch(&mut cache, message, id);
             items_costed += u64::from(reply.count);
-            reply.compute_ns = u64::try_from(costing_started.elapsed().as_nanos()).unwrap_or(u64::MAX);
             drop(sample);
             let sample = results
                 .loan_uninit()

@@ -13,9 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
-use robopt_protocol::messages::{
-    ControlKind, HelloKind, PoolControl, WireProblem, WorkItem, WorkMessage, WorkerHello, MAX_BATCH_ITEMS,
-};
+use robopt_protocol::messages::{ControlKind, HelloKind, PoolControl, WireProblem, WorkItem, WorkMessage, WorkerHello};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use robopt_protocol::services::MAX_WORKERS;
 use robopt_protocol::PROTOCOL_VERSION;
@@ -194,14 +192,7 @@ impl RemoteTransport {
     }
 
     fn publish_control(&self, kind: ControlKind, worker_id: u64) {
-        let message = PoolControl {
-            protocol_version: PROTOCOL_VERSION,
-            kind: kind as u32,
-            worker_id,
-            run_id: self.run_id,
-            coordinator_pid: std::process::id(),
-            _reserved: 0,
-        };
+        let message = PoolControl::new(kind, worker_id, self.run_id);
         let _ = self.control.put(remote::bytes_of(&message)).wait();
     }
 
@@ -335,16 +326,7 @@ impl RemoteTransport {
         let Some(remote) = self.workers.get(&(worker & !REMOTE_ID_BIT)) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
-        for chunk in items.chunks(MAX_BATCH_ITEMS) {
-            let mut message = WorkMessage {
-                run_id: self.run_id,
-                seed: self.seed,
-                problem: self.problem,
-                count: chunk.len() as u32,
-                _reserved: 0,
-                items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
-            };
-            message.items[..chunk.len()].copy_from_slice(chunk);
+        for message in WorkMessage::batches(self.run_id, self.seed, self.problem, items) {
             remote
                 .work
                 .put(remote::work_bytes(&message))

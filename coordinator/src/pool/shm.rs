@@ -15,7 +15,6 @@ use iceoryx2::waitset::WaitSetRunResult;
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
     ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
-    MAX_BATCH_ITEMS,
 };
 use robopt_protocol::services::{self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS};
 use robopt_protocol::PROTOCOL_VERSION;
@@ -144,14 +143,7 @@ impl ShmTransport {
     }
 
     fn publish_control(&self, kind: ControlKind, worker_id: u64) {
-        let message = PoolControl {
-            protocol_version: PROTOCOL_VERSION,
-            kind: kind as u32,
-            worker_id,
-            run_id: self.run_id,
-            coordinator_pid: std::process::id(),
-            _reserved: 0,
-        };
+        let message = PoolControl::new(kind, worker_id, self.run_id);
         if let Ok(sample) = self.control.loan_uninit() {
             let _ = sample.write_payload(message).send();
         }
@@ -328,16 +320,7 @@ impl Transport for ShmTransport {
         let Some(ports) = self.workers.get(&worker) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
-        for chunk in items.chunks(MAX_BATCH_ITEMS) {
-            let mut message = WorkMessage {
-                run_id: self.run_id,
-                seed: self.seed,
-                problem: self.problem,
-                count: chunk.len() as u32,
-                _reserved: 0,
-                items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
-            };
-            message.items[..chunk.len()].copy_from_slice(chunk);
+        for message in WorkMessage::batches(self.run_id, self.seed, self.problem, items) {
             let sample = ports
                 .work
                 .loan_uninit()

@@ -40,6 +40,18 @@ impl PoolControl {
         }
     }
 
+    /// A message of this process, the coordinator of `run_id`.
+    pub fn new(kind: ControlKind, worker_id: u64, run_id: u64) -> PoolControl {
+        PoolControl {
+            protocol_version: crate::PROTOCOL_VERSION,
+            kind: kind as u32,
+            worker_id,
+            run_id,
+            coordinator_pid: std::process::id(),
+            _reserved: 0,
+        }
+    }
+
     pub fn addresses(&self, worker_id: u64) -> bool {
         self.worker_id == 0 || self.worker_id == worker_id
     }

@@ -154,6 +154,27 @@ impl WorkItem {
 }
 
 impl WorkMessage {
+    /// `items` for `run_id` as messages of at most [`super::MAX_BATCH_ITEMS`].
+    pub fn batches(
+        run_id: u64,
+        seed: u64,
+        problem: WireProblem,
+        items: &[WorkItem],
+    ) -> impl Iterator<Item = WorkMessage> + '_ {
+        items.chunks(super::MAX_BATCH_ITEMS).map(move |chunk| {
+            let mut message = WorkMessage {
+                run_id,
+                seed,
+                problem,
+                count: chunk.len() as u32,
+                _reserved: 0,
+                items: [WorkItem::EMPTY; super::MAX_BATCH_ITEMS],
+            };
+            message.items[..chunk.len()].copy_from_slice(chunk);
+            message
+        })
+    }
+
     /// The valid items, bounded by the array whatever `count` claims.
     pub fn items(&self) -> &[WorkItem] {
         &self.items[..(self.count as usize).min(super::MAX_BATCH_ITEMS)]
