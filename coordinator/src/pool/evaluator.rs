@@ -90,6 +90,9 @@ pub struct PoolEvaluator {
     /// may still be started.
     target_workers: usize,
     replacements: spawn::Replacements,
+    /// Deaths of local workers not yet answered by a replacement (the
+    /// death can be seen before its process is reaped).
+    owed_replacements: usize,
     /// Costs in this process when no worker is left.
     fallback: Option<crate::evaluator::InProcess>,
     problem: Problem,
@@ -158,6 +161,7 @@ impl PoolEvaluator {
                 left: if options.spawn { 2 * options.workers + 2 } else { 0 },
                 started: 0,
             },
+            owed_replacements: 0,
             fallback: None,
             problem: problem.clone(),
             seed,
@@ -357,6 +361,18 @@ struct Supervised<'a> {
     children: &'a mut Vec<Child>,
     target: usize,
     replacements: &'a mut spawn::Replacements,
+    owed: &'a mut usize,
+}
+
+impl Supervised<'_> {
+    /// Forgets spawned workers that exited, and tells the shared-memory side.
+    fn reap(&mut self) {
+        let exited = spawn::exited(self.children);
+        if !exited.is_empty() {
+            self.children.retain(|c| !exited.contains(&c.id()));
+            self.shm.exited_pids.extend(exited);
+        }
+    }
 }
 
 impl Transport for Supervised<'_> {
@@ -368,22 +384,22 @@ impl Transport for Supervised<'_> {
     }
 
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
-        let exited = spawn::exited(self.children);
-        if !exited.is_empty() {
-            self.children.retain(|c| !exited.contains(&c.id()));
-            self.shm.exited_pids.extend(exited);
-        }
+        self.reap();
         let events = poll_both(self.shm, self.remote.as_deref_mut(), timeout)?;
         // Remote workers are the remote hosts' to restart.
-        let deaths = events
+        *self.owed += events
             .iter()
             .filter(|e| matches!(e, TransportEvent::Left { died: true, worker } if !remote::is_remote(*worker)))
             .count();
-        for _ in 0..deaths {
-            if self.children.len() < self.target {
-                if let Err(e) = self.replacements.replace_one(&self.shm.pool, self.children) {
-                    eprintln!("robopt: cannot start a replacement worker: {e}");
-                }
+        // A death may be reported before its process is reaped: the debt
+        // waits until the child count shows the gap.
+        self.reap();
+        while *self.owed > 0 && self.children.len() < self.target {
+            *self.owed -= 1;
+            match self.replacements.replace_one(&self.shm.pool, self.children) {
+                Ok(true) => {}
+                Ok(false) => *self.owed = 0,
+                Err(e) => eprintln!("robopt: cannot start a replacement worker: {e}"),
             }
         }
         Ok(events)
@@ -422,6 +438,7 @@ impl Evaluator for PoolEvaluator {
             children: &mut self.children,
             target: self.target_workers,
             replacements: &mut self.replacements,
+            owed: &mut self.owed_replacements,
         };
         self.report.generations += 1;
         match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
