@@ -77,7 +77,7 @@ impl PoolName {
             Ok(PoolName(text.to_string()))
         } else {
             Err(format!(
-                "--pool {text:?}: a pool name is 1 to 40 letters, digits, '_' or '-'"
+                "--pool {text:?}: a pool name is 1 to {MAX_POOL_NAME} letters, digits, '_' or '-'"
             ))
         }
     }
@@ -138,15 +138,27 @@ fn service_name(name: &str) -> Result<ServiceName, String> {
     ServiceName::new(name).map_err(|e| format!("service name {name:?}: {e:?}"))
 }
 
+/// Ports a service may have on its coordinator's side: the coordinator's
+/// own, and those left by coordinators that died, until their nodes are
+/// cleaned up (a resumed run may meet them).
+const COORDINATOR_PORTS: usize = 4;
+/// Ports a service may have on the workers' side.
+const WORKER_PORTS: usize = MAX_WORKERS + 2;
+
+/// A publish-subscribe service of the pool. Each publisher's shared memory
+/// holds `subscribers × buffer` samples, so both are kept to what the
+/// service needs: a topic written by workers and read by the coordinator has
+/// few subscribers, one written by the coordinator few publishers.
 fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
     name: &str,
+    (publishers, subscribers): (usize, usize),
     buffer: usize,
 ) -> Result<PubSub<T>, String> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
-        .max_publishers(MAX_WORKERS + 2)
-        .max_subscribers(MAX_WORKERS + 2)
+        .max_publishers(publishers)
+        .max_subscribers(subscribers)
         .max_nodes(MAX_WORKERS + 4)
         .subscriber_max_buffer_size(buffer)
         .history_size(0)
@@ -169,9 +181,14 @@ fn events(node: &Node<ipc::Service>, name: &str) -> Result<event::PortFactory<ip
 /// credits bound them), so nothing is overwritten in normal operation.
 pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
     Ok(PoolServices {
-        hello: pubsub(node, "robopt/hello", 2 * MAX_WORKERS)?,
-        control: pubsub(node, "robopt/control", 64)?,
-        results: pubsub(node, &format!("robopt/v{PROTOCOL_VERSION}/results"), 8 * MAX_WORKERS)?,
+        hello: pubsub(node, "robopt/hello", (WORKER_PORTS, COORDINATOR_PORTS), 64)?,
+        control: pubsub(node, "robopt/control", (COORDINATOR_PORTS, WORKER_PORTS), 64)?,
+        results: pubsub(
+            node,
+            &format!("robopt/v{PROTOCOL_VERSION}/results"),
+            (WORKER_PORTS, COORDINATOR_PORTS),
+            64,
+        )?,
         coordinator_events: events(node, "robopt/coordinator-events")?,
         control_events: events(node, "robopt/control-events")?,
     })
@@ -190,7 +207,12 @@ pub fn claim_coordinator(node: &Node<ipc::Service>) -> Result<event::PortFactory
 /// Opens (or creates) the work topic and wake-up events of one worker.
 pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<WorkerChannel, String> {
     Ok(WorkerChannel {
-        work: pubsub(node, &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"), 64)?,
+        work: pubsub(
+            node,
+            &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"),
+            (COORDINATOR_PORTS, COORDINATOR_PORTS),
+            64,
+        )?,
         events: events(node, &format!("robopt/worker-events/{worker_id:016x}"))?,
     })
 }
