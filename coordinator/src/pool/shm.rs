@@ -11,7 +11,8 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
+use iceoryx2_bb_posix::signal::SignalHandler;
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
     ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
@@ -58,7 +59,6 @@ pub struct ShmTransport {
     control_wakeup: Notifier<Ipc>,
     results: Subscriber<Ipc, ResultMessage, ()>,
     listener: Listener<Ipc>,
-    waitset: WaitSet<Ipc>,
     last_liveness: Instant,
     /// Pids of spawned children that exited, reported by the pool.
     pub exited_pids: Vec<u32>,
@@ -116,10 +116,6 @@ impl ShmTransport {
             .listener_builder()
             .create()
             .map_err(|e| port_error("event")(&e))?;
-        let waitset = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<Ipc>()
-            .map_err(|e| RunError::failed(format!("cannot create the coordinator's wait set: {e:?}")))?;
         Ok(ShmTransport {
             pool,
             run_id,
@@ -131,7 +127,6 @@ impl ShmTransport {
             control_wakeup,
             results,
             listener,
-            waitset,
             last_liveness: Instant::now(),
             exited_pids: Vec::new(),
             missing_since: BTreeMap::new(),
@@ -349,29 +344,41 @@ impl ShmTransport {
     /// Blocks until a worker signals, `extra` becomes readable, or `timeout`
     /// passes.
     pub fn wait(&mut self, timeout: Duration, extra: Option<&StreamingSocket>) -> Result<(), RunError> {
-        let wait_error = |e: &dyn std::fmt::Debug| RunError::failed(format!("cannot wait for workers: {e:?}"));
-        let guard = self
-            .waitset
-            .attach_notification(&self.listener)
-            .map_err(|e| wait_error(&e))?;
-        let extra_guard = match extra {
-            Some(socket) => Some(self.waitset.attach_notification(socket).map_err(|e| wait_error(&e))?),
-            None => None,
-        };
-        let waited = self
-            .waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
-        drop(extra_guard);
-        drop(guard);
-        match waited {
-            // iceoryx2 reports a SIGINT seen before the wait as a
-            // termination request, so the two are not told apart.
-            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Err(RunError::failed(
-                "interrupted by a signal (SIGINT or SIGTERM): the pool was shut down",
-            )),
-            Ok(_) => Ok(()),
-            Err(e) => Err(wait_error(&e)),
+        let interrupted = || RunError::failed("interrupted by a signal (SIGINT or SIGTERM): the pool was shut down");
+        if SignalHandler::termination_requested() {
+            return Err(interrupted());
         }
+        // poll(2) on the listener's socket (and the zenoh side's), as a wait
+        // set would, but without attaching and detaching every time: each
+        // attachment reads /proc/sys/fs/epoll/max_user_watches, several
+        // times a generation. The notifications are taken by drain().
+        let pollfd = |fd: &FileDescriptor| libc::pollfd {
+            // SAFETY: only polled, never closed here; the descriptors stay
+            // open while `self` and `extra` live, which outlasts the call.
+            fd: unsafe { fd.native_handle() },
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let listener = pollfd(self.listener.file_descriptor());
+        let mut fds = [listener, extra.map_or(listener, |s| pollfd(s.file_descriptor()))];
+        let count = if extra.is_some() { 2 } else { 1 };
+        let timeout = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: `fds` holds `count` valid pollfd entries; a null sigmask
+        // leaves the signal mask as it is.
+        let ready = unsafe { libc::ppoll(fds.as_mut_ptr(), count as libc::nfds_t, &timeout, std::ptr::null()) };
+        if SignalHandler::termination_requested() {
+            return Err(interrupted());
+        }
+        if ready < 0 {
+            let error = std::io::Error::last_os_error();
+            if error.kind() != std::io::ErrorKind::Interrupted {
+                return Err(RunError::failed(format!("cannot wait for workers: {error}")));
+            }
+        }
+        Ok(())
     }
 
     /// Deaths, looked for at most every 100 ms, or at once when a child exited.
