@@ -369,11 +369,21 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         };
         let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
         let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
+        // The workers say goodbye and exit while the history is written.
+        evaluator.stop_workers();
+        let history = outcome
+            .as_ref()
+            .ok()
+            .map(|o| report::write_history(&out_dir, &label, &settings, &o.history));
         let pool_report = evaluator.finish();
-        (outcome?, Some(pool_report))
+        let outcome = outcome?;
+        history.unwrap_or(Ok(()))?;
+        (outcome, Some(pool_report))
     } else {
         let mut evaluator = InProcess::new(problem, settings.seed);
-        (run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?, None)
+        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?;
+        report::write_history(&out_dir, &label, &settings, &outcome.history)?;
+        (outcome, None)
     };
     hooks.progress.bar.finish_and_clear();
     hooks.checkpoint.finish()?;
@@ -382,7 +392,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
     report.pool = pool_report;
     report.resumed = args.resume.is_some();
-    let path = report::write_run(&out_dir, &report)?;
+    let path = report::write_result(&out_dir, &report)?;
     // The result supersedes the checkpoint.
     remove_checkpoints(&out_dir);
 

@@ -118,26 +118,32 @@ pub fn history_csv(history: &[GenerationRecord]) -> String {
     csv
 }
 
-/// Writes the history files, then `result.json`. Returns the result path.
-pub fn write_run(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
-    let io = |what: &str, e: std::io::Error| RunError::failed(format!("cannot write {what} in {}: {e}", dir.display()));
-    write_atomically(
-        &dir.join("history.csv"),
-        history_csv(&report.outcome.history).as_bytes(),
-    )
-    .map_err(|e| io("history.csv", e))?;
+/// Writes `history.csv` and `history.svg` of a run of `task` under
+/// `settings`.
+pub fn write_history(
+    dir: &Path,
+    task: &str,
+    settings: &RunSettings,
+    history: &[GenerationRecord],
+) -> Result<(), RunError> {
+    write_atomically(&dir.join("history.csv"), history_csv(history).as_bytes())
+        .map_err(|e| RunError::failed(format!("cannot write history.csv in {}: {e}", dir.display())))?;
     let title = format!(
-        "{} — {}, seed {}",
-        report.task,
-        report.settings.optimizer.name().to_uppercase(),
-        report.settings.seed
+        "{task} — {}, seed {}",
+        settings.optimizer.name().to_uppercase(),
+        settings.seed
     );
-    let svg = dir.join("history.svg");
-    plot::run_history(&svg, &title, &report.outcome.history)?;
+    plot::run_history(&dir.join("history.svg"), &title, history)
+}
+
+/// Writes `result.json` (after the history files: it is written last).
+/// Returns its path.
+pub fn write_result(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     let json =
         serde_json::to_string_pretty(report).map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
     let path = dir.join(RESULT_FILE);
-    write_atomically(&path, json.as_bytes()).map_err(|e| io(RESULT_FILE, e))?;
+    write_atomically(&path, json.as_bytes())
+        .map_err(|e| RunError::failed(format!("cannot write {RESULT_FILE} in {}: {e}", dir.display())))?;
     Ok(path)
 }
 

@@ -29,6 +29,8 @@ pub struct ServeOptions {
     pub announced_version: u32,
     /// Report joins and leaves on stderr.
     pub verbose: bool,
+    /// Open the pool's shared services only once stdin has a byte or ends.
+    pub start_on_stdin: bool,
 }
 
 /// Why a worker stopped.
@@ -160,7 +162,7 @@ pub(crate) fn cost_batch(cache: &mut Option<RunCache>, message: &WorkMessage, wo
 pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
     let id = worker_id();
     let node = services::create_node(&options.pool, &services::worker_node_name(id))?;
-    let pool = services::open_pool(&node)?;
+    // This worker's own channel, which no other process creates.
     let channel = services::open_worker_channel(&node, id)?;
     let port = |what: &str, e: &dyn std::fmt::Debug| format!("cannot create the worker's {what} port: {e:?}");
     // The work subscriber exists before the hello, so nothing sent after the
@@ -175,6 +177,15 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
         .listener_builder()
         .create()
         .map_err(|e| port("work event", &e))?;
+    if options.start_on_stdin {
+        // The coordinator that spawned this worker writes a byte once it has
+        // created the pool's services (its end closes if it dies first).
+        // Whatever the read gives, go on: a termination request is seen by
+        // the wait set below.
+        let mut byte = [0u8; 1];
+        let _ = std::io::Read::read(&mut std::io::stdin(), &mut byte);
+    }
+    let pool = services::open_pool(&node)?;
     let control = pool
         .control
         .subscriber_builder()
@@ -377,6 +388,10 @@ pub struct WorkerArgs {
     /// Announce another protocol version (for testing the refusal).
     #[arg(long, hide = true)]
     pub announce_protocol_version: Option<u32>,
+    /// Spawned by a coordinator: open the pool only once stdin has a byte or
+    /// ends (the coordinator has created the pool's services).
+    #[arg(long, hide = true, requires = "pool")]
+    pub start_on_stdin: bool,
 }
 
 /// Reports how a worker ended and returns its exit code.
@@ -441,6 +456,7 @@ pub fn run_cli(args: &WorkerArgs) -> u8 {
         join_timeout,
         announced_version,
         verbose: args.verbose,
+        start_on_stdin: args.start_on_stdin,
     };
     let outcome = serve(&options);
     remove_pool_files_if_last(&pool);

@@ -101,6 +101,8 @@ pub struct PoolEvaluator {
     corner_count: usize,
     join_timeout: Duration,
     report: PoolReport,
+    /// Stop was sent to the workers.
+    stop_sent: bool,
 }
 
 /// A pool name of its own for this run: pid and start time, at most 18
@@ -137,10 +139,13 @@ impl PoolEvaluator {
             )?),
             None => None,
         };
-        // Workers first: their start-up (process, iceoryx2 node) overlaps
-        // the coordinator's; they say hello until admitted.
+        // Workers first, so their start-up (process, node, own channel)
+        // overlaps the coordinator's; but they open the pool's services only
+        // once these exist: a worker that opens a service while it is being
+        // created waits out iceoryx2's 25 ms retry tick (seen as 20–30 ms
+        // joins).
         let mut children = if options.spawn {
-            spawn::spawn_workers(&pool, options.workers)?
+            spawn::spawn_workers(&pool, options.workers, spawn::Gate::Closed)?
         } else {
             Vec::new()
         };
@@ -151,6 +156,7 @@ impl PoolEvaluator {
                 return Err(e);
             }
         };
+        spawn::open_gates(&mut children);
         let mut evaluator = PoolEvaluator {
             transport: Some(transport),
             remote,
@@ -177,6 +183,7 @@ impl PoolEvaluator {
                 }),
                 ..PoolReport::default()
             },
+            stop_sent: false,
         };
         let remote_wait = options.listen.as_ref().map_or(0, |l| l.wait_for);
         if let Some(listen) = &options.listen {
@@ -285,15 +292,27 @@ impl PoolEvaluator {
         self.dispatcher.stats.worker_compute_s
     }
 
+    /// Tells every worker the run is over, without waiting: they say
+    /// goodbye and exit while this process does other things (writes its
+    /// history files); [`Self::finish`] then collects them.
+    pub fn stop_workers(&mut self) {
+        if !self.stop_sent {
+            self.stop_sent = true;
+            if let Some(transport) = &self.transport {
+                transport.stop_all();
+            }
+            if let Some(remote) = &self.remote {
+                remote.stop_all();
+            }
+        }
+    }
+
     /// Stops the workers, waits for them, removes the pool's files, and
     /// returns what the pool did. Also runs on drop.
     pub fn finish(&mut self) -> PoolReport {
+        self.stop_workers();
         if let Some(mut transport) = self.transport.take() {
-            transport.stop_all();
             let mut remote = self.remote.take();
-            if let Some(remote) = &remote {
-                remote.stop_all();
-            }
             // Collect goodbyes for a little while, so the workers' own counts
             // reach the report.
             let deadline = Instant::now() + Duration::from_secs(3);
@@ -302,7 +321,10 @@ impl PoolEvaluator {
             };
             while members(&transport, &mut remote) > 0 && Instant::now() < deadline {
                 transport.exited_pids.extend(spawn::exited(&mut self.children));
-                if poll_both(&mut transport, remote.as_mut(), Duration::from_millis(2)).is_err() {
+                // Short waits: of two goodbyes sent within a millisecond,
+                // the second woke a 2 ms wait only at its timeout here, in
+                // every one of a dozen traced runs.
+                if poll_both(&mut transport, remote.as_mut(), Duration::from_micros(250)).is_err() {
                     break;
                 }
             }

@@ -34,15 +34,31 @@ pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
     ))
 }
 
+/// When spawned workers may open the pool's shared services.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gate {
+    /// Not before [`open_gates`]: the coordinator is still creating them.
+    /// The workers start meanwhile (process, node, their own channel).
+    Closed,
+    /// At once: the services exist.
+    Open,
+}
+
 /// Starts `count` workers on `pool`.
-pub fn spawn_workers(pool: &PoolName, count: usize) -> Result<Vec<Child>, RunError> {
+pub fn spawn_workers(pool: &PoolName, count: usize, gate: Gate) -> Result<Vec<Child>, RunError> {
     let (program, leading) = worker_command()?;
     let mut children = Vec::with_capacity(count);
     for _ in 0..count {
         let child = Command::new(&program)
             .args(&leading)
-            .args(["--pool", pool.as_str(), "--join-timeout-s", "30"])
-            .stdin(Stdio::null())
+            .args(["--pool", pool.as_str(), "--join-timeout-s", "30", "--start-on-stdin"])
+            // A worker opens the pool once its stdin has a byte or ends: at
+            // once from /dev/null, at open_gates() from a pipe (or when this
+            // process dies and the pipe closes).
+            .stdin(match gate {
+                Gate::Closed => Stdio::piped(),
+                Gate::Open => Stdio::null(),
+            })
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             .spawn();
@@ -55,6 +71,17 @@ pub fn spawn_workers(pool: &PoolName, count: usize) -> Result<Vec<Child>, RunErr
         }
     }
     Ok(children)
+}
+
+/// Lets workers spawned with [`Gate::Closed`] open the pool.
+pub fn open_gates(children: &mut [Child]) {
+    use std::io::Write;
+    for child in children {
+        if let Some(mut stdin) = child.stdin.take() {
+            // A worker that already died has closed its end: nothing to do.
+            let _ = stdin.write_all(b"\n");
+        }
+    }
 }
 
 /// Pids of children that have exited (reaped).
@@ -70,7 +97,7 @@ pub fn exited(children: &mut [Child]) -> Vec<u32> {
 pub fn stop_children(children: &mut Vec<Child>, grace: Duration) {
     let deadline = Instant::now() + grace;
     while Instant::now() < deadline && children.iter_mut().any(|c| matches!(c.try_wait(), Ok(None))) {
-        std::thread::sleep(Duration::from_millis(1));
+        std::thread::sleep(Duration::from_micros(100));
     }
     for child in children.iter_mut() {
         if matches!(child.try_wait(), Ok(None)) {
@@ -98,7 +125,7 @@ impl Replacements {
         }
         self.left -= 1;
         self.started += 1;
-        children.append(&mut spawn_workers(pool, 1)?);
+        children.append(&mut spawn_workers(pool, 1, Gate::Open)?);
         Ok(true)
     }
 }
