@@ -33,9 +33,11 @@ pub struct Arm {
     pub l2: f64,
     /// `m1 l1²/3 + m2 l1² + m2 l2²/3`: the constant part of M11, kg·m².
     pub(crate) inertia_11: f64,
-    /// `m2 l1 l2`: the coefficient of cos θ2 in M11 (half of it in M12) and
-    /// of sin θ2 in 2h, kg·m².
+    /// `m2 l1 l2`: the coefficient of cos θ2 in M11, kg·m².
     pub(crate) coupling: f64,
+    /// `m2 l1 l2 / 2`: the coefficient of cos θ2 in M12 and of sin θ2 in h
+    /// (halving is exact), kg·m².
+    pub(crate) half_coupling: f64,
     /// `m2 l2²/3` = M22, kg·m².
     pub(crate) inertia_22: f64,
     /// `(m1/2 + m2) g l1`, N·m.
@@ -59,6 +61,7 @@ impl Arm {
             l2,
             inertia_11: m1 * l1 * l1 / 3.0 + m2 * l1 * l1 + m2 * l2 * l2 / 3.0,
             coupling: m2 * l1 * l2,
+            half_coupling: 0.5 * (m2 * l1 * l2),
             inertia_22: m2 * l2 * l2 / 3.0,
             gravity_1: (m1 / 2.0 + m2) * g * l1,
             gravity_2: m2 * g * l2 / 2.0,
@@ -73,8 +76,8 @@ impl Arm {
     /// `M12 = M21 = m2 l2²/3 + m2 l1 l2 cos θ2 / 2`, `M22 = m2 l2²/3`.
     #[inline(always)]
     pub fn mass_matrix(&self, cos_theta2: f64) -> Matrix2<f64> {
-        let m11 = self.inertia_11 + self.coupling * cos_theta2;
-        let m12 = self.inertia_22 + 0.5 * self.coupling * cos_theta2;
+        let m11 = self.coupling.mul_add(cos_theta2, self.inertia_11);
+        let m12 = self.half_coupling.mul_add(cos_theta2, self.inertia_22);
         Matrix2::new(m11, m12, m12, self.inertia_22)
     }
 
@@ -84,16 +87,18 @@ impl Arm {
     /// `G1 = (m1/2 + m2) g l1 cos θ1 + G2`, and
     /// `cos(θ1+θ2) = cos θ1 cos θ2 − sin θ1 sin θ2`.
     /// The kernel (`kernel.rs`) evaluates exactly these expressions in this
-    /// order, lane by lane, so both give the same bits.
+    /// order, with the same fused multiply-adds, lane by lane, so both give
+    /// the same bits.
     #[inline(always)]
     fn bias_torque(&self, qd: Vector2<f64>, angles: &JointTrig) -> Vector2<f64> {
-        let h = 0.5 * self.coupling * angles.s2;
-        let c12 = angles.c1 * angles.c2 - angles.s1 * angles.s2;
+        let h = self.half_coupling * angles.s2;
+        let c12 = angles.c1.mul_add(angles.c2, -(angles.s1 * angles.s2));
         let g2 = self.gravity_2 * c12;
-        let g1 = self.gravity_1 * angles.c1 + g2;
+        let g1 = self.gravity_1.mul_add(angles.c1, g2);
+        let coriolis = (-2.0 * h * qd[0]).mul_add(qd[1], -(h * qd[1]) * qd[1]);
         Vector2::new(
-            -2.0 * h * qd[0] * qd[1] - h * qd[1] * qd[1] + g1 + self.friction[0] * qd[0],
-            h * qd[0] * qd[0] + g2 + self.friction[1] * qd[1],
+            self.friction[0].mul_add(qd[0], coriolis + g1),
+            self.friction[1].mul_add(qd[1], (h * qd[0]).mul_add(qd[0], g2)),
         )
     }
 
@@ -111,10 +116,10 @@ impl Arm {
         let angles = JointTrig::of(q);
         let m = self.mass_matrix(angles.c2);
         let rhs = tau - self.bias_torque(qd, &angles);
-        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        let det = m[(0, 0)].mul_add(m[(1, 1)], -(m[(0, 1)] * m[(1, 0)]));
         Vector2::new(
-            (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
-            (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
+            m[(1, 1)].mul_add(rhs[0], -(m[(0, 1)] * rhs[1])) / det,
+            m[(0, 0)].mul_add(rhs[1], -(m[(1, 0)] * rhs[0])) / det,
         )
     }
 

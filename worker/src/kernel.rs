@@ -4,10 +4,12 @@
 //!
 //! Every lane evaluates the expressions of `Arm::forward_dynamics` and
 //! `simulate` in the same order with the same [`sincos`], using only IEEE
-//! additions, multiplications, divisions and bit operations (Rust never
-//! fuses them), so a lane's bits equal the scalar simulation's and do not
-//! depend on which instruction set ran: AVX-512, AVX2 or baseline x86-64,
-//! chosen at run time.
+//! additions, multiplications, divisions, bit operations and the fused
+//! multiply-adds written out as `mul_add` (Rust fuses nothing by itself; a
+//! `mul_add` rounds once, whether the processor's FMA or libm's `fma` does
+//! it), so a lane's bits equal the scalar simulation's and do not depend on
+//! which instruction set ran: AVX-512, AVX2 or baseline x86-64, chosen at
+//! run time.
 
 use nalgebra::Vector2;
 use robopt_protocol::{Design, SimulationSettings};
@@ -24,6 +26,7 @@ pub struct LaneArms<const N: usize> {
     pub l2: [f64; N],
     inertia_11: [f64; N],
     coupling: [f64; N],
+    half_coupling: [f64; N],
     inertia_22: [f64; N],
     gravity_1: [f64; N],
     gravity_2: [f64; N],
@@ -39,6 +42,7 @@ impl<const N: usize> LaneArms<N> {
             l2: arms.map(|a| a.l2),
             inertia_11: arms.map(|a| a.inertia_11),
             coupling: arms.map(|a| a.coupling),
+            half_coupling: arms.map(|a| a.half_coupling),
             inertia_22: arms.map(|a| a.inertia_22),
             gravity_1: arms.map(|a| a.gravity_1),
             gravity_2: arms.map(|a| a.gravity_2),
@@ -254,27 +258,28 @@ fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&
             let (s1, c1) = sincos(q1[l]);
             let (s2, c2) = sincos(q2[l]);
             // Arm::mass_matrix
-            let m11 = arms.inertia_11[l] + arms.coupling[l] * c2;
-            let m12 = arms.inertia_22[l] + 0.5 * arms.coupling[l] * c2;
+            let m11 = arms.coupling[l].mul_add(c2, arms.inertia_11[l]);
+            let m12 = arms.half_coupling[l].mul_add(c2, arms.inertia_22[l]);
             let m22 = arms.inertia_22[l];
             // Arm::bias_torque
-            let h = 0.5 * arms.coupling[l] * s2;
-            let c12 = c1 * c2 - s1 * s2;
+            let h = arms.half_coupling[l] * s2;
+            let c12 = c1.mul_add(c2, -(s1 * s2));
             let g2 = arms.gravity_2[l] * c12;
-            let g1 = arms.gravity_1[l] * c1 + g2;
-            let bias1 = -2.0 * h * qd1[l] * qd2[l] - h * qd2[l] * qd2[l] + g1 + b1 * qd1[l];
-            let bias2 = h * qd1[l] * qd1[l] + g2 + b2 * qd2[l];
+            let g1 = arms.gravity_1[l].mul_add(c1, g2);
+            let coriolis = (-2.0 * h * qd1[l]).mul_add(qd2[l], -(h * qd2[l]) * qd2[l]);
+            let bias1 = b1.mul_add(qd1[l], coriolis + g1);
+            let bias2 = b2.mul_add(qd2[l], (h * qd1[l]).mul_add(qd1[l], g2));
             // Arm::forward_dynamics (Cramer's rule)
             let rhs1 = tau1[l] - bias1;
             let rhs2 = tau2[l] - bias2;
-            let det = m11 * m22 - m12 * m12;
-            let qdd1 = (m22 * rhs1 - m12 * rhs2) / det;
-            let qdd2 = (m11 * rhs2 - m12 * rhs1) / det;
+            let det = m11.mul_add(m22, -(m12 * m12));
+            let qdd1 = m22.mul_add(rhs1, -(m12 * rhs2)) / det;
+            let qdd2 = m11.mul_add(rhs2, -(m12 * rhs1)) / det;
             // Explicit Euler
-            q1[l] += dt * qd1[l];
-            q2[l] += dt * qd2[l];
-            qd1[l] += dt * qdd1;
-            qd2[l] += dt * qdd2;
+            q1[l] = dt.mul_add(qd1[l], q1[l]);
+            q2[l] = dt.mul_add(qd2[l], q2[l]);
+            qd1[l] = dt.mul_add(qdd1, qd1[l]);
+            qd2[l] = dt.mul_add(qdd2, qd2[l]);
         }
     }
     let mut outcome = LaneOutcome {

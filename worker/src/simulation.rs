@@ -132,8 +132,9 @@ pub fn simulate_observed(
             applied_torque,
         });
         let qdd = actual.forward_dynamics(q, qd, applied_torque);
-        q += dt * qd;
-        qd += dt * qdd;
+        // One rounding per update (fused), as in the lane kernel.
+        q = Vector2::new(dt.mul_add(qd[0], q[0]), dt.mul_add(qd[1], q[1]));
+        qd = Vector2::new(dt.mul_add(qdd[0], qd[0]), dt.mul_add(qdd[1], qd[1]));
     };
     match noise {
         Some(noise) => {

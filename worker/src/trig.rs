@@ -1,7 +1,9 @@
 //! sin and cos of our own, branch-free, so that the simulation gives the same
 //! bits on every machine (no dependence on the platform's libm) and in every
-//! lane width (scalar, AVX2, AVX-512: only IEEE additions, multiplications
-//! and bit operations, in a fixed order, never fused).
+//! lane width (scalar, AVX2, AVX-512: only IEEE additions, multiplications,
+//! bit operations and the fused multiply-adds written out as `mul_add`, which
+//! round once whether the processor's FMA or libm's `fma` computes them, in a
+//! fixed order).
 //!
 //! Range reduction by Cody–Waite with π/2 split in two (fdlibm's
 //! `pio2_1`, `pio2_1t`), valid for |x| < 2⁵⁰; on the reduced argument
@@ -39,10 +41,11 @@ const C6: f64 = -1.13596475577881948265e-11;
 #[inline(always)]
 pub fn sincos(x: f64) -> (f64, f64) {
     // n = round(x · 2/π); its two low bits are the quadrant.
-    let shifted = x * TWO_OVER_PI + ROUNDER;
+    let shifted = x.mul_add(TWO_OVER_PI, ROUNDER);
     let quadrant = shifted.to_bits();
     let n = shifted - ROUNDER;
-    let r = (x - n * PIO2_1) - n * PIO2_1T;
+    // Cody–Waite with fused steps: x − n·PIO2_1 is exact, then − n·PIO2_1T.
+    let r = (-n).mul_add(PIO2_1T, (-n).mul_add(PIO2_1, x));
 
     let z = r * r;
     // sin r = r + r³ (S1 + z (S2 + … )).
