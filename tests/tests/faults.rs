@@ -93,10 +93,15 @@ fn sigkill_of_one_of_two_workers_changes_no_number() {
     let dir = scratch("kill-worker");
     let pool = unique_pool("killworker");
     let (robopt, out) = start_two_worker_run(&dir, &pool);
-    // The pool's shared memory is its owner's alone.
+    // The pool's shared memory is its owner's alone, and small: a
+    // container's /dev/shm is 64 MB by default (each worker's results
+    // segment alone was once a 352 MB sparse file).
+    let mut bytes = 0;
     for (path, mode) in pool_file_modes(&pool) {
         assert_eq!(mode & 0o077, 0, "{path} has mode {mode:o}");
+        bytes += std::fs::metadata(&path).map_or(0, |m| m.len());
     }
+    assert!(bytes < 32 << 20, "the pool's files take {bytes} bytes");
     let victim = worker_pids(&pool)[0];
     // SAFETY: kill(2) on a worker this test's run started.
     unsafe { libc::kill(victim as i32, libc::SIGKILL) };
