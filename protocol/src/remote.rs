@@ -195,22 +195,23 @@ pub mod keys {
     }
 }
 
+/// Sets one key of a zenoh configuration; the message names the key (not
+/// the value, which may be a password).
+fn set(config: &mut zenoh::Config, key: &str, json5: &str) -> Result<(), String> {
+    config
+        .insert_json5(key, json5)
+        .map_err(|e| format!("zenoh configuration {key}: {e}"))
+}
+
 fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, String> {
     let mut config = zenoh::Config::default();
-    let settings = [
-        ("mode", format!("{mode:?}")),
-        ("scouting/multicast/enabled", "false".to_string()),
-        ("scouting/gossip/enabled", "false".to_string()),
-        // No scouting to wait for: open returns at once (500 ms otherwise).
-        ("scouting/delay", "0".to_string()),
-        ("transport/link/tx/lease", lease_ms.to_string()),
-        ("transport/link/tx/keep_alive", "4".to_string()),
-    ];
-    for (key, value) in settings {
-        config
-            .insert_json5(key, &value)
-            .map_err(|e| format!("zenoh configuration {key} = {value}: {e}"))?;
-    }
+    set(&mut config, "mode", &format!("{mode:?}"))?;
+    set(&mut config, "scouting/multicast/enabled", "false")?;
+    set(&mut config, "scouting/gossip/enabled", "false")?;
+    // No scouting to wait for: open returns at once (500 ms otherwise).
+    set(&mut config, "scouting/delay", "0")?;
+    set(&mut config, "transport/link/tx/lease", &lease_ms.to_string())?;
+    set(&mut config, "transport/link/tx/keep_alive", "4")?;
     Ok(config)
 }
 
@@ -218,22 +219,18 @@ fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, String> {
 /// only sessions that authenticate against the credentials file.
 pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
     let mut config = base_config("router", LINK_LEASE_MS)?;
-    let endpoints = format!("[{:?}]", listen.to_string());
-    config
-        .insert_json5("listen/endpoints", &endpoints)
-        .map_err(|e| format!("zenoh configuration listen/endpoints = {endpoints}: {e}"))?;
-    config
-        .insert_json5("connect/endpoints", "[]")
-        .map_err(|e| format!("zenoh configuration connect/endpoints: {e}"))?;
+    set(&mut config, "listen/endpoints", &format!("[{:?}]", listen.to_string()))?;
+    set(&mut config, "connect/endpoints", "[]")?;
     if let Some(credentials) = credentials {
         let path = credentials
             .path
             .canonicalize()
             .map_err(|e| format!("--credentials {}: {e}", credentials.path.display()))?;
-        let value = format!("{:?}", path.display().to_string());
-        config
-            .insert_json5("transport/auth/usrpwd/dictionary_file", &value)
-            .map_err(|e| format!("zenoh configuration dictionary_file = {value}: {e}"))?;
+        set(
+            &mut config,
+            "transport/auth/usrpwd/dictionary_file",
+            &format!("{:?}", path.display().to_string()),
+        )?;
     }
     Ok(config)
 }
@@ -241,21 +238,38 @@ pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) 
 /// A remote worker's session: a client of the coordinator at `connect`.
 pub fn worker_config(connect: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
     let mut config = base_config("client", LINK_LEASE_MS)?;
-    let endpoints = format!("[{:?}]", connect.to_string());
-    config
-        .insert_json5("connect/endpoints", &endpoints)
-        .map_err(|e| format!("zenoh configuration connect/endpoints = {endpoints}: {e}"))?;
+    set(
+        &mut config,
+        "connect/endpoints",
+        &format!("[{:?}]", connect.to_string()),
+    )?;
     if let Some(credentials) = credentials {
-        for (key, value) in [
-            ("transport/auth/usrpwd/user", &credentials.user),
-            ("transport/auth/usrpwd/password", &credentials.password),
-        ] {
-            config
-                .insert_json5(key, &format!("{value:?}"))
-                .map_err(|e| format!("zenoh configuration {key}: {e}"))?;
-        }
+        set(
+            &mut config,
+            "transport/auth/usrpwd/user",
+            &format!("{:?}", credentials.user),
+        )?;
+        set(
+            &mut config,
+            "transport/auth/usrpwd/password",
+            &format!("{:?}", credentials.password),
+        )?;
     }
     Ok(config)
+}
+
+/// Declares a publisher the one way robopt publishes: blocking rather than
+/// dropping when the link is congested (no message may be lost; the
+/// dispatcher's credits bound what is in flight).
+pub fn declare_publisher(
+    session: &zenoh::Session,
+    key: impl Into<String>,
+) -> zenoh::Result<zenoh::pubsub::Publisher<'static>> {
+    use zenoh::Wait;
+    session
+        .declare_publisher(key.into())
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
 }
 
 /// The bytes of a whole fixed-size message.

@@ -13,7 +13,6 @@ use std::time::{Duration, Instant};
 
 use robopt_protocol::messages::{ControlKind, HelloKind, WorkMessage, WorkerHello};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
-use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -141,28 +140,18 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
         .declare_token(keys::worker(id))
         .wait()
         .map_err(zenoh_error("liveliness token"))?;
-    let hello = session
-        .declare_publisher(keys::HELLO)
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(zenoh_error("hello publisher"))?;
-    let results = Arc::new(
-        session
-            .declare_publisher(keys::results(id))
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zenoh_error("results publisher"))?,
-    );
+    let hello = remote::declare_publisher(&session, keys::HELLO).map_err(zenoh_error("hello publisher"))?;
+    let results =
+        Arc::new(remote::declare_publisher(&session, keys::results(id)).map_err(zenoh_error("results publisher"))?);
 
     let announce = |kind: HelloKind, items_costed: u64| {
-        let message = WorkerHello {
-            protocol_version: options.announced_version,
-            kind: kind as u32,
-            worker_id: id,
-            pid: std::process::id(),
-            cores: options.threads as u32,
+        let message = WorkerHello::new(
+            options.announced_version,
+            kind,
+            id,
+            options.threads as u32,
             items_costed,
-        };
+        );
         let _ = hello.put(remote::bytes_of(&message)).wait();
     };
 

@@ -220,14 +220,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), String> {
         .map_err(|e| format!("wait set: {e:?}"))?;
 
     let announce = |kind: HelloKind, items_costed: u64| {
-        let message = WorkerHello {
-            protocol_version: options.announced_version,
-            kind: kind as u32,
-            worker_id: id,
-            pid: std::process::id(),
-            cores: options.cores,
-            items_costed,
-        };
+        let message = WorkerHello::new(options.announced_version, kind, id, options.cores, items_costed);
         if let Ok(sample) = hello.loan_uninit() {
             let _ = sample.write_payload(message).send();
         }

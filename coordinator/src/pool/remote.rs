@@ -18,7 +18,6 @@ use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use robopt_protocol::services::MAX_WORKERS;
 use robopt_protocol::PROTOCOL_VERSION;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -145,11 +144,7 @@ impl RemoteTransport {
             })
             .wait()
             .map_err(zenoh_error("liveliness subscriber"))?;
-        let control = session
-            .declare_publisher(keys::CONTROL)
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zenoh_error("control publisher"))?;
+        let control = remote::declare_publisher(&session, keys::CONTROL).map_err(zenoh_error("control publisher"))?;
         let token = session
             .liveliness()
             .declare_token(keys::COORDINATOR)
@@ -224,11 +219,7 @@ impl RemoteTransport {
                 self.stats.dropped_messages += 1;
                 return Ok(None);
             }
-            let work = self
-                .session
-                .declare_publisher(keys::work(hello.worker_id))
-                .congestion_control(CongestionControl::Block)
-                .wait()
+            let work = remote::declare_publisher(&self.session, keys::work(hello.worker_id))
                 .map_err(zenoh_error("work publisher"))?;
             self.workers.insert(hello.worker_id, RemoteWorker { work });
         }

@@ -30,6 +30,19 @@ pub struct WorkerHello {
 }
 
 impl WorkerHello {
+    /// A message of this process, worker `worker_id`, speaking
+    /// `protocol_version` (ours but in tests of the refusal).
+    pub fn new(protocol_version: u32, kind: HelloKind, worker_id: u64, cores: u32, items_costed: u64) -> WorkerHello {
+        WorkerHello {
+            protocol_version,
+            kind: kind as u32,
+            worker_id,
+            pid: std::process::id(),
+            cores,
+            items_costed,
+        }
+    }
+
     pub fn kind(&self) -> Option<HelloKind> {
         match self.kind {
             1 => Some(HelloKind::Hello),
