@@ -196,21 +196,20 @@ impl RemoteTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        if hello.protocol_version != PROTOCOL_VERSION {
-            eprintln!(
-                "robopt: refused a remote worker (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
-                hello.pid, hello.protocol_version
-            );
-            self.stats.refused_workers += 1;
-            self.publish_control(ControlKind::Refuse, hello.worker_id);
-            return Ok(None);
+        match super::screen(hello, "a remote worker") {
+            super::Screened::Admissible => {}
+            super::Screened::Refuse => {
+                self.stats.refused_workers += 1;
+                self.publish_control(ControlKind::Refuse, hello.worker_id);
+                return Ok(None);
+            }
+            super::Screened::Malformed => {
+                self.stats.dropped_messages += 1;
+                return Ok(None);
+            }
         }
         // Admitted only with its liveliness token present, so that its
         // death is seen; it repeats its hello until welcomed.
-        if hello.worker_id == 0 || hello.worker_id & REMOTE_ID_BIT != 0 {
-            self.stats.dropped_messages += 1;
-            return Ok(None);
-        }
         if !self.alive.contains(&hello.worker_id) {
             return Ok(None);
         }

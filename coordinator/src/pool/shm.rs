@@ -164,22 +164,21 @@ impl ShmTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        if hello.protocol_version != PROTOCOL_VERSION {
-            eprintln!(
-                "robopt: refused a worker (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
-                hello.pid, hello.protocol_version
-            );
-            self.stats.refused_workers += 1;
-            self.publish_control(ControlKind::Refuse, hello.worker_id);
-            return Ok(None);
-        }
-        if hello.worker_id == 0 || hello.worker_id & super::remote::REMOTE_ID_BIT != 0 {
-            self.stats.dropped_messages += 1;
-            log_dropped(
-                self.stats.dropped_messages,
-                &format!("a hello with worker id {:016x}", hello.worker_id),
-            );
-            return Ok(None);
+        match super::screen(hello, "a worker") {
+            super::Screened::Admissible => {}
+            super::Screened::Refuse => {
+                self.stats.refused_workers += 1;
+                self.publish_control(ControlKind::Refuse, hello.worker_id);
+                return Ok(None);
+            }
+            super::Screened::Malformed => {
+                self.stats.dropped_messages += 1;
+                log_dropped(
+                    self.stats.dropped_messages,
+                    &format!("a hello with worker id {:016x}", hello.worker_id),
+                );
+                return Ok(None);
+            }
         }
         if !self.workers.contains_key(&hello.worker_id) {
             if self.workers.len() >= MAX_WORKERS {
