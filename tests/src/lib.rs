@@ -168,6 +168,57 @@ pub fn pool_file_modes(pool: &str) -> Vec<(String, u32)> {
         .collect()
 }
 
+/// Asserts that no process mentioning `needle` (a pool name, an endpoint)
+/// and no file of `pool` outlives a run, allowing them a moment to go.
+#[track_caller]
+pub fn assert_gone(needle: &str, pool: &str) {
+    assert!(
+        wait_until(Duration::from_secs(10), || processes_mentioning(needle).is_empty()),
+        "processes of {needle} left: {:?}",
+        processes_mentioning(needle)
+    );
+    assert!(
+        wait_until(Duration::from_secs(5), || pool_files(pool).is_empty()),
+        "files of {pool} left: {:?}",
+        pool_files(pool)
+    );
+}
+
+/// [`assert_gone`] for a pool's own processes and files.
+#[track_caller]
+pub fn assert_pool_gone(pool: &str) {
+    assert_gone(pool, pool);
+}
+
+/// A problem file in `dir` whose task takes 2 s (2 000 steps): long enough
+/// that a fault lands mid-run. Returns its path.
+pub fn heavy_problem(dir: &std::path::Path) -> String {
+    let path = dir.join("heavy.toml");
+    std::fs::write(
+        &path,
+        "[task]
+duration = 2.0
+",
+    )
+    .expect("the problem file");
+    path.to_string_lossy().into_owned()
+}
+
+/// `robopt run` of `problem` for `generations` under `seed`, into `out`.
+pub fn run_args<'a>(problem: &'a str, generations: &'a str, seed: &'a str, out: &'a str) -> Vec<&'a str> {
+    vec![
+        "run",
+        "--problem",
+        problem,
+        "--generations",
+        generations,
+        "--seed",
+        seed,
+        "--out",
+        out,
+    ]
+}
+
 /// Pids of living `robopt-worker` processes of `pool`.
 pub fn worker_pids(pool: &str) -> Vec<u32> {
     processes_mentioning(pool)

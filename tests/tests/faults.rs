@@ -7,44 +7,22 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use robopt_tests::{
-    pool_file_modes, pool_files, processes_mentioning, read_result, result_numbers, scratch, unique_pool, wait_until,
-    worker_pids, Proc,
+    assert_pool_gone, heavy_problem, pool_file_modes, read_result, result_numbers, run_args, scratch, unique_pool,
+    wait_until, worker_pids, Proc,
 };
 use serde_json::Value;
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(60);
-/// Long enough (about 1.5 s with two workers) that a fault lands mid-run.
-const HEAVY: &str = "[task]\nduration = 2.0\n";
 const GENERATIONS: &str = "500";
-
-fn problem_file(dir: &Path) -> String {
-    let path = dir.join("heavy.toml");
-    std::fs::write(&path, HEAVY).unwrap();
-    path.to_string_lossy().into_owned()
-}
-
-fn run_args<'a>(problem: &'a str, out: &'a str, seed: &'a str) -> Vec<&'a str> {
-    vec![
-        "run",
-        "--problem",
-        problem,
-        "--generations",
-        GENERATIONS,
-        "--seed",
-        seed,
-        "--out",
-        out,
-    ]
-}
 
 /// The undisturbed in-process run every fault test compares with.
 fn reference() -> &'static Value {
     static REFERENCE: OnceLock<Value> = OnceLock::new();
     REFERENCE.get_or_init(|| {
         let dir = scratch("reference");
-        let problem = problem_file(&dir);
+        let problem = heavy_problem(&dir);
         let out = dir.join("out");
-        let mut args = run_args(&problem, out.to_str().unwrap(), "3");
+        let mut args = run_args(&problem, GENERATIONS, "3", out.to_str().unwrap());
         args.extend(["--workers", "0"]);
         let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
         assert_eq!(code, Some(0), "{stderr}");
@@ -52,26 +30,12 @@ fn reference() -> &'static Value {
     })
 }
 
-#[track_caller]
-fn assert_pool_gone(pool: &str) {
-    assert!(
-        wait_until(Duration::from_secs(10), || processes_mentioning(pool).is_empty()),
-        "processes of {pool} left: {:?}",
-        processes_mentioning(pool)
-    );
-    assert!(
-        wait_until(Duration::from_secs(5), || pool_files(pool).is_empty()),
-        "files of {pool} left: {:?}",
-        pool_files(pool)
-    );
-}
-
 /// Starts a two-worker run on a named pool and waits until both workers
 /// are up and costing.
 fn start_two_worker_run(dir: &Path, pool: &str) -> (Proc, PathBuf) {
-    let problem = problem_file(dir);
+    let problem = heavy_problem(dir);
     let out = dir.join("out");
-    let mut args = run_args(&problem, out.to_str().unwrap(), "3");
+    let mut args = run_args(&problem, GENERATIONS, "3", out.to_str().unwrap());
     args.extend(["--workers", "2", "--pool", pool]);
     let robopt = Proc::start("robopt", &args);
     assert!(

@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use robopt_tests::{pool_files, processes_mentioning, scratch, unique_pool, wait_until, Proc};
+use robopt_tests::{assert_pool_gone, pool_files, processes_mentioning, scratch, unique_pool, wait_until, Proc};
 use serde_json::Value;
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
@@ -49,18 +49,25 @@ fn numbers(result: &Value) -> (Value, Value, Value, Value) {
     )
 }
 
-#[track_caller]
-fn assert_pool_gone(pool: &str) {
-    assert!(
-        wait_until(Duration::from_secs(10), || processes_mentioning(pool).is_empty()),
-        "workers of {pool} left: {:?}",
-        processes_mentioning(pool)
-    );
-    assert!(
-        wait_until(Duration::from_secs(5), || pool_files(pool).is_empty()),
-        "files of {pool} left: {:?}",
-        pool_files(pool)
-    );
+/// A coordinator of `pool` that waits for an external worker and then runs
+/// until it is killed (100 000 generations), writing into `out`.
+fn endless_coordinator(pool: &str, out: &Path) -> Proc {
+    let out = out.to_string_lossy();
+    let args = [
+        "run",
+        "--task",
+        "paper:quintic-vi",
+        "--generations",
+        "100000",
+        "--pool",
+        pool,
+        "--no-spawn",
+        "--join-timeout-s",
+        "30",
+        "--out",
+        &out,
+    ];
+    Proc::start("robopt", &args)
 }
 
 #[track_caller]
@@ -257,23 +264,7 @@ fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
 fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
     let dir = scratch("orphan");
     let pool = unique_pool("orphan");
-    let coordinator = Proc::start(
-        "robopt",
-        &[
-            "run",
-            "--task",
-            "paper:quintic-vi",
-            "--generations",
-            "100000",
-            "--pool",
-            &pool,
-            "--no-spawn",
-            "--join-timeout-s",
-            "30",
-            "--out",
-            dir.join("out").to_str().unwrap(),
-        ],
-    );
+    let coordinator = endless_coordinator(&pool, &dir.join("out"));
     let worker = Proc::start(
         "robopt-worker",
         &["--pool", &pool, "--join-timeout-s", "30", "--verbose"],
@@ -324,21 +315,7 @@ fn the_next_coordinator_clears_what_killed_processes_left() {
     let pool = unique_pool("leftovers");
     // A worker and a coordinator, both killed without a chance to clean up.
     let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]);
-    let coordinator = Proc::start(
-        "robopt",
-        &[
-            "run",
-            "--task",
-            "paper:quintic-vi",
-            "--generations",
-            "100000",
-            "--pool",
-            &pool,
-            "--no-spawn",
-            "--out",
-            dir.join("a").to_str().unwrap(),
-        ],
-    );
+    let coordinator = endless_coordinator(&pool, &dir.join("a"));
     assert!(
         wait_until(Duration::from_secs(10), || dir
             .join("a/checkpoint.a.bin")

@@ -10,12 +10,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use robopt_tests::{pool_files, processes_mentioning, read_result, result_numbers, scratch, wait_until, Proc};
+use robopt_tests::{assert_gone, heavy_problem, read_result, result_numbers, run_args, scratch, wait_until, Proc};
 use serde_json::Value;
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(90);
-/// Long enough (a few seconds) that a kill lands mid-run.
-const HEAVY: &str = "[task]\nduration = 2.0\n";
 const GENERATIONS: &str = "400";
 
 /// Two hosts: the coordinator's and the workers'.
@@ -104,45 +102,20 @@ impl Drop for Hosts {
     }
 }
 
-fn run_args<'a>(problem: &'a str, out: &'a str) -> Vec<&'a str> {
-    vec![
-        "run",
-        "--problem",
-        problem,
-        "--generations",
-        GENERATIONS,
-        "--seed",
-        "5",
-        "--out",
-        out,
-    ]
-}
-
 fn log_says(path: &Path, needle: &str) -> bool {
     std::fs::read_to_string(path).is_ok_and(|t| t.contains(needle))
 }
 
+/// No process of `endpoint` and no file of the run's pool is left.
 #[track_caller]
 fn assert_nothing_left(result: &Value, endpoint: &str) {
-    let pool = result["pool"]["pool"].as_str().unwrap_or_default().to_string();
-    assert!(
-        wait_until(Duration::from_secs(10), || processes_mentioning(endpoint).is_empty()),
-        "processes of {endpoint} left: {:?}",
-        processes_mentioning(endpoint)
-    );
-    assert!(
-        wait_until(Duration::from_secs(5), || pool_files(&pool).is_empty()),
-        "files of {pool} left: {:?}",
-        pool_files(&pool)
-    );
+    assert_gone(endpoint, result["pool"]["pool"].as_str().unwrap_or_default());
 }
 
 #[test]
 fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_are_refused() {
     let dir = scratch("remote");
-    let problem = dir.join("heavy.toml");
-    std::fs::write(&problem, HEAVY).unwrap();
-    let problem = problem.to_string_lossy().into_owned();
+    let problem = heavy_problem(&dir);
     let credentials = dir.join("credentials");
     std::fs::write(&credentials, "robopt:correct-horse\n").unwrap();
     let wrong = dir.join("wrong");
@@ -155,7 +128,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
 
     // The reference: every cost in the coordinator's own process.
     let reference_dir = out("reference");
-    let mut args = run_args(&problem, reference_dir.to_str().unwrap());
+    let mut args = run_args(&problem, GENERATIONS, "5", reference_dir.to_str().unwrap());
     args.extend(["--workers", "0"]);
     let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "{stderr}");
@@ -167,7 +140,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     // 1. One remote worker does all the work.
     let endpoint = hosts.endpoint(port);
     let remote_dir = out("remote");
-    let mut args = run_args(&problem, remote_dir.to_str().unwrap());
+    let mut args = run_args(&problem, GENERATIONS, "5", remote_dir.to_str().unwrap());
     args.extend(["--workers", "0", "--listen", &endpoint, "--credentials", &credentials]);
     let coordinator = Proc::start_in(hosts.coordinator_ns(), "robopt", &args, None);
     let worker = Proc::start_in(
@@ -201,7 +174,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     // mid-run. Its items go to the others.
     let endpoint = hosts.endpoint(port + 1);
     let killed_dir = out("killed");
-    let mut args = run_args(&problem, killed_dir.to_str().unwrap());
+    let mut args = run_args(&problem, GENERATIONS, "5", killed_dir.to_str().unwrap());
     args.extend([
         "--workers",
         "1",
@@ -255,7 +228,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     // the right ones are admitted and finish the run.
     let endpoint = hosts.endpoint(port + 2);
     let guarded_dir = out("guarded");
-    let mut args = run_args(&problem, guarded_dir.to_str().unwrap());
+    let mut args = run_args(&problem, GENERATIONS, "5", guarded_dir.to_str().unwrap());
     args.extend(["--workers", "0", "--listen", &endpoint, "--credentials", &credentials]);
     let coordinator = Proc::start_in(hosts.coordinator_ns(), "robopt", &args, None);
     let with_wrong = ["--connect", endpoint.as_str(), "--credentials", wrong.as_str()];
