@@ -93,6 +93,24 @@ impl WorkerSlot {
         }
     }
 
+    /// Sends `items[i]` for every `i` in `chosen` to this worker, `id`, as
+    /// one batch, and holds them outstanding from now. Returns how many.
+    fn send(
+        &mut self,
+        transport: &mut dyn Transport,
+        id: WorkerId,
+        items: &[WorkItem],
+        chosen: &[usize],
+    ) -> Result<u64, RunError> {
+        let batch: Vec<WorkItem> = chosen.iter().map(|&i| items[i]).collect();
+        transport.send(id, &batch).map_err(RunError::failed)?;
+        let now = Instant::now();
+        for &index in chosen {
+            self.outstanding.insert(index, now);
+        }
+        Ok(chosen.len() as u64)
+    }
+
     fn observe_transit(&mut self, seconds: f64) {
         let seconds = seconds.max(0.0);
         self.transit_s = Some(match self.transit_s {
@@ -330,17 +348,15 @@ impl Dispatcher {
             if late.is_empty() {
                 continue;
             }
-            let batch_items: Vec<WorkItem> = late.iter().map(|&i| items[i]).collect();
-            transport.send(id, &batch_items).map_err(RunError::failed)?;
-            let now = Instant::now();
-            if let Some(slot) = self.workers.get_mut(&id) {
-                for &i in &late {
-                    slot.outstanding.insert(i, now);
-                    hedged[i] = true;
-                }
+            let Some(slot) = self.workers.get_mut(&id) else {
+                continue;
+            };
+            let sent = slot.send(transport, id, items, &late)?;
+            for &i in &late {
+                hedged[i] = true;
             }
-            self.stats.items_sent += late.len() as u64;
-            self.stats.hedged_items += late.len() as u64;
+            self.stats.items_sent += sent;
+            self.stats.hedged_items += sent;
         }
         Ok(())
     }
@@ -385,13 +401,7 @@ impl Dispatcher {
                 if chosen.is_empty() {
                     continue;
                 }
-                let batch_items: Vec<WorkItem> = chosen.iter().map(|&i| items[i]).collect();
-                transport.send(id, &batch_items).map_err(RunError::failed)?;
-                let now = Instant::now();
-                for index in chosen {
-                    slot.outstanding.insert(index, now);
-                }
-                self.stats.items_sent += batch_items.len() as u64;
+                self.stats.items_sent += slot.send(transport, id, items, &chosen)?;
                 sent_any = true;
             }
             if !sent_any || pending.is_empty() {
