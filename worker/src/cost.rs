@@ -23,6 +23,16 @@ pub struct Evaluation {
     pub mean_error_m: Option<f64>,
 }
 
+/// The simulations one cost of `problem` takes: its 8 corners, or 1 in the
+/// deterministic case.
+pub fn corner_count(problem: &Problem) -> usize {
+    if problem.is_deterministic() {
+        1
+    } else {
+        CORNERS
+    }
+}
+
 /// The mean of corner errors, summed in corner order: the one reduction used
 /// in-process and by the pool, so both give the same bits.
 pub fn mean_error(corner_errors_m: &[f64]) -> f64 {
@@ -80,11 +90,7 @@ impl CostModel {
 
     /// 8 corners, or 1 in the deterministic case.
     pub fn corner_count(&self) -> usize {
-        if self.problem.is_deterministic() {
-            1
-        } else {
-            CORNERS
-        }
+        corner_count(&self.problem)
     }
 
     /// The designs the corners simulate, in L8 row order.

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use robopt_protocol::messages::{WireProblem, WorkItem};
 use robopt_protocol::services::PoolName;
 use robopt_protocol::Problem;
-use robopt_worker::{mean_error, CostModel};
+use robopt_worker::mean_error;
 use serde::Serialize;
 
 use super::dispatcher::{DispatchError, DispatchStats, Dispatcher, Transport, TransportEvent, WorkerId};
@@ -97,7 +97,6 @@ pub struct PoolEvaluator {
     fallback: Option<crate::evaluator::InProcess>,
     problem: Problem,
     seed: u64,
-    corner_mask: u32,
     corner_count: usize,
     join_timeout: Duration,
     report: PoolReport,
@@ -126,7 +125,7 @@ impl PoolEvaluator {
             .map(|d| d.as_nanos())
             .unwrap_or(1);
         let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
-        let corner_count = CostModel::new(problem, seed).corner_count();
+        let corner_count = robopt_worker::cost::corner_count(problem);
         // The zenoh side first: it can fail on what the user gave (the
         // endpoint), and then nothing else exists yet to clean up.
         let remote = match &options.listen {
@@ -171,7 +170,6 @@ impl PoolEvaluator {
             fallback: None,
             problem: problem.clone(),
             seed,
-            corner_mask: (1u32 << corner_count) - 1,
             corner_count,
             join_timeout: options.join_timeout,
             report: PoolReport {
@@ -273,9 +271,7 @@ impl PoolEvaluator {
 
     /// Costs later jobs for `problem` under `seed` (the pool stays up).
     pub fn retarget(&mut self, problem: &Problem, seed: u64) {
-        let corner_count = CostModel::new(problem, seed).corner_count();
-        self.corner_count = corner_count;
-        self.corner_mask = (1u32 << corner_count) - 1;
+        self.corner_count = robopt_worker::cost::corner_count(problem);
         self.problem = problem.clone();
         self.seed = seed;
         self.fallback = None;
@@ -435,7 +431,8 @@ impl Evaluator for PoolEvaluator {
             .map(|job| WorkItem {
                 design: job.design.to_array(),
                 replicate: job.replicate,
-                corner_mask: self.corner_mask,
+                // Every corner of the cost.
+                corner_mask: (1u32 << self.corner_count) - 1,
                 ..WorkItem::EMPTY
             })
             .collect();
