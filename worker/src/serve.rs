@@ -91,7 +91,14 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
         errors_m: [0.0; MAX_CORNERS],
     };
     let corner_count = cache.model.corner_count();
-    let corners: Vec<usize> = (0..corner_count).filter(|r| item.corner_mask & (1 << r) != 0).collect();
+    // The corners asked for, in order, without allocating per item.
+    let mut asked = [0usize; MAX_CORNERS];
+    let mut n = 0;
+    for corner in (0..corner_count).filter(|r| item.corner_mask & (1 << r) != 0) {
+        asked[n] = corner;
+        n += 1;
+    }
+    let corners = &asked[..n];
     let unknown_corners = item.corner_mask >> corner_count != 0;
     let [l1, l2, m1, m2] = item.design;
     let design = Design::new(l1, l2, m1, m2);
@@ -102,7 +109,7 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         cache
             .model
-            .corner_errors(design, item.replicate, &corners, &mut errors[..corners.len()])
+            .corner_errors(design, item.replicate, corners, &mut errors[..corners.len()])
     }));
     match outcome {
         Ok(Ok(())) => {
