@@ -15,11 +15,12 @@ fn robopt(args: &[&str]) -> Output {
         .expect("robopt starts")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("robopt-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A scratch folder removed when the test ends, however it ends.
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("robopt-cli-{name}-"))
+        .tempdir()
+        .expect("a scratch folder")
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {
@@ -90,6 +91,7 @@ fn bad_designs_are_refused_naming_field_value_and_flag() {
 #[test]
 fn bad_problem_files_are_refused_before_any_work() {
     let dir = scratch("problems");
+    let dir = dir.path();
     let cases = [
         ("[bounds]\nl1 = [0.6, 0.2]\n", "bounds.l1 = [0.6, 0.2]"),
         ("[bounds]\nm1 = [-1.0, 5.0]\n", "bounds.m1 = [-1, 5]"),
@@ -162,6 +164,7 @@ fn an_unreachable_design_is_refused_by_simulate_and_infeasible_for_cost() {
 #[test]
 fn bad_torque_noise_files_are_refused() {
     let dir = scratch("noise");
+    let dir = dir.path();
     let short = write(&dir, "short.csv", "tau1,tau2\n0.0,0.0\n");
     let rows: String = (0..1000)
         .map(|k| {
@@ -188,6 +191,7 @@ fn bad_torque_noise_files_are_refused() {
 #[test]
 fn bad_run_settings_are_refused_and_leave_no_result() {
     let dir = scratch("settings");
+    let dir = dir.path();
     let out = dir.join("out");
     let o = out.to_str().unwrap();
     let t = ["run", "--task", "paper:det-cubic", "--out", o];
@@ -221,6 +225,7 @@ fn numbers_of(result: &Value) -> Value {
 #[test]
 fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
     let dir = scratch("runs");
+    let dir = dir.path();
     let problem = write(&dir, "short.toml", "[task]\nduration = 0.4\n");
     let run = |name: &str, optimizer: &str| -> Value {
         let out = dir.join(name);
@@ -312,13 +317,10 @@ fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
 /// interface a user has: a problem file, `--actual`, `--torque-noise-file`.
 #[test]
 fn simulate_with_a_noise_file_agrees_with_the_reference() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .ancestors()
-        .map(|d| d.join("shared/oracle/reference_cases.json"))
-        .find(|p| p.is_file())
-        .expect("shared/oracle/reference_cases.json beside the repository");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../worker/tests/data/reference_cases.json");
     let reference: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let dir = scratch("oracle");
+    let dir = dir.path();
     let mut checked = 0;
     for (i, case) in reference["simulate"].as_array().unwrap().iter().enumerate() {
         let Some(noise) = case.get("torque_noise") else {
@@ -381,6 +383,7 @@ fn simulate_with_a_noise_file_agrees_with_the_reference() {
 #[test]
 fn bad_remote_settings_are_refused_before_anything_starts() {
     let dir = scratch("remote");
+    let dir = dir.path();
     let out = dir.join("out");
     let o = out.to_str().unwrap();
     let t = ["run", "--task", "paper:det-cubic", "--out", o, "--workers", "0"];

@@ -1,5 +1,5 @@
 //! Agreement with the independently computed reference values of
-//! `shared/oracle/reference_cases.json` (Pinocchio, SPEC §6): dynamics to
+//! `tests/data/reference_cases.json` (Pinocchio, SPEC §6): dynamics to
 //! 1e-12 relative, whole simulations and L8 costs to 1e-9 m.
 
 use std::path::PathBuf;
@@ -9,20 +9,10 @@ use robopt_protocol::{Design, Problem, Task, Tolerance, Trajectory};
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 use serde_json::Value;
 
-/// `$ROBOPT_REFERENCE_CASES`, else `shared/oracle/reference_cases.json` in
-/// the nearest ancestor of this crate that has it (the repository's
-/// sibling `shared/` folder).
+/// `worker/tests/data/reference_cases.json`, a copy of the oracle's file
+/// (see the README's "Reference values").
 fn reference_cases() -> Value {
-    let path =
-        std::env::var_os("ROBOPT_REFERENCE_CASES")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| {
-                PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .ancestors()
-            .map(|dir| dir.join("shared/oracle/reference_cases.json"))
-            .find(|candidate| candidate.is_file())
-            .expect("shared/oracle/reference_cases.json not found beside the repository; set ROBOPT_REFERENCE_CASES")
-            });
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference_cases.json");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).expect("reference cases are JSON")
 }
