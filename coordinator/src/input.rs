@@ -2,7 +2,7 @@
 //! built-in task), designs, and torque-disturbance files. Everything is
 //! checked here, before any work starts.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use robopt_protocol::{paper, Design, Problem};
 
@@ -109,29 +109,31 @@ pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, Run
     Ok(rows)
 }
 
-/// Writes `contents` to `path` through a temporary file and a rename, so a
-/// reader never sees half a file.
+/// Writes `contents` to `path` through a temporary file in the same folder
+/// and a rename, so a reader never sees half a file and a failed write
+/// leaves the old file as it was.
 pub fn write_atomically(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    let mut temporary = PathBuf::from(path);
-    let name = format!(
-        ".{}.tmp",
-        path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
-    );
-    temporary.set_file_name(name);
-    std::fs::write(&temporary, contents)?;
-    std::fs::rename(&temporary, path)
+    use std::io::Write;
+    let folder = match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    };
+    let mut temporary = tempfile::NamedTempFile::new_in(folder)?;
+    temporary.write_all(contents)?;
+    temporary.as_file().sync_data()?;
+    temporary.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn file_with(text: &str) -> PathBuf {
-        static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        let path = std::env::temp_dir().join(format!("robopt-noise-{}-{n}.csv", std::process::id()));
-        std::fs::write(&path, text).unwrap();
-        path
+    /// A file holding `text`, removed when dropped.
+    fn file_with(text: &str) -> tempfile::TempPath {
+        let file = tempfile::NamedTempFile::new().unwrap();
+        std::fs::write(file.path(), text).unwrap();
+        file.into_temp_path()
     }
 
     #[test]
@@ -144,19 +146,19 @@ mod tests {
 
     #[test]
     fn refuses_wrong_length_non_numbers_and_wrong_columns() {
-        let e = read_torque_noise(&file_with("0.1,0.2\n"), 1000)
+        let e = read_torque_noise(&*file_with("0.1,0.2\n"), 1000)
             .unwrap_err()
             .to_string();
         assert!(e.contains("1 rows") && e.contains("1000"), "{e}");
-        let e = read_torque_noise(&file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2)
+        let e = read_torque_noise(&*file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2)
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 3") && e.contains("abc"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,0.2,0.3\n"), 1)
+        let e = read_torque_noise(&*file_with("0.1,0.2,0.3\n"), 1)
             .unwrap_err()
             .to_string();
         assert!(e.contains("3 columns"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
+        let e = read_torque_noise(&*file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
         assert!(e.contains("NaN"), "{e}");
     }
 }

@@ -262,12 +262,31 @@ pub fn unique_pool(tag: &str) -> String {
     name
 }
 
-/// A scratch folder unique to this test process and `tag`.
-pub fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("robopt-e2e-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch folder");
-    dir
+/// A scratch folder of its own, removed when dropped (however the test
+/// ends); it derefs to its path.
+pub struct Scratch(tempfile::TempDir);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        self.0.path()
+    }
+}
+
+/// A fresh scratch folder; `tag` shows in its name.
+pub fn scratch(tag: &str) -> Scratch {
+    Scratch(
+        tempfile::Builder::new()
+            .prefix(&format!("robopt-e2e-{tag}-"))
+            .tempdir()
+            .expect("a scratch folder"),
+    )
 }
 
 /// The `result.json` a run wrote into `dir`.

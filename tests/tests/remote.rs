@@ -261,5 +261,4 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     assert_nothing_left(&guarded, &endpoint);
 
     drop(hosts);
-    let _ = std::fs::remove_dir_all(&dir);
 }
