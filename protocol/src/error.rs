@@ -27,3 +27,16 @@ impl ProblemError {
         }
     }
 }
+
+/// `error` and its causes, one per line after the first, as the binaries
+/// print them.
+pub fn cause_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str("\n  caused by: ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}

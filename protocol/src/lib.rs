@@ -5,13 +5,17 @@
 
 pub mod design;
 pub mod error;
+#[cfg(feature = "transport")]
 pub mod messages;
 pub mod paper;
 pub mod problem;
+#[cfg(feature = "transport")]
 pub mod remote;
+#[cfg(feature = "transport")]
 pub mod services;
 
 pub use design::{Design, DesignError};
 pub use error::ProblemError;
 pub use problem::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};
+#[cfg(feature = "transport")]
 pub use services::PROTOCOL_VERSION;

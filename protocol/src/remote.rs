@@ -26,6 +26,35 @@ pub const DEFAULT_PORT: u16 = 7447;
 /// this long is dropped, and its worker counts as dead.
 pub const LINK_LEASE_MS: u64 = 2000;
 
+/// Why an endpoint, a credentials file or a zenoh configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteError {
+    #[error("{flag} {text:?}: {why} (expected tcp/HOST:PORT, e.g. tcp/10.0.0.1:{DEFAULT_PORT})")]
+    Endpoint { flag: String, text: String, why: &'static str },
+    #[error("cannot resolve {host}")]
+    Resolve {
+        host: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{flag} {}: cannot read", path.display())]
+    CredentialsUnreadable {
+        flag: String,
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{flag} {}: {why}", path.display())]
+    Credentials { flag: String, path: PathBuf, why: String },
+    /// The message names the key, never the value (one is a password).
+    #[error("zenoh configuration {key}")]
+    Config {
+        key: String,
+        #[source]
+        source: zenoh::Error,
+    },
+}
+
 /// A zenoh TCP endpoint, `tcp/HOST:PORT`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Endpoint {
@@ -36,9 +65,12 @@ pub struct Endpoint {
 impl Endpoint {
     /// Parses `tcp/HOST:PORT` (`tcp/[v6]:PORT` for IPv6); `flag` names the
     /// option in errors.
-    pub fn parse(text: &str, flag: &str) -> Result<Endpoint, String> {
-        let bad =
-            |why: &str| format!("{flag} {text:?}: {why} (expected tcp/HOST:PORT, e.g. tcp/10.0.0.1:{DEFAULT_PORT})");
+    pub fn parse(text: &str, flag: &str) -> Result<Endpoint, RemoteError> {
+        let bad = |why: &'static str| RemoteError::Endpoint {
+            flag: flag.to_string(),
+            text: text.to_string(),
+            why,
+        };
         let Some(address) = text.strip_prefix("tcp/") else {
             return Err(bad("only tcp/ endpoints are supported"));
         };
@@ -82,11 +114,14 @@ impl Endpoint {
     }
 
     /// The addresses the host name resolves to.
-    pub fn socket_addrs(&self) -> Result<Vec<SocketAddr>, String> {
+    pub fn socket_addrs(&self) -> Result<Vec<SocketAddr>, RemoteError> {
         (self.host.as_str(), self.port)
             .to_socket_addrs()
             .map(|a| a.collect())
-            .map_err(|e| format!("cannot resolve {}: {e}", self.host))
+            .map_err(|source| RemoteError::Resolve {
+                host: self.host.clone(),
+                source,
+            })
     }
 }
 
@@ -120,32 +155,35 @@ impl fmt::Debug for Credentials {
 impl Credentials {
     /// Reads the file: exactly one non-empty line `user:password`, neither
     /// part empty, no white space around them. The password is never shown.
-    pub fn load(path: &Path, flag: &str) -> Result<Credentials, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{flag} {}: cannot read: {e}", path.display()))?;
+    pub fn load(path: &Path, flag: &str) -> Result<Credentials, RemoteError> {
+        let refuse = |why: String| RemoteError::Credentials {
+            flag: flag.to_string(),
+            path: path.to_path_buf(),
+            why,
+        };
+        let text = std::fs::read_to_string(path).map_err(|source| RemoteError::CredentialsUnreadable {
+            flag: flag.to_string(),
+            path: path.to_path_buf(),
+            source,
+        })?;
         let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
         let [line] = lines.as_slice() else {
-            return Err(format!(
-                "{flag} {}: holds {} non-empty lines; it must hold exactly one, user:password",
-                path.display(),
+            return Err(refuse(format!(
+                "holds {} non-empty lines; it must hold exactly one, user:password",
                 lines.len()
-            ));
+            )));
         };
         let Some((user, password)) = line.split_once(':') else {
-            return Err(format!(
-                "{flag} {}: the line has no ':'; it must be user:password",
-                path.display()
-            ));
+            return Err(refuse("the line has no ':'; it must be user:password".to_string()));
         };
         if user.is_empty() || password.is_empty() {
-            return Err(format!(
-                "{flag} {}: the user or the password is empty; the line must be user:password",
-                path.display()
+            return Err(refuse(
+                "the user or the password is empty; the line must be user:password".to_string(),
             ));
         }
         if user.trim() != user || password.trim() != password {
-            return Err(format!(
-                "{flag} {}: white space around the user or the password; the line must be user:password",
-                path.display()
+            return Err(refuse(
+                "white space around the user or the password; the line must be user:password".to_string(),
             ));
         }
         Ok(Credentials {
@@ -197,13 +235,14 @@ pub mod keys {
 
 /// Sets one key of a zenoh configuration; the message names the key (not
 /// the value, which may be a password).
-fn set(config: &mut zenoh::Config, key: &str, json5: &str) -> Result<(), String> {
-    config
-        .insert_json5(key, json5)
-        .map_err(|e| format!("zenoh configuration {key}: {e}"))
+fn set(config: &mut zenoh::Config, key: &str, json5: &str) -> Result<(), RemoteError> {
+    config.insert_json5(key, json5).map_err(|source| RemoteError::Config {
+        key: key.to_string(),
+        source,
+    })
 }
 
-fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, String> {
+fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, RemoteError> {
     let mut config = zenoh::Config::default();
     set(&mut config, "mode", &format!("{mode:?}"))?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
@@ -217,7 +256,7 @@ fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, String> {
 
 /// The coordinator's session: a router listening on `listen`, admitting
 /// only sessions that authenticate against the credentials file.
-pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
+pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, RemoteError> {
     let mut config = base_config("router", LINK_LEASE_MS)?;
     set(&mut config, "listen/endpoints", &format!("[{:?}]", listen.to_string()))?;
     set(&mut config, "connect/endpoints", "[]")?;
@@ -225,7 +264,11 @@ pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) 
         let path = credentials
             .path
             .canonicalize()
-            .map_err(|e| format!("--credentials {}: {e}", credentials.path.display()))?;
+            .map_err(|source| RemoteError::CredentialsUnreadable {
+                flag: "--credentials".to_string(),
+                path: credentials.path.clone(),
+                source,
+            })?;
         set(
             &mut config,
             "transport/auth/usrpwd/dictionary_file",
@@ -236,7 +279,7 @@ pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) 
 }
 
 /// A remote worker's session: a client of the coordinator at `connect`.
-pub fn worker_config(connect: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, String> {
+pub fn worker_config(connect: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, RemoteError> {
     let mut config = base_config("client", LINK_LEASE_MS)?;
     set(
         &mut config,
@@ -363,7 +406,7 @@ mod tests {
             ("tcp/a b:1", "host name"),
             ("tcp/::1:7447", "host name"),
         ] {
-            let message = Endpoint::parse(text, "--connect").unwrap_err();
+            let message = Endpoint::parse(text, "--connect").unwrap_err().to_string();
             assert!(
                 message.contains(why) && message.contains("--connect"),
                 "{text}: {message}"
@@ -388,7 +431,7 @@ mod tests {
             ("alice :pw\n", "white space"),
         ] {
             std::fs::write(&file, text).unwrap();
-            let message = Credentials::load(&file, "--credentials").unwrap_err();
+            let message = Credentials::load(&file, "--credentials").unwrap_err().to_string();
             assert!(
                 message.contains(why) && message.contains("--credentials"),
                 "{text:?}: {message}"
@@ -398,6 +441,7 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(Credentials::load(&file, "--credentials")
             .unwrap_err()
+            .to_string()
             .contains("cannot read"));
     }
 

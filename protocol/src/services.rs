@@ -69,16 +69,14 @@ impl From<PoolEvent> for EventId {
 pub struct PoolName(String);
 
 impl PoolName {
-    pub fn parse(text: &str) -> Result<PoolName, String> {
+    pub fn parse(text: &str) -> Result<PoolName, PoolError> {
         let ok = !text.is_empty()
             && text.len() <= MAX_POOL_NAME
             && text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if ok {
             Ok(PoolName(text.to_string()))
         } else {
-            Err(format!(
-                "--pool {text:?}: a pool name is 1 to {MAX_POOL_NAME} letters, digits, '_' or '-'"
-            ))
+            Err(PoolError::BadName { text: text.to_string() })
         }
     }
 
@@ -98,11 +96,10 @@ impl PoolName {
     }
 
     /// The iceoryx2 configuration of this pool.
-    pub fn config(&self) -> Result<Config, String> {
+    pub fn config(&self) -> Result<Config, PoolError> {
         let mut config = Config::default();
-        config.global.prefix =
-            FileName::new(self.file_prefix().as_bytes()).map_err(|e| format!("pool prefix: {e:?}"))?;
-        let root = Path::new(self.root_path().as_bytes()).map_err(|e| format!("pool root: {e:?}"))?;
+        config.global.prefix = FileName::new(self.file_prefix().as_bytes()).map_err(iceoryx("use the pool's prefix"))?;
+        let root = Path::new(self.root_path().as_bytes()).map_err(iceoryx("use the pool's root folder"))?;
         config.global.set_root_path(&root);
         Ok(config)
     }
@@ -134,8 +131,36 @@ pub struct WorkerChannel {
     pub events: event::PortFactory<ipc::Service>,
 }
 
-fn service_name(name: &str) -> Result<ServiceName, String> {
-    ServiceName::new(name).map_err(|e| format!("service name {name:?}: {e:?}"))
+/// Why a pool could not be joined or used.
+#[derive(Debug, thiserror::Error)]
+pub enum PoolError {
+    #[error("--pool {text:?}: a pool name is 1 to {MAX_POOL_NAME} letters, digits, '_' or '-'")]
+    BadName { text: String },
+    /// An iceoryx2 call failed; `action` says what robopt was doing.
+    #[error("cannot {action}")]
+    Iceoryx {
+        action: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    #[error("the pool already has a coordinator")]
+    HasCoordinator {
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+/// Wraps an iceoryx2 error with what was being done.
+pub fn iceoryx<E: std::error::Error + Send + Sync + 'static>(action: impl Into<String>) -> impl FnOnce(E) -> PoolError {
+    let action = action.into();
+    move |source| PoolError::Iceoryx {
+        action,
+        source: Box::new(source),
+    }
+}
+
+fn service_name(name: &str) -> Result<ServiceName, PoolError> {
+    ServiceName::new(name).map_err(iceoryx(format!("use the service name {name:?}")))
 }
 
 /// Ports a service may have on its coordinator's side: the coordinator's
@@ -154,7 +179,7 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     name: &str,
     (publishers, subscribers): (usize, usize),
     buffer: usize,
-) -> Result<PubSub<T>, String> {
+) -> Result<PubSub<T>, PoolError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .max_publishers(publishers)
@@ -163,23 +188,23 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
         .subscriber_max_buffer_size(buffer)
         .history_size(0)
         .open_or_create()
-        .map_err(|e| format!("cannot open the pool service {name}: {e:?}"))
+        .map_err(iceoryx(format!("open the pool service {name}")))
 }
 
-fn events(node: &Node<ipc::Service>, name: &str) -> Result<event::PortFactory<ipc::Service>, String> {
+fn events(node: &Node<ipc::Service>, name: &str) -> Result<event::PortFactory<ipc::Service>, PoolError> {
     node.service_builder(&service_name(name)?)
         .event()
         .max_notifiers(MAX_WORKERS + 2)
         .max_listeners(MAX_WORKERS + 2)
         .max_nodes(MAX_WORKERS + 4)
         .open_or_create()
-        .map_err(|e| format!("cannot open the pool service {name}: {e:?}"))
+        .map_err(iceoryx(format!("open the pool service {name}")))
 }
 
 /// Opens (or creates) the shared services of the pool `node` belongs to.
 /// Buffers hold more messages than can be in flight (the dispatcher's
 /// credits bound them), so nothing is overwritten in normal operation.
-pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
+pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, PoolError> {
     Ok(PoolServices {
         hello: pubsub(node, "robopt/hello", (WORKER_PORTS, COORDINATOR_PORTS), 64)?,
         control: pubsub(node, "robopt/control", (COORDINATOR_PORTS, WORKER_PORTS), 64)?,
@@ -197,15 +222,15 @@ pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, String> {
 /// Claims the pool for one coordinator: creates (never opens) the pool's
 /// coordinator lock, so of two coordinators started at once only one wins.
 /// A lock left by a dead coordinator goes with its node's cleanup.
-pub fn claim_coordinator(node: &Node<ipc::Service>) -> Result<event::PortFactory<ipc::Service>, String> {
+pub fn claim_coordinator(node: &Node<ipc::Service>) -> Result<event::PortFactory<ipc::Service>, PoolError> {
     node.service_builder(&service_name("robopt/coordinator-lock")?)
         .event()
         .create()
-        .map_err(|e| format!("the pool already has a coordinator ({e:?})"))
+        .map_err(|e| PoolError::HasCoordinator { source: Box::new(e) })
 }
 
 /// Opens (or creates) the work topic and wake-up events of one worker.
-pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<WorkerChannel, String> {
+pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<WorkerChannel, PoolError> {
     Ok(WorkerChannel {
         work: pubsub(
             node,
@@ -220,18 +245,18 @@ pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<
 /// Creates a node of the pool; `name` is [`COORDINATOR_NODE`] or
 /// [`worker_node_name`]. Termination signals are turned into requests the
 /// waits report, so a process always shuts down cleanly.
-pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, String> {
+pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, PoolError> {
     // iceoryx2 logs warnings (e.g. that no config file was found) on stderr;
     // ours says what went wrong in words a user can act on.
     set_log_level(LogLevel::Error);
     let config = pool.config()?;
-    let node_name = NodeName::new(name).map_err(|e| format!("node name {name:?}: {e:?}"))?;
+    let node_name = NodeName::new(name).map_err(iceoryx(format!("use the node name {name:?}")))?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| format!("cannot join pool {}: {e:?}", pool.as_str()))?;
+        .map_err(iceoryx(format!("join pool {}", pool.as_str())))?;
     restrict_pool_files(pool);
     Ok(node)
 }
@@ -266,7 +291,7 @@ pub struct PoolNode {
 
 /// Every node of the pool, alive or dead (nodes of no known state are left
 /// out).
-pub fn pool_nodes(pool: &PoolName) -> Result<Vec<PoolNode>, String> {
+pub fn pool_nodes(pool: &PoolName) -> Result<Vec<PoolNode>, PoolError> {
     let config = pool.config()?;
     let mut nodes = Vec::new();
     Node::<ipc::Service>::list(&config, |state| {
@@ -284,7 +309,7 @@ pub fn pool_nodes(pool: &PoolName) -> Result<Vec<PoolNode>, String> {
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| format!("cannot list the nodes of pool {}: {e:?}", pool.as_str()))?;
+    .map_err(iceoryx(format!("list the nodes of pool {}", pool.as_str())))?;
     Ok(nodes)
 }
 

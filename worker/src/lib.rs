@@ -10,7 +10,7 @@ pub mod dynamics;
 pub mod kernel;
 pub mod kinematics;
 pub mod montecarlo;
-pub mod remote;
+#[cfg(feature = "serve")]
 pub mod serve;
 pub mod simulation;
 pub mod trajectory;

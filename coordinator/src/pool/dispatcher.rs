@@ -46,7 +46,7 @@ pub enum TransportEvent {
 /// Moves work to workers and events back; knows nothing of optimizers.
 pub trait Transport {
     /// Sends one batch to one worker.
-    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String>;
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError>;
     /// Waits up to `timeout` for events; returns as soon as there are some.
     fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError>;
 }
@@ -103,7 +103,7 @@ impl WorkerSlot {
         chosen: &[usize],
     ) -> Result<u64, RunError> {
         let batch: Vec<WorkItem> = chosen.iter().map(|&i| items[i]).collect();
-        transport.send(id, &batch).map_err(RunError::failed)?;
+        transport.send(id, &batch)?;
         let now = Instant::now();
         for &index in chosen {
             self.outstanding.insert(index, now);
@@ -530,7 +530,7 @@ mod tests {
     }
 
     impl Transport for FakeTransport {
-        fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+        fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
             *self.sent_per_worker.entry(worker).or_default() += items.len();
             self.queue.push((worker, items.to_vec(), Instant::now()));
             Ok(())

@@ -111,7 +111,7 @@ fn fresh_pool_name() -> Result<PoolName, RunError> {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos())
         .unwrap_or(0);
-    PoolName::parse(&format!("r{}-{:06x}", std::process::id(), nanos & 0xff_ffff)).map_err(RunError::failed)
+    Ok(PoolName::parse(&format!("r{}-{:06x}", std::process::id(), nanos & 0xff_ffff))?)
 }
 
 impl PoolEvaluator {
@@ -394,7 +394,7 @@ impl Supervised<'_> {
 }
 
 impl Transport for Supervised<'_> {
-    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
         match self.remote.as_deref_mut() {
             Some(remote) if remote::is_remote(worker) => remote.send(worker, items),
             _ => self.shm.send(worker, items),
@@ -417,7 +417,10 @@ impl Transport for Supervised<'_> {
             match self.replacements.replace_one(&self.shm.pool, self.children) {
                 Ok(true) => {}
                 Ok(false) => *self.owed = 0,
-                Err(e) => eprintln!("robopt: cannot start a replacement worker: {e}"),
+                Err(e) => eprintln!(
+                    "robopt: cannot start a replacement worker: {}",
+                    robopt_protocol::error::cause_chain(&e)
+                ),
             }
         }
         Ok(events)

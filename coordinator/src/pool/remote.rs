@@ -90,8 +90,13 @@ pub struct RemoteTransport {
     _token: zenoh::liveliness::LivelinessToken,
 }
 
+/// zenoh's errors as the cause of a failure to declare `what`.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct ZenohCause(zenoh::Error);
+
 fn zenoh_error(what: &str) -> impl Fn(zenoh::Error) -> RunError + '_ {
-    move |e| RunError::failed(format!("cannot declare the coordinator's {what}: {e}"))
+    move |e| RunError::failed_because(format!("cannot declare the coordinator's {what}"), ZenohCause(e))
 }
 
 impl RemoteTransport {
@@ -104,12 +109,12 @@ impl RemoteTransport {
         seed: u64,
         problem: WireProblem,
     ) -> Result<RemoteTransport, RunError> {
-        let config = remote::coordinator_config(&endpoint, credentials).map_err(RunError::bad_input)?;
+        let config = remote::coordinator_config(&endpoint, credentials)?;
         let session = zenoh::open(config)
             .wait()
             .map_err(|e| RunError::bad_input(format!("--listen {endpoint}: cannot listen there: {e}")))?;
         let (wake, wake_writer) = StreamingSocket::create_pair()
-            .map_err(|e| RunError::failed(format!("cannot create the zenoh wake-up socket: {e:?}")))?;
+            .map_err(RunError::because("cannot create the zenoh wake-up socket"))?;
         let inbox = Arc::new(Inbox {
             queue: Mutex::new(VecDeque::new()),
             wake: Mutex::new(wake_writer),
@@ -312,7 +317,7 @@ impl RemoteTransport {
         Ok(events)
     }
 
-    pub fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+    pub fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
         let Some(remote) = self.workers.get(&(worker & !REMOTE_ID_BIT)) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
@@ -321,7 +326,7 @@ impl RemoteTransport {
                 .work
                 .put(remote::work_bytes(&message))
                 .wait()
-                .map_err(|e| format!("cannot send work to a remote worker: {e}"))?;
+                .map_err(|e| RunError::failed_because("cannot send work to a remote worker", ZenohCause(e)))?;
         }
         Ok(())
     }

@@ -70,15 +70,15 @@ pub struct ShmTransport {
     node: Node<Ipc>,
 }
 
-fn port_error(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> RunError + '_ {
-    move |e| RunError::failed(format!("cannot create the coordinator's {what} port: {e:?}"))
+fn port_error<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl FnOnce(E) -> RunError + '_ {
+    move |e| RunError::failed_because(format!("cannot create the coordinator's {what} port"), e)
 }
 
 impl ShmTransport {
     /// Joins `pool` as its coordinator; refused when the pool has a living
     /// coordinator. Clears what dead members of the pool left behind.
     pub fn open(pool: PoolName, run_id: u64, seed: u64, problem: WireProblem) -> Result<ShmTransport, RunError> {
-        let nodes = services::pool_nodes(&pool).map_err(RunError::failed)?;
+        let nodes = services::pool_nodes(&pool)?;
         if let Some(other) = nodes.iter().find(|n| n.alive && n.name == COORDINATOR_NODE) {
             return Err(RunError::bad_input(format!(
                 "--pool {}: the pool already has a coordinator (pid {}); pick another pool name",
@@ -86,36 +86,36 @@ impl ShmTransport {
                 other.pid
             )));
         }
-        let node = services::create_node(&pool, COORDINATOR_NODE).map_err(RunError::failed)?;
+        let node = services::create_node(&pool, COORDINATOR_NODE)?;
         node.try_cleanup_dead_nodes();
         let lock = services::claim_coordinator(&node)
             .map_err(|e| RunError::bad_input(format!("--pool {}: {e}; pick another pool name", pool.as_str())))?;
-        let shared = services::open_pool(&node).map_err(RunError::failed)?;
+        let shared = services::open_pool(&node)?;
         let hello = shared
             .hello
             .subscriber_builder()
             .create()
-            .map_err(|e| port_error("hello")(&e))?;
+            .map_err(port_error("hello"))?;
         let control = shared
             .control
             .publisher_builder()
             .create()
-            .map_err(|e| port_error("control")(&e))?;
+            .map_err(port_error("control"))?;
         let control_wakeup = shared
             .control_events
             .notifier_builder()
             .create()
-            .map_err(|e| port_error("control event")(&e))?;
+            .map_err(port_error("control event"))?;
         let results = shared
             .results
             .subscriber_builder()
             .create()
-            .map_err(|e| port_error("results")(&e))?;
+            .map_err(port_error("results"))?;
         let listener = shared
             .coordinator_events
             .listener_builder()
             .create()
-            .map_err(|e| port_error("event")(&e))?;
+            .map_err(port_error("event"))?;
         Ok(ShmTransport {
             pool,
             run_id,
@@ -185,17 +185,17 @@ impl ShmTransport {
                 self.stats.dropped_messages += 1;
                 return Ok(None);
             }
-            let channel = services::open_worker_channel(&self.node, hello.worker_id).map_err(RunError::failed)?;
+            let channel = services::open_worker_channel(&self.node, hello.worker_id)?;
             let work = channel
                 .work
                 .publisher_builder()
                 .create()
-                .map_err(|e| port_error("work")(&e))?;
+                .map_err(port_error("work"))?;
             let wakeup = channel
                 .events
                 .notifier_builder()
                 .create()
-                .map_err(|e| port_error("work event")(&e))?;
+                .map_err(port_error("work event"))?;
             self.workers.insert(
                 hello.worker_id,
                 WorkerPorts {
@@ -224,7 +224,7 @@ impl ShmTransport {
             let hello = match self.hello.receive() {
                 Ok(Some(sample)) => *sample.payload(),
                 Ok(None) => break,
-                Err(e) => return Err(RunError::failed(format!("cannot receive hellos: {e:?}"))),
+                Err(e) => return Err(RunError::failed_because("cannot receive hellos", e)),
             };
             match hello.kind() {
                 Some(HelloKind::Hello) => events.extend(self.admit(&hello)?),
@@ -251,7 +251,7 @@ impl ShmTransport {
             let sample = match self.results.receive() {
                 Ok(Some(sample)) => sample,
                 Ok(None) => break,
-                Err(e) => return Err(RunError::failed(format!("cannot receive results: {e:?}"))),
+                Err(e) => return Err(RunError::failed_because("cannot receive results", e)),
             };
             let message: &ResultMessage = sample.payload();
             if message.run_id != self.run_id || !self.workers.contains_key(&message.worker_id) {
@@ -310,7 +310,7 @@ impl ShmTransport {
 }
 
 impl Transport for ShmTransport {
-    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), String> {
+    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
         let Some(ports) = self.workers.get(&worker) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
@@ -318,11 +318,11 @@ impl Transport for ShmTransport {
             let sample = ports
                 .work
                 .loan_uninit()
-                .map_err(|e| format!("cannot send work: {e:?}"))?;
+                .map_err(RunError::because("cannot send work"))?;
             sample
                 .write_payload(message)
                 .send()
-                .map_err(|e| format!("cannot send work: {e:?}"))?;
+                .map_err(RunError::because("cannot send work"))?;
         }
         let _ = ports.wakeup.notify_with_custom_event_id(PoolEvent::Work.into());
         Ok(())

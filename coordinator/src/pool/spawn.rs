@@ -13,7 +13,7 @@ use crate::RunError;
 /// and code, so `cargo run -- run` works without building the worker
 /// binary first).
 pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
-    let me = std::env::current_exe().map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
+    let me = std::env::current_exe().map_err(RunError::because("cannot find this executable"))?;
     let beside = me.with_file_name("robopt-worker");
     if beside.is_file() {
         return Ok((beside, Vec::new()));
@@ -66,7 +66,7 @@ pub fn spawn_workers(pool: &PoolName, count: usize, gate: Gate) -> Result<Vec<Ch
             Ok(child) => children.push(child),
             Err(e) => {
                 stop_children(&mut children, Duration::ZERO);
-                return Err(RunError::failed(format!("cannot start {}: {e}", program.display())));
+                return Err(RunError::failed_because(format!("cannot start {}", program.display()), e));
             }
         }
     }

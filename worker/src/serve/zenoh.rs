@@ -11,12 +11,14 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{ControlKind, HelloKind, WorkMessage, WorkerHello};
+use robopt_protocol::messages::{WorkMessage, WorkerHello};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
-use crate::serve::{cost_batch, RunCache, ServeEnd};
+use super::batch::{cost_batch, RunCache};
+use super::session::{new_worker_id, ServeEnd, Session};
+use super::ServeError;
 
 /// How a remote worker was started.
 #[derive(Debug, Clone)]
@@ -38,15 +40,16 @@ enum Incoming {
 }
 
 /// Waits for the endpoint to accept TCP connections, then opens the session.
-/// A session refused although the port answers is a refusal of this worker
+/// Says once on stderr that it is waiting, for whom and until when. A
+/// session refused although the port answers is a refusal of this worker
 /// (its credentials), not something a retry mends.
-fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<zenoh::Session, ServeEnd> {
+fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::Session, ServeEnd>, ServeError> {
     let started = Instant::now();
     let mut pause = Duration::from_millis(20);
     let mut told = false;
     loop {
         if stop.load(Ordering::Relaxed) {
-            return Err(ServeEnd::Signalled);
+            return Ok(Err(ServeEnd::Signalled));
         }
         let reachable = options
             .endpoint
@@ -55,10 +58,9 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<zenoh::Session,
             .iter()
             .any(|a| TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok());
         if reachable {
-            let config =
-                remote::worker_config(&options.endpoint, options.credentials.as_ref()).map_err(ServeEnd::Refused)?;
-            match zenoh::open(config).wait() {
-                Ok(session) => return Ok(session),
+            let config = remote::worker_config(&options.endpoint, options.credentials.as_ref())?;
+            return Ok(match zenoh::open(config).wait() {
+                Ok(session) => Ok(session),
                 Err(e) => {
                     let with = match &options.credentials {
                         Some(c) => format!(
@@ -71,18 +73,24 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<zenoh::Session,
                     // Zenoh's message without the source location it appends.
                     let text = e.to_string();
                     let reason = text.split("  at ").next().unwrap_or_default().trim().to_string();
-                    return Err(ServeEnd::Refused(format!(
+                    Err(ServeEnd::Refused(format!(
                         "the coordinator at {} accepts connections but refused this session with {with} (zenoh: {reason})",
                         options.endpoint
-                    )));
+                    )))
                 }
-            }
+            });
         }
         if started.elapsed() > options.join_timeout {
-            return Err(ServeEnd::NoCoordinator);
+            return Ok(Err(ServeEnd::NoCoordinator));
         }
-        if options.verbose && !told {
-            eprintln!("robopt-worker: waiting for a coordinator at {}", options.endpoint);
+        if !told {
+            eprintln!(
+                "robopt-worker: no coordinator listens at {} yet (robopt run … --listen {}); waiting up to {:.0} s, until {} (--join-timeout-s)",
+                options.endpoint,
+                options.endpoint,
+                options.join_timeout.as_secs_f64(),
+                clock_time_after(options.join_timeout.saturating_sub(started.elapsed()))
+            );
             told = true;
         }
         std::thread::sleep(pause);
@@ -90,22 +98,27 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<zenoh::Session,
     }
 }
 
+/// The UTC time of day `wait` from now, `HH:MM:SS UTC`.
+fn clock_time_after(wait: Duration) -> String {
+    let at = std::time::SystemTime::now() + wait;
+    let seconds = at
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+        % 86_400;
+    format!("{:02}:{:02}:{:02} UTC", seconds / 3600, seconds / 60 % 60, seconds % 60)
+}
+
 /// Serves one coordinator over zenoh until the run ends.
-pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> {
+pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeError> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .map_err(|e| format!("cannot handle signal {signal}: {e}"))?;
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|source| ServeError::Signal { signal, source })?;
     }
-    let session = match connect(options, &stop) {
+    let session = match connect(options, &stop)? {
         Ok(session) => session,
         Err(end) => return Ok((end, 0)),
     };
-    // Random, without the top bit (the coordinator's mark of remote ids).
-    let id = (rand::random::<u64>() >> 1) | 1;
-    fn zenoh_error(what: &'static str) -> impl Fn(zenoh::Error) -> String {
-        move |e| format!("cannot declare the worker's {what}: {e}")
-    }
+    let id = new_worker_id();
     let (tx, rx) = mpsc::channel::<Incoming>();
 
     let work_tx = tx.clone();
@@ -115,7 +128,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
             let _ = work_tx.send(Incoming::Work(sample.payload().to_bytes().into_owned()));
         })
         .wait()
-        .map_err(zenoh_error("work subscriber"))?;
+        .map_err(ServeError::zenoh("declare the worker's work subscriber"))?;
     let control_tx = tx.clone();
     let _control = session
         .declare_subscriber(keys::CONTROL)
@@ -123,7 +136,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
             let _ = control_tx.send(Incoming::Control(sample.payload().to_bytes().into_owned()));
         })
         .wait()
-        .map_err(zenoh_error("control subscriber"))?;
+        .map_err(ServeError::zenoh("declare the worker's control subscriber"))?;
     let coordinator_tx = tx;
     let _coordinator = session
         .liveliness()
@@ -134,24 +147,19 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
             let _ = coordinator_tx.send(Incoming::Coordinator { alive });
         })
         .wait()
-        .map_err(zenoh_error("coordinator liveliness subscriber"))?;
+        .map_err(ServeError::zenoh("declare the coordinator liveliness subscriber"))?;
     let token = session
         .liveliness()
         .declare_token(keys::worker(id))
         .wait()
-        .map_err(zenoh_error("liveliness token"))?;
-    let hello = remote::declare_publisher(&session, keys::HELLO).map_err(zenoh_error("hello publisher"))?;
-    let results =
-        Arc::new(remote::declare_publisher(&session, keys::results(id)).map_err(zenoh_error("results publisher"))?);
-
-    let announce = |kind: HelloKind, items_costed: u64| {
-        let message = WorkerHello::new(
-            options.announced_version,
-            kind,
-            id,
-            options.threads as u32,
-            items_costed,
-        );
+        .map_err(ServeError::zenoh("declare the worker's liveliness token"))?;
+    let hello = remote::declare_publisher(&session, keys::HELLO)
+        .map_err(ServeError::zenoh("declare the worker's hello publisher"))?;
+    let results = Arc::new(
+        remote::declare_publisher(&session, keys::results(id))
+            .map_err(ServeError::zenoh("declare the worker's results publisher"))?,
+    );
+    let announce = |message: WorkerHello| {
         let _ = hello.put(remote::bytes_of(&message)).wait();
     };
 
@@ -160,7 +168,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
     let items_costed = Arc::new(AtomicU64::new(0));
     let (queue_tx, queue_rx) = mpsc::channel::<WorkMessage>();
     let queue_rx = Arc::new(Mutex::new(queue_rx));
-    let publish_failed = Arc::new(Mutex::new(None::<String>));
+    let publish_failed = Arc::new(Mutex::new(None::<zenoh::Error>));
     let threads: Vec<_> = (0..options.threads)
         .map(|_| {
             let queue = Arc::clone(&queue_rx);
@@ -179,7 +187,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
                     counted.fetch_add(u64::from(reply.count), Ordering::Relaxed);
                     if let Err(e) = results.put(remote::results_bytes(&reply)).wait() {
                         if let Ok(mut failed) = failed.lock() {
-                            failed.get_or_insert(format!("cannot publish results: {e}"));
+                            failed.get_or_insert(e);
                         }
                         return;
                     }
@@ -188,71 +196,53 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
         })
         .collect();
 
-    let started = Instant::now();
-    let mut welcomed: Option<u64> = None; // run id
+    let mut exchange = Session::new(
+        id,
+        options.announced_version,
+        u32::try_from(options.threads).unwrap_or(u32::MAX),
+        format!("the coordinator at {}", options.endpoint),
+        options.join_timeout,
+        options.verbose,
+    );
     let mut coordinator_seen = false;
-    let mut hello_every = Duration::from_millis(1);
-    let mut last_hello = Instant::now() - Duration::from_secs(1);
-    let end = loop {
+    let outcome = loop {
         if stop.load(Ordering::Relaxed) {
-            break ServeEnd::Signalled;
+            break Ok(ServeEnd::Signalled);
         }
-        if let Some(message) = publish_failed.lock().ok().and_then(|f| f.clone()) {
-            break ServeEnd::Failed(message);
+        if let Some(e) = publish_failed.lock().ok().and_then(|mut f| f.take()) {
+            break Err(ServeError::Zenoh {
+                action: "publish results",
+                source: e,
+            });
         }
-        if welcomed.is_none() {
-            if started.elapsed() > options.join_timeout {
-                break ServeEnd::NoCoordinator;
-            }
-            if last_hello.elapsed() >= hello_every {
-                announce(HelloKind::Hello, 0);
-                last_hello = Instant::now();
-                hello_every = (hello_every * 2).min(Duration::from_millis(250));
-            }
+        match exchange.due_hello() {
+            Ok(Some(message)) => announce(message),
+            Ok(None) => {}
+            Err(end) => break Ok(end),
         }
-        let incoming = match rx.recv_timeout(Duration::from_millis(20)) {
+        let incoming = match rx.recv_timeout(exchange.wait().min(Duration::from_millis(20))) {
             Ok(incoming) => incoming,
             Err(mpsc::RecvTimeoutError::Timeout) => continue,
-            Err(mpsc::RecvTimeoutError::Disconnected) => break ServeEnd::CoordinatorGone,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break Ok(ServeEnd::CoordinatorGone),
         };
         match incoming {
             Incoming::Coordinator { alive: true } => coordinator_seen = true,
-            Incoming::Coordinator { alive: false } if coordinator_seen => break ServeEnd::CoordinatorGone,
+            Incoming::Coordinator { alive: false } if coordinator_seen => break Ok(ServeEnd::CoordinatorGone),
             Incoming::Coordinator { .. } => {}
             Incoming::Control(bytes) => {
                 let Some(message) = remote::control_from_bytes(&bytes) else {
                     continue;
                 };
-                if !message.addresses(id) {
-                    continue;
-                }
-                match message.kind() {
-                    Some(ControlKind::Welcome) if message.worker_id == id => {
-                        if options.verbose && welcomed.is_none() {
-                            eprintln!(
-                                "robopt-worker {id:016x}: joined the coordinator at {} with {} threads",
-                                options.endpoint, options.threads
-                            );
-                        }
-                        welcomed = Some(message.run_id);
-                    }
-                    Some(ControlKind::Welcome) => {}
-                    Some(ControlKind::Refuse) if message.worker_id == id => {
-                        break ServeEnd::Refused(format!(
-                            "the coordinator at {} speaks protocol version {}, this worker {}: rebuild robopt-worker from the same source as robopt",
-                            options.endpoint, message.protocol_version, options.announced_version
-                        ));
-                    }
-                    Some(ControlKind::Stop) if welcomed == Some(message.run_id) => break ServeEnd::Stopped,
-                    _ => {}
+                if let Some(end) = exchange.on_control(&message) {
+                    break Ok(end);
                 }
             }
             Incoming::Work(bytes) => {
                 let Some(message) = remote::work_from_bytes(&bytes) else {
                     continue; // not a work message of this version
                 };
-                if welcomed == Some(message.run_id) && queue_tx.send(message).is_err() {
-                    break ServeEnd::Failed("the costing threads are gone".to_string());
+                if exchange.serves(message.run_id) && queue_tx.send(message).is_err() {
+                    break Err(ServeError::ThreadsGone);
                 }
             }
         }
@@ -262,16 +252,13 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), String> 
         let _ = thread.join();
     }
     let items_costed = items_costed.load(Ordering::Relaxed);
-    if welcomed.is_some() && !matches!(end, ServeEnd::Refused(_)) {
-        announce(HelloKind::Goodbye, items_costed);
-    }
-    if options.verbose {
-        eprintln!(
-            "robopt-worker {id:016x}: leaving the coordinator at {} ({end:?}, {items_costed} items costed)",
-            options.endpoint
-        );
+    if let Ok(end) = &outcome {
+        if let Some(goodbye) = exchange.goodbye(end, items_costed) {
+            announce(goodbye);
+        }
+        exchange.report_leaving(end, items_costed);
     }
     let _ = token.undeclare().wait();
     let _ = session.close().wait();
-    Ok((end, items_costed))
+    outcome.map(|end| (end, items_costed))
 }

@@ -1,0 +1,267 @@
+//! The exchange a worker has with its coordinator, written once for both
+//! transports: hellos until welcomed (after 1, 2, 4 … ms, then every
+//! [`LIVENESS_PERIOD`], so a worker started with its coordinator joins at
+//! once and one waiting for a coordinator costs nothing), the welcome, a
+//! refusal, the stop of the run, and the goodbye. The transports only carry
+//! the messages and watch the coordinator's life.
+
+use std::time::{Duration, Instant};
+
+use robopt_protocol::messages::{ControlKind, HelloKind, PoolControl, WorkerHello};
+
+/// How often a worker looks for its coordinator, and the longest pause
+/// between hellos until it is admitted.
+pub const LIVENESS_PERIOD: Duration = Duration::from_millis(250);
+
+/// Why a worker stopped serving.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ServeEnd {
+    /// The coordinator said the run is over.
+    Stopped,
+    /// SIGINT or SIGTERM.
+    Signalled,
+    /// The coordinator died or left without a word.
+    CoordinatorGone,
+    /// No coordinator admitted this worker in time.
+    NoCoordinator,
+    /// The coordinator refused this worker (another protocol version, or
+    /// over zenoh, its credentials).
+    Refused(String),
+}
+
+impl ServeEnd {
+    /// 0 for an orderly end, 2 for a refusal, 1 when no coordinator came.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ServeEnd::Stopped | ServeEnd::Signalled | ServeEnd::CoordinatorGone => 0,
+            ServeEnd::Refused(_) => 2,
+            ServeEnd::NoCoordinator => 1,
+        }
+    }
+}
+
+/// A worker id: unique on a machine (the pid) and across hosts (32 random
+/// bits), never 0, and without the top bit, which the coordinator sets on
+/// the ids of remote workers. The one id maker of both transports.
+pub fn new_worker_id() -> u64 {
+    let random = u64::from(rand::random::<u32>());
+    ((u64::from(std::process::id()) << 32) | random | 1) & !(1 << 63)
+}
+
+/// The run a worker was admitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Welcome {
+    pub run_id: u64,
+    pub coordinator_pid: u32,
+}
+
+/// One worker's side of the exchange.
+#[derive(Debug)]
+pub struct Session {
+    id: u64,
+    /// Our protocol version, except in tests of the refusal.
+    announced_version: u32,
+    cores: u32,
+    /// Whom the worker serves, for messages: "the coordinator of pool
+    /// NAME", "the coordinator at tcp/…".
+    peer: String,
+    join_timeout: Duration,
+    verbose: bool,
+    started: Instant,
+    hello_every: Duration,
+    next_hello: Instant,
+    welcome: Option<Welcome>,
+}
+
+impl Session {
+    pub fn new(
+        id: u64,
+        announced_version: u32,
+        cores: u32,
+        peer: String,
+        join_timeout: Duration,
+        verbose: bool,
+    ) -> Session {
+        let now = Instant::now();
+        Session {
+            id,
+            announced_version,
+            cores,
+            peer,
+            join_timeout,
+            verbose,
+            started: now,
+            hello_every: Duration::from_millis(1),
+            next_hello: now,
+            welcome: None,
+        }
+    }
+
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    pub fn welcome(&self) -> Option<Welcome> {
+        self.welcome
+    }
+
+    /// The hello to send now, if one is due; [`ServeEnd::NoCoordinator`]
+    /// once the join timeout has passed without a welcome.
+    pub fn due_hello(&mut self) -> Result<Option<WorkerHello>, ServeEnd> {
+        if self.welcome.is_some() {
+            return Ok(None);
+        }
+        if self.started.elapsed() > self.join_timeout {
+            return Err(ServeEnd::NoCoordinator);
+        }
+        let now = Instant::now();
+        if now < self.next_hello {
+            return Ok(None);
+        }
+        self.next_hello = now + self.hello_every;
+        self.hello_every = (self.hello_every * 2).min(LIVENESS_PERIOD);
+        Ok(Some(self.message(HelloKind::Hello, 0)))
+    }
+
+    /// How long the worker may wait for messages before it has something to
+    /// do (the next hello, or a look at its coordinator).
+    pub fn wait(&self) -> Duration {
+        match self.welcome {
+            Some(_) => LIVENESS_PERIOD,
+            None => self.next_hello.saturating_duration_since(Instant::now()),
+        }
+    }
+
+    /// Applies a control message; `Some` when it ends the worker's service.
+    pub fn on_control(&mut self, message: &PoolControl) -> Option<ServeEnd> {
+        if !message.addresses(self.id) {
+            return None;
+        }
+        let to_me = message.worker_id == self.id;
+        match message.kind() {
+            Some(ControlKind::Welcome) if to_me => {
+                if self.verbose && self.welcome.is_none() {
+                    eprintln!(
+                        "robopt-worker {:016x}: joined {} (coordinator pid {}, {} cores)",
+                        self.id, self.peer, message.coordinator_pid, self.cores
+                    );
+                }
+                self.welcome = Some(Welcome {
+                    run_id: message.run_id,
+                    coordinator_pid: message.coordinator_pid,
+                });
+                None
+            }
+            Some(ControlKind::Refuse) if to_me => Some(ServeEnd::Refused(format!(
+                "{} speaks protocol version {}, this worker {}: rebuild robopt-worker from the same source as robopt",
+                self.peer, message.protocol_version, self.announced_version
+            ))),
+            Some(ControlKind::Stop) if self.serves(message.run_id) => Some(ServeEnd::Stopped),
+            _ => None,
+        }
+    }
+
+    /// Whether work of `run_id` is for this worker.
+    pub fn serves(&self, run_id: u64) -> bool {
+        self.welcome.is_some_and(|w| w.run_id == run_id)
+    }
+
+    /// The goodbye to send when leaving with `end`: none if never admitted
+    /// or refused.
+    pub fn goodbye(&self, end: &ServeEnd, items_costed: u64) -> Option<WorkerHello> {
+        (self.welcome.is_some() && !matches!(end, ServeEnd::Refused(_)))
+            .then(|| self.message(HelloKind::Goodbye, items_costed))
+    }
+
+    /// Says on stderr, with --verbose, how the worker left.
+    pub fn report_leaving(&self, end: &ServeEnd, items_costed: u64) {
+        if self.verbose {
+            eprintln!(
+                "robopt-worker {:016x}: leaving {} ({end:?}, {items_costed} items costed)",
+                self.id, self.peer
+            );
+        }
+    }
+
+    fn message(&self, kind: HelloKind, items_costed: u64) -> WorkerHello {
+        WorkerHello::new(self.announced_version, kind, self.id, self.cores, items_costed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn session(timeout_ms: u64) -> Session {
+        Session::new(
+            7,
+            robopt_protocol::PROTOCOL_VERSION,
+            2,
+            "the coordinator of pool p".into(),
+            Duration::from_millis(timeout_ms),
+            false,
+        )
+    }
+
+    fn control(kind: ControlKind, worker_id: u64, run_id: u64) -> PoolControl {
+        PoolControl::new(kind, worker_id, run_id)
+    }
+
+    #[test]
+    fn hellos_go_out_at_once_then_ever_more_rarely_until_welcomed() {
+        let mut s = session(10_000);
+        let first = s.due_hello().unwrap().expect("a hello at once");
+        assert_eq!((first.kind(), first.worker_id, first.cores), (Some(HelloKind::Hello), 7, 2));
+        assert!(s.due_hello().unwrap().is_none(), "not again within a millisecond");
+        std::thread::sleep(Duration::from_millis(2));
+        assert!(s.due_hello().unwrap().is_some());
+        assert!(s.wait() > Duration::from_millis(1), "the pause doubles");
+        assert_eq!(s.on_control(&control(ControlKind::Welcome, 7, 33)), None);
+        assert!(s.serves(33) && !s.serves(34));
+        assert!(s.due_hello().unwrap().is_none(), "no hello once welcomed");
+        assert_eq!(s.wait(), LIVENESS_PERIOD);
+    }
+
+    #[test]
+    fn a_worker_nobody_welcomes_gives_up_after_its_join_timeout() {
+        let mut s = session(5);
+        std::thread::sleep(Duration::from_millis(10));
+        assert_eq!(s.due_hello(), Err(ServeEnd::NoCoordinator));
+    }
+
+    #[test]
+    fn only_messages_to_this_worker_or_its_run_count() {
+        let mut s = session(10_000);
+        // A welcome, refusal or stop for another worker or run does nothing.
+        assert_eq!(s.on_control(&control(ControlKind::Welcome, 8, 33)), None);
+        assert!(!s.serves(33));
+        assert_eq!(s.on_control(&control(ControlKind::Refuse, 8, 33)), None);
+        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), None, "not admitted yet");
+        s.on_control(&control(ControlKind::Welcome, 7, 33));
+        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 34)), None, "another run");
+        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), Some(ServeEnd::Stopped));
+        let goodbye = s.goodbye(&ServeEnd::Stopped, 12).expect("a goodbye");
+        assert_eq!((goodbye.kind(), goodbye.items_costed), (Some(HelloKind::Goodbye), 12));
+    }
+
+    #[test]
+    fn a_refused_worker_is_told_why_and_says_no_goodbye() {
+        let mut s = session(10_000);
+        let end = s.on_control(&control(ControlKind::Refuse, 7, 1)).expect("refused");
+        let ServeEnd::Refused(message) = &end else {
+            panic!("{end:?}")
+        };
+        assert!(message.contains("pool p") && message.contains("protocol version"), "{message}");
+        assert!(s.goodbye(&end, 0).is_none());
+        assert!(session(1).goodbye(&ServeEnd::Stopped, 0).is_none(), "never admitted");
+    }
+
+    #[test]
+    fn worker_ids_are_never_zero_and_never_carry_the_remote_bit() {
+        for _ in 0..100 {
+            let id = new_worker_id();
+            assert!(id != 0 && id & (1 << 63) == 0);
+            assert_eq!(id >> 32, u64::from(std::process::id()));
+        }
+    }
+}
