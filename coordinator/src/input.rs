@@ -146,19 +146,19 @@ mod tests {
 
     #[test]
     fn refuses_wrong_length_non_numbers_and_wrong_columns() {
-        let e = read_torque_noise(&*file_with("0.1,0.2\n"), 1000)
+        let e = read_torque_noise(&file_with("0.1,0.2\n"), 1000)
             .unwrap_err()
             .to_string();
         assert!(e.contains("1 rows") && e.contains("1000"), "{e}");
-        let e = read_torque_noise(&*file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2)
+        let e = read_torque_noise(&file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2)
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 3") && e.contains("abc"), "{e}");
-        let e = read_torque_noise(&*file_with("0.1,0.2,0.3\n"), 1)
+        let e = read_torque_noise(&file_with("0.1,0.2,0.3\n"), 1)
             .unwrap_err()
             .to_string();
         assert!(e.contains("3 columns"), "{e}");
-        let e = read_torque_noise(&*file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
+        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
         assert!(e.contains("NaN"), "{e}");
     }
 }

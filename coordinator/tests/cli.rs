@@ -106,7 +106,7 @@ fn bad_problem_files_are_refused_before_any_work() {
         ),
     ];
     for (i, (text, expected)) in cases.iter().enumerate() {
-        let file = write(&dir, &format!("p{i}.toml"), text);
+        let file = write(dir, &format!("p{i}.toml"), text);
         let out = dir.join(format!("run{i}"));
         let csv = dir.join(format!("trajectory{i}.csv"));
         assert_refused(
@@ -165,7 +165,7 @@ fn an_unreachable_design_is_refused_by_simulate_and_infeasible_for_cost() {
 fn bad_torque_noise_files_are_refused() {
     let dir = scratch("noise");
     let dir = dir.path();
-    let short = write(&dir, "short.csv", "tau1,tau2\n0.0,0.0\n");
+    let short = write(dir, "short.csv", "tau1,tau2\n0.0,0.0\n");
     let rows: String = (0..1000)
         .map(|k| {
             if k == 500 {
@@ -175,7 +175,7 @@ fn bad_torque_noise_files_are_refused() {
             }
         })
         .collect();
-    let word = write(&dir, "word.csv", &rows);
+    let word = write(dir, "word.csv", &rows);
     let base = [
         "simulate",
         "--task",
@@ -199,7 +199,7 @@ fn bad_run_settings_are_refused_and_leave_no_result() {
     assert_refused(&robopt(&[&t[..], &["--population", "3"]].concat()), "--population 3");
     assert_refused(&robopt(&[&t[..], &["--generations", "0"]].concat()), "--generations 0");
     assert!(!out.join("result.json").exists());
-    let blocker = write(&dir, "file", "");
+    let blocker = write(dir, "file", "");
     let under_file = format!("{blocker}/sub");
     assert_refused(
         &robopt(&["run", "--task", "paper:det-cubic", "--out", &under_file]),
@@ -226,7 +226,7 @@ fn numbers_of(result: &Value) -> Value {
 fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
     let dir = scratch("runs");
     let dir = dir.path();
-    let problem = write(&dir, "short.toml", "[task]\nduration = 0.4\n");
+    let problem = write(dir, "short.toml", "[task]\nduration = 0.4\n");
     let run = |name: &str, optimizer: &str| -> Value {
         let out = dir.join(name);
         let output = robopt(&[
@@ -341,7 +341,7 @@ fn simulate_with_a_noise_file_agrees_with_the_reference() {
             .iter()
             .map(|r| format!("{},{}\n", r[0], r[1]))
             .collect();
-        let noise_file = write(&dir, &format!("noise{i}.csv"), &format!("tau1_nm,tau2_nm\n{rows}"));
+        let noise_file = write(dir, &format!("noise{i}.csv"), &format!("tau1_nm,tau2_nm\n{rows}"));
         let d = |key: &str| {
             case[key]
                 .as_array()
@@ -399,7 +399,7 @@ fn bad_remote_settings_are_refused_before_anything_starts() {
         &with(&["--listen", "tcp/127.0.0.1:7447", "--credentials", &missing]),
         &format!("--credentials {missing}: cannot read"),
     );
-    let two = write(&dir, "two", "a:b\nc:d\n");
+    let two = write(dir, "two", "a:b\nc:d\n");
     assert_refused(
         &with(&["--listen", "tcp/127.0.0.1:7447", "--credentials", &two]),
         "exactly one, user:password",
@@ -409,7 +409,7 @@ fn bad_remote_settings_are_refused_before_anything_starts() {
         "--remote-workers 0 with --workers 0",
     );
     // Options that only mean something with --listen.
-    let good = write(&dir, "good", "a:b\n");
+    let good = write(dir, "good", "a:b\n");
     assert_refused(&with(&["--credentials", &good]), "--listen");
     assert_refused(&with(&["--insecure"]), "--listen");
     assert_refused(
