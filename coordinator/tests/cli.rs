@@ -328,7 +328,7 @@ fn simulate_with_a_noise_file_agrees_with_the_reference() {
         };
         let t = &case["task"];
         let problem = write(
-            &dir,
+            dir,
             &format!("case{i}.toml"),
             &format!(
                 "[task]\ntrajectory = {}\nstart = {}\ndestination = {}\nduration = {}\nelbow_sign = {}\n[bounds]\nl1 = [0.01, 2.0]\nl2 = [0.01, 2.0]\n",
