@@ -79,7 +79,9 @@ impl RunError {
             RunError::BadInput(_)
             | RunError::Pool(PoolError::BadName { .. })
             | RunError::Remote(
-                RemoteError::Endpoint { .. } | RemoteError::Credentials { .. } | RemoteError::CredentialsUnreadable { .. },
+                RemoteError::Endpoint { .. }
+                | RemoteError::Credentials { .. }
+                | RemoteError::CredentialsUnreadable { .. },
             ) => EXIT_BAD_INPUT,
             _ => EXIT_FAILED,
         }

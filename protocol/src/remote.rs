@@ -30,7 +30,11 @@ pub const LINK_LEASE_MS: u64 = 2000;
 #[derive(Debug, thiserror::Error)]
 pub enum RemoteError {
     #[error("{flag} {text:?}: {why} (expected tcp/HOST:PORT, e.g. tcp/10.0.0.1:{DEFAULT_PORT})")]
-    Endpoint { flag: String, text: String, why: &'static str },
+    Endpoint {
+        flag: String,
+        text: String,
+        why: &'static str,
+    },
     #[error("cannot resolve {host}")]
     Resolve {
         host: String,

@@ -98,7 +98,8 @@ impl PoolName {
     /// The iceoryx2 configuration of this pool.
     pub fn config(&self) -> Result<Config, PoolError> {
         let mut config = Config::default();
-        config.global.prefix = FileName::new(self.file_prefix().as_bytes()).map_err(iceoryx("use the pool's prefix"))?;
+        config.global.prefix =
+            FileName::new(self.file_prefix().as_bytes()).map_err(iceoryx("use the pool's prefix"))?;
         let root = Path::new(self.root_path().as_bytes()).map_err(iceoryx("use the pool's root folder"))?;
         config.global.set_root_path(&root);
         Ok(config)

@@ -5,9 +5,12 @@
 
 pub mod dispatcher;
 mod evaluator;
+mod poll;
 pub mod remote;
 pub mod shm;
 pub mod spawn;
+mod startup;
+mod supervise;
 
 pub use evaluator::{Listen, PoolEvaluator, PoolOptions, PoolReport, RemoteReport, FALLBACK_AFTER, LATE_JOIN_GRACE};
 

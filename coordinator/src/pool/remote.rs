@@ -113,8 +113,8 @@ impl RemoteTransport {
         let session = zenoh::open(config)
             .wait()
             .map_err(|e| RunError::bad_input(format!("--listen {endpoint}: cannot listen there: {e}")))?;
-        let (wake, wake_writer) = StreamingSocket::create_pair()
-            .map_err(RunError::because("cannot create the zenoh wake-up socket"))?;
+        let (wake, wake_writer) =
+            StreamingSocket::create_pair().map_err(RunError::because("cannot create the zenoh wake-up socket"))?;
         let inbox = Arc::new(Inbox {
             queue: Mutex::new(VecDeque::new()),
             wake: Mutex::new(wake_writer),

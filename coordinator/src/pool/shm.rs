@@ -186,11 +186,7 @@ impl ShmTransport {
                 return Ok(None);
             }
             let channel = services::open_worker_channel(&self.node, hello.worker_id)?;
-            let work = channel
-                .work
-                .publisher_builder()
-                .create()
-                .map_err(port_error("work"))?;
+            let work = channel.work.publisher_builder().create().map_err(port_error("work"))?;
             let wakeup = channel
                 .events
                 .notifier_builder()

@@ -66,7 +66,10 @@ pub fn spawn_workers(pool: &PoolName, count: usize, gate: Gate) -> Result<Vec<Ch
             Ok(child) => children.push(child),
             Err(e) => {
                 stop_children(&mut children, Duration::ZERO);
-                return Err(RunError::failed_because(format!("cannot start {}", program.display()), e));
+                return Err(RunError::failed_because(
+                    format!("cannot start {}", program.display()),
+                    e,
+                ));
             }
         }
     }

@@ -4,7 +4,9 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
-use robopt_protocol::messages::{ItemStatus, ResultItem, ResultMessage, WireProblem, WorkItem, WorkMessage, MAX_CORNERS};
+use robopt_protocol::messages::{
+    ItemStatus, ResultItem, ResultMessage, WireProblem, WorkItem, WorkMessage, MAX_CORNERS,
+};
 use robopt_protocol::Design;
 
 use crate::CostModel;

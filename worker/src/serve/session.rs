@@ -211,7 +211,10 @@ mod tests {
     fn hellos_go_out_at_once_then_ever_more_rarely_until_welcomed() {
         let mut s = session(10_000);
         let first = s.due_hello().unwrap().expect("a hello at once");
-        assert_eq!((first.kind(), first.worker_id, first.cores), (Some(HelloKind::Hello), 7, 2));
+        assert_eq!(
+            (first.kind(), first.worker_id, first.cores),
+            (Some(HelloKind::Hello), 7, 2)
+        );
         assert!(s.due_hello().unwrap().is_none(), "not again within a millisecond");
         std::thread::sleep(Duration::from_millis(2));
         assert!(s.due_hello().unwrap().is_some());
@@ -236,10 +239,17 @@ mod tests {
         assert_eq!(s.on_control(&control(ControlKind::Welcome, 8, 33)), None);
         assert!(!s.serves(33));
         assert_eq!(s.on_control(&control(ControlKind::Refuse, 8, 33)), None);
-        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), None, "not admitted yet");
+        assert_eq!(
+            s.on_control(&control(ControlKind::Stop, 0, 33)),
+            None,
+            "not admitted yet"
+        );
         s.on_control(&control(ControlKind::Welcome, 7, 33));
         assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 34)), None, "another run");
-        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), Some(ServeEnd::Stopped));
+        assert_eq!(
+            s.on_control(&control(ControlKind::Stop, 0, 33)),
+            Some(ServeEnd::Stopped)
+        );
         let goodbye = s.goodbye(&ServeEnd::Stopped, 12).expect("a goodbye");
         assert_eq!((goodbye.kind(), goodbye.items_costed), (Some(HelloKind::Goodbye), 12));
     }
@@ -251,7 +261,10 @@ mod tests {
         let ServeEnd::Refused(message) = &end else {
             panic!("{end:?}")
         };
-        assert!(message.contains("pool p") && message.contains("protocol version"), "{message}");
+        assert!(
+            message.contains("pool p") && message.contains("protocol version"),
+            "{message}"
+        );
         assert!(s.goodbye(&end, 0).is_none());
         assert!(session(1).goodbye(&ServeEnd::Stopped, 0).is_none(), "never admitted");
     }

@@ -162,9 +162,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
             let reply = cost_batch(&mut cache, message, id);
             items_costed += u64::from(reply.count);
             drop(sample);
-            let sample = results
-                .loan_uninit()
-                .map_err(ServeError::port("publish results"))?;
+            let sample = results.loan_uninit().map_err(ServeError::port("publish results"))?;
             sample
                 .write_payload(reply)
                 .send()

@@ -101,10 +101,7 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
 /// The UTC time of day `wait` from now, `HH:MM:SS UTC`.
 fn clock_time_after(wait: Duration) -> String {
     let at = std::time::SystemTime::now() + wait;
-    let seconds = at
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs())
-        % 86_400;
+    let seconds = at.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()) % 86_400;
     format!("{:02}:{:02}:{:02} UTC", seconds / 3600, seconds / 60 % 60, seconds % 60)
 }
 
@@ -112,7 +109,8 @@ fn clock_time_after(wait: Duration) -> String {
 pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeError> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|source| ServeError::Signal { signal, source })?;
+        signal_hook::flag::register(signal, Arc::clone(&stop))
+            .map_err(|source| ServeError::Signal { signal, source })?;
     }
     let session = match connect(options, &stop)? {
         Ok(session) => session,

@@ -1,0 +1,14 @@
+//! The user's commands, one file each. Each checks all its input first,
+//! then works, then returns what to print; the binary maps the result to an
+//! exit code.
+
+mod common;
+mod cost;
+mod run;
+mod simulate;
+mod verify;
+
+pub use cost::cost;
+pub use run::run;
+pub use simulate::simulate;
+pub use verify::verify;

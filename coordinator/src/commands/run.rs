@@ -1,0 +1,199 @@
+//! `robopt run`: one optimisation (or the continuation of a killed one),
+//! with progress and checkpoints hooked into the run loop.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use robopt_protocol::services::PoolName;
+
+use super::common::problem_of;
+use crate::checkpoint::{remove_checkpoints, Checkpoint, Checkpointer};
+use crate::cli::RunArgs;
+use crate::evaluator::InProcess;
+use crate::pool::{PoolEvaluator, PoolOptions};
+use crate::report::{self, RunReport};
+use crate::run::{run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
+use crate::RunError;
+
+/// Progress on stderr (hidden when stderr is not a terminal).
+struct Progress {
+    bar: indicatif::ProgressBar,
+    started: Instant,
+    nof_at_start: u64,
+}
+
+impl Progress {
+    fn new(state: &RunState) -> Progress {
+        let bar = indicatif::ProgressBar::new(state.settings.generations as u64 + 1);
+        bar.set_position(state.next_generation as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} generation {pos}/{len}  {msg}  {eta} left")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Progress {
+            bar,
+            started: Instant::now(),
+            nof_at_start: state.nof,
+        }
+    }
+}
+
+impl RunObserver for Progress {
+    fn generation_done(&mut self, record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
+        let rate = (record.nof - self.nof_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
+        self.bar
+            .set_message(format!("best {:.4e} m  {rate:.0} evaluations/s", record.best_cost_m));
+        self.bar.inc(1);
+        Ok(())
+    }
+}
+
+/// Progress and checkpoints, after every generation.
+struct Hooks {
+    progress: Progress,
+    checkpoint: Checkpointer,
+}
+
+impl RunObserver for Hooks {
+    fn generation_done(&mut self, record: &GenerationRecord, state: &RunState) -> Result<(), RunError> {
+        self.checkpoint.generation_done(record, state)?;
+        self.progress.generation_done(record, state)
+    }
+}
+
+/// `robopt run`: one optimisation, or the continuation of a killed one.
+pub fn run(args: &RunArgs) -> Result<String, RunError> {
+    // Everything is checked, and the initial population drawn, before the
+    // output folder is touched or a worker started.
+    let (label, source, problem, mut state, out_dir, pool_from_checkpoint) = match &args.resume {
+        Some(dir) => {
+            let checkpoint = Checkpoint::load(dir)?;
+            (
+                checkpoint.label,
+                checkpoint.source,
+                checkpoint.problem,
+                checkpoint.state,
+                dir.clone(),
+                checkpoint.pool,
+            )
+        }
+        None => {
+            let loaded = problem_of(&args.problem)?;
+            let settings = RunSettings {
+                optimizer: args.optimizer,
+                population: args.population,
+                generations: args.generations,
+                seed: args.seed,
+            };
+            let state = RunState::new(&loaded.problem, &settings)?;
+            let out_dir = args.out.clone().unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))
+            });
+            (loaded.label, loaded.source, loaded.problem, state, out_dir, None)
+        }
+    };
+    let problem = &problem;
+    let settings = state.settings;
+    // With --no-spawn, --workers is how many external workers to wait for
+    // before the first generation (default 1; more may join at any time).
+    let workers = match (args.workers, args.no_spawn) {
+        (Some(0), true) => {
+            return Err(RunError::bad_input(
+                "--workers 0 with --no-spawn: an external pool needs at least one worker to wait for",
+            ));
+        }
+        (Some(n), _) => n,
+        (None, true) => 1,
+        (None, false) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if workers > robopt_protocol::services::MAX_WORKERS {
+        return Err(RunError::bad_input(format!(
+            "--workers {workers}: a pool takes at most {}",
+            robopt_protocol::services::MAX_WORKERS
+        )));
+    }
+    let pool_text = args.pool.clone().or(pool_from_checkpoint);
+    let pool_name = pool_text
+        .as_deref()
+        .map(PoolName::parse)
+        .transpose()
+        .map_err(RunError::bad_input)?;
+    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
+        return Err(RunError::bad_input(format!(
+            "--join-timeout-s {}: must be a positive number of seconds",
+            args.join_timeout_s
+        )));
+    }
+    let listen = args.listen.resolve(if args.no_spawn { 1 } else { workers })?;
+    let use_pool = workers > 0 || args.no_spawn || listen.is_some();
+    if args.resume.is_none() {
+        report::prepare_output(&out_dir, args.force)?;
+    }
+
+    let started = Instant::now();
+    let cpu_start = report::cpu_seconds();
+    let mut hooks = Hooks {
+        progress: Progress::new(&state),
+        checkpoint: Checkpointer::new(
+            &out_dir,
+            Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
+        ),
+    };
+    let (outcome, pool_report) = if use_pool {
+        let options = PoolOptions {
+            pool: pool_name,
+            workers,
+            spawn: !args.no_spawn,
+            join_timeout: Duration::from_secs_f64(args.join_timeout_s),
+            listen,
+        };
+        let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
+        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
+        // The workers say goodbye and exit while the history is written.
+        evaluator.stop_workers();
+        let history = outcome
+            .as_ref()
+            .ok()
+            .map(|o| report::write_history(&out_dir, &label, &settings, &o.history));
+        let pool_report = evaluator.finish();
+        let outcome = outcome?;
+        history.unwrap_or(Ok(()))?;
+        (outcome, Some(pool_report))
+    } else {
+        let mut evaluator = InProcess::new(problem, settings.seed);
+        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?;
+        report::write_history(&out_dir, &label, &settings, &outcome.history)?;
+        (outcome, None)
+    };
+    hooks.progress.bar.finish_and_clear();
+    hooks.checkpoint.finish()?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let cpu_s = report::cpu_seconds() - cpu_start;
+    let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
+    report.pool = pool_report;
+    report.resumed = args.resume.is_some();
+    let path = report::write_result(&out_dir, &report)?;
+    // The result supersedes the checkpoint.
+    remove_checkpoints(&out_dir);
+
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} on {} (seed {}): best cost {:.6e} m after {} evaluations ({} corner simulations) in {wall_s:.2} s",
+        settings.optimizer.name().to_uppercase(),
+        source,
+        settings.seed,
+        report.outcome.best_cost_m,
+        report.outcome.nof,
+        report.outcome.corner_simulations
+    );
+    let _ = writeln!(out, "best design  {}", report.outcome.best_design);
+    let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
+    if let Some(note) = report.note {
+        let _ = writeln!(out, "note         {note}");
+    }
+    let _ = std::io::stderr().flush();
+    Ok(out)
+}

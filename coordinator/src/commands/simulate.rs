@@ -1,0 +1,128 @@
+//! `robopt simulate`: one experiment, the commanded design driving the arm
+//! as built, optionally with its trajectory as CSV.
+
+use std::fmt::Write as _;
+
+use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan};
+use serde_json::json;
+
+use super::common::{describe_task, design_json, problem_of};
+use crate::cli::SimulateArgs;
+use crate::input::{parse_design, read_torque_noise, write_atomically};
+use crate::report::reconstructed_note;
+use crate::RunError;
+
+/// `robopt simulate`: one experiment.
+pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
+    let loaded = problem_of(&args.problem)?;
+    let problem = &loaded.problem;
+    let design = parse_design(&args.design, "--design")?;
+    let actual = match &args.actual {
+        Some(text) => parse_design(text, "--actual")?,
+        None => design,
+    };
+    let steps = problem.steps();
+    let (noise, noise_source) = match &args.torque_noise_file {
+        Some(path) => (
+            Some(read_torque_noise(path, steps)?),
+            format!("file {}", path.display()),
+        ),
+        None if problem.disturbance.is_off() => (None, "none".to_string()),
+        None => {
+            let d = &problem.disturbance;
+            (
+                Some(disturbance::realisation(args.seed, 0, 0, d.torque_sigma, d.phi, steps)),
+                format!(
+                    "AR(1), στ = {:?} N·m, φ = {}, stream (seed {}, corner 0, replicate 0)",
+                    d.torque_sigma, d.phi, args.seed
+                ),
+            )
+        }
+    };
+    let plan = CommandPlan::new(problem, design).map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
+    let arm = Arm::new(actual, &problem.simulation);
+
+    let mut trajectory_rows = args.trajectory_csv.as_ref().map(|_| String::with_capacity(steps * 120));
+    if let Some(csv) = trajectory_rows.as_mut() {
+        csv.push_str("t_s,theta1_rad,theta2_rad,theta1_dot_rad_s,theta2_dot_rad_s,tau1_nm,tau2_nm,x_m,y_m\n");
+    }
+    let dt = problem.simulation.dt;
+    let outcome = simulate_observed(&plan, &arm, noise.as_deref(), |record| {
+        if let Some(csv) = trajectory_rows.as_mut() {
+            let [x, y] = robopt_worker::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},{}",
+                record.step as f64 * dt,
+                record.q[0],
+                record.q[1],
+                record.qd[0],
+                record.qd[1],
+                record.applied_torque[0],
+                record.applied_torque[1],
+                x,
+                y
+            );
+        }
+    });
+    if let (Some(path), Some(mut csv)) = (&args.trajectory_csv, trajectory_rows) {
+        // The final state has no torque: the motion is over.
+        let [x, y] = outcome.final_position;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},,,{},{}",
+            steps as f64 * dt,
+            outcome.final_q[0],
+            outcome.final_q[1],
+            outcome.final_qd[0],
+            outcome.final_qd[1],
+            x,
+            y
+        );
+        write_atomically(path, csv.as_bytes())
+            .map_err(|e| RunError::failed(format!("cannot write --trajectory-csv {}: {e}", path.display())))?;
+    }
+
+    if args.json {
+        let value = json!({
+            "final_error_m": outcome.final_error_m,
+            "final_q": [outcome.final_q[0], outcome.final_q[1]],
+            "final_qd": [outcome.final_qd[0], outcome.final_qd[1]],
+            "final_position": outcome.final_position,
+            "design": design_json(&design),
+            "actual": design_json(&actual),
+            "steps": steps,
+            "seed": args.seed,
+            "disturbance": noise_source,
+            "problem_source": loaded.source,
+            "problem": problem,
+            "note": reconstructed_note(problem),
+        });
+        return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
+    }
+    let mut out = String::new();
+    let _ = writeln!(out, "task          {} ({})", loaded.source, describe_task(problem));
+    let _ = writeln!(out, "commanded     {design}");
+    let _ = writeln!(out, "as built      {actual}");
+    let _ = writeln!(out, "disturbance   {noise_source}");
+    let _ = writeln!(
+        out,
+        "final angles  θ1 = {:.9} rad, θ2 = {:.9} rad",
+        outcome.final_q[0], outcome.final_q[1]
+    );
+    let _ = writeln!(
+        out,
+        "final rates   θ̇1 = {:.6e} rad/s, θ̇2 = {:.6e} rad/s",
+        outcome.final_qd[0], outcome.final_qd[1]
+    );
+    let _ = writeln!(
+        out,
+        "final point   ({:.9}, {:.9}) m",
+        outcome.final_position[0], outcome.final_position[1]
+    );
+    let _ = writeln!(out, "final error   {:.6e} m", outcome.final_error_m);
+    if let Some(note) = reconstructed_note(problem) {
+        let _ = writeln!(out, "note          {note}");
+    }
+    Ok(out)
+}

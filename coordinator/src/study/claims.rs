@@ -1,0 +1,65 @@
+//! The study's claims, checked against the numbers.
+
+use std::fmt::Write as _;
+
+use robopt_protocol::paper::{self};
+
+use super::report::{entry, StudyEntry, StudyReport};
+
+/// A plain account of the study's claims, from the numbers above.
+pub(crate) fn claims(study: &StudyReport) -> String {
+    let mut md = String::from("\n## The study's claims, checked\n\n");
+    let robust: Vec<String> = paper::case_names()
+        .into_iter()
+        .filter(|c| !c.starts_with("det-"))
+        .collect();
+    let pairs: Vec<(&StudyEntry, &StudyEntry)> = robust
+        .iter()
+        .filter_map(|c| Some((entry(study, c, "de")?, entry(study, c, "ga")?)))
+        .collect();
+    let de_best = pairs.iter().filter(|(d, g)| d.best_cost_m < g.best_cost_m).count();
+    let de_median = pairs.iter().filter(|(d, g)| d.median_cost_m < g.median_cost_m).count();
+    let nof = pairs.first().map(|(d, g)| (d.nof, g.nof)).unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "- **DE below GA**: DE's best cost is below GA's in {de_best} of {} robust cases, its median over seeds in {de_median} of {}. Both ran the same budget here ({} and {} evaluations), so the study's \"with fewer NOF\" is not what is tested; the study reports 3030 for its GA.",
+        pairs.len(), pairs.len(), nof.0, nof.1
+    );
+    let designs: Vec<[f64; 4]> = study
+        .entries
+        .iter()
+        .filter(|e| e.optimizer == "de")
+        .map(|e| e.best_design.to_array())
+        .collect();
+    let mut distinct = 0;
+    for (i, a) in designs.iter().enumerate() {
+        if designs[..i]
+            .iter()
+            .all(|b| a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-3))
+        {
+            distinct += 1;
+        }
+    }
+    let _ = writeln!(md, "- **Optima differ by task and trajectory**: the {} DE optima hold {distinct} designs that differ by more than 1e-3 in some parameter.", designs.len());
+    let mut quintic_below = 0;
+    let mut compared = 0;
+    for numeral in ["i", "ii", "iii", "iv", "v"] {
+        if let (Some(c), Some(q)) = (
+            entry(study, &format!("cubic-{numeral}"), "de"),
+            entry(study, &format!("quintic-{numeral}"), "de"),
+        ) {
+            compared += 1;
+            if q.best_cost_m < c.best_cost_m {
+                quintic_below += 1;
+            }
+        }
+    }
+    let _ = writeln!(md, "- **Quintic below cubic**: for tasks i–v the quintic optimum costs less than the cubic one in {quintic_below} of {compared} (DE).");
+    let monotone = study.entries.iter().filter(|e| e.history_monotone).count();
+    let _ = writeln!(
+        md,
+        "- **Monotone histories**: the best cost never rose in {monotone} of {} case × optimizer entries (all seeds).",
+        study.entries.len()
+    );
+    md
+}
