@@ -125,7 +125,7 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
 /// The study's DE case through the real binary, `rounds` alternated runs
 /// per worker count.
 pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Result<Vec<EndToEnd>, RunError> {
-    let me = std::env::current_exe().map_err(|e| RunError::failed(format!("cannot find this executable: {e}")))?;
+    let me = std::env::current_exe().map_err(RunError::because("cannot find this executable"))?;
     let mut runs: Vec<Vec<(f64, serde_json::Value)>> = vec![Vec::new(); worker_counts.len()];
     for round in 0..rounds {
         for (slot, &workers) in worker_counts.iter().enumerate() {
@@ -146,15 +146,15 @@ pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Res
                 .arg(&out)
                 .stdout(std::process::Stdio::null())
                 .status()
-                .map_err(|e| RunError::failed(format!("cannot start {}: {e}", me.display())))?;
+                .map_err(RunError::because(format!("cannot start {}", me.display())))?;
             let wall = started.elapsed().as_secs_f64();
             if !status.success() {
                 return Err(RunError::failed(format!(
                     "the benchmark run with {workers} workers failed ({status})"
                 )));
             }
-            let text = std::fs::read_to_string(out.join("result.json")).map_err(RunError::failed)?;
-            let result: serde_json::Value = serde_json::from_str(&text).map_err(RunError::failed)?;
+            let text = std::fs::read_to_string(out.join("result.json")).map_err(RunError::io("cannot read the bench run's result.json"))?;
+            let result: serde_json::Value = serde_json::from_str(&text).map_err(RunError::because("the bench run's result.json is not JSON"))?;
             runs[slot].push((wall, result));
         }
     }

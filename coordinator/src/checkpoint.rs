@@ -172,7 +172,7 @@ impl Checkpointer {
                     .write(true)
                     .truncate(false)
                     .open(&path)
-                    .map_err(|e| RunError::failed(format!("cannot write the checkpoint {}: {e}", path.display())))
+                    .map_err(RunError::io(format!("cannot write the checkpoint {}", path.display())))
             };
             let mut files = [open(CHECKPOINT_FILES[0])?, open(CHECKPOINT_FILES[1])?];
             let mut turn = 0;
@@ -181,9 +181,8 @@ impl Checkpointer {
                 while let Ok(newer) = receiver.try_recv() {
                     latest = newer;
                 }
-                write_in_place(&mut files[turn], latest.0, &latest.1).map_err(|e| {
-                    RunError::failed(format!("cannot write the checkpoint {}: {e}", CHECKPOINT_FILES[turn]))
-                })?;
+                write_in_place(&mut files[turn], latest.0, &latest.1)
+                    .map_err(RunError::io(format!("cannot write the checkpoint {}", CHECKPOINT_FILES[turn])))?;
                 turn = 1 - turn;
             }
             Ok(())
@@ -198,7 +197,7 @@ impl Checkpointer {
     pub fn write(&mut self, state: &RunState) -> Result<(), RunError> {
         self.template.state = state.clone();
         let bytes = bincode::serde::encode_to_vec(&self.template, bincode::config::standard())
-            .map_err(|e| RunError::failed(format!("cannot encode the checkpoint: {e}")))?;
+            .map_err(RunError::because("cannot encode the checkpoint"))?;
         match &self.sender {
             Some(sender) if sender.send((state.next_generation as u64, bytes)).is_ok() => Ok(()),
             // The writer stopped: it failed; finish() says why.

@@ -1,11 +1,14 @@
 //! `robopt`: parse the arguments, run the command, map the result to an exit
-//! code (0 success, 1 run failed, 2 bad input).
+//! code (0 success, 1 run failed, 2 bad input). Errors are printed with
+//! their causes; a closed stdout (`robopt … | head -1`) is a quiet success.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
 use robopt_coordinator::cli::{Cli, Command};
 use robopt_coordinator::commands;
+use robopt_protocol::error::cause_chain;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -20,14 +23,21 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(output) => {
-            print!("{output}");
-            if !output.ends_with('\n') {
-                println!();
+            let mut stdout = std::io::stdout().lock();
+            let newline = if output.ends_with('\n') { "" } else { "\n" };
+            match write!(stdout, "{output}{newline}").and_then(|()| stdout.flush()) {
+                Ok(()) => ExitCode::SUCCESS,
+                // Whoever reads our output stopped reading: nothing is lost
+                // that they wanted.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("robopt: cannot write the output: {e}");
+                    ExitCode::from(robopt_coordinator::error::EXIT_FAILED)
+                }
             }
-            ExitCode::SUCCESS
         }
         Err(error) => {
-            eprintln!("robopt: {error}");
+            eprintln!("robopt: {}", cause_chain(&error));
             ExitCode::from(error.exit_code())
         }
     }

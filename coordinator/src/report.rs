@@ -127,7 +127,7 @@ pub fn write_history(
     history: &[GenerationRecord],
 ) -> Result<(), RunError> {
     write_atomically(&dir.join("history.csv"), history_csv(history).as_bytes())
-        .map_err(|e| RunError::failed(format!("cannot write history.csv in {}: {e}", dir.display())))?;
+        .map_err(RunError::io(format!("cannot write history.csv in {}", dir.display())))?;
     let title = format!(
         "{task} — {}, seed {}",
         settings.optimizer.name().to_uppercase(),
@@ -140,10 +140,10 @@ pub fn write_history(
 /// Returns its path.
 pub fn write_result(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     let json =
-        serde_json::to_string_pretty(report).map_err(|e| RunError::failed(format!("cannot encode the result: {e}")))?;
+        serde_json::to_string_pretty(report).map_err(RunError::because("cannot encode the result"))?;
     let path = dir.join(RESULT_FILE);
     write_atomically(&path, json.as_bytes())
-        .map_err(|e| RunError::failed(format!("cannot write {RESULT_FILE} in {}: {e}", dir.display())))?;
+        .map_err(RunError::io(format!("cannot write {RESULT_FILE} in {}", dir.display())))?;
     Ok(path)
 }
 

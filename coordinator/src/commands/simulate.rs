@@ -80,7 +80,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             y
         );
         write_atomically(path, csv.as_bytes())
-            .map_err(|e| RunError::failed(format!("cannot write --trajectory-csv {}: {e}", path.display())))?;
+            .map_err(RunError::io(format!("cannot write --trajectory-csv {}", path.display())))?;
     }
 
     if args.json {

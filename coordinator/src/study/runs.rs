@@ -200,10 +200,9 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
 }
 
 fn write_outputs(out: &Path, study: &StudyReport) -> Result<(), RunError> {
-    let io = |what: &str, e: std::io::Error| RunError::failed(format!("cannot write {what} in {}: {e}", out.display()));
     let json =
-        serde_json::to_string_pretty(study).map_err(|e| RunError::failed(format!("cannot encode the study: {e}")))?;
+        serde_json::to_string_pretty(study).map_err(RunError::because("cannot encode the study"))?;
     figures::write_figures(out, study)?;
-    write_atomically(&out.join("tables.md"), tables(study).as_bytes()).map_err(|e| io("tables.md", e))?;
-    write_atomically(&out.join("study.json"), json.as_bytes()).map_err(|e| io("study.json", e))
+    write_atomically(&out.join("tables.md"), tables(study).as_bytes()).map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
+    write_atomically(&out.join("study.json"), json.as_bytes()).map_err(RunError::io(format!("cannot write study.json in {}", out.display())))
 }
