@@ -153,8 +153,10 @@ pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Res
                     "the benchmark run with {workers} workers failed ({status})"
                 )));
             }
-            let text = std::fs::read_to_string(out.join("result.json")).map_err(RunError::io("cannot read the bench run's result.json"))?;
-            let result: serde_json::Value = serde_json::from_str(&text).map_err(RunError::because("the bench run's result.json is not JSON"))?;
+            let text = std::fs::read_to_string(out.join("result.json"))
+                .map_err(RunError::io("cannot read the bench run's result.json"))?;
+            let result: serde_json::Value =
+                serde_json::from_str(&text).map_err(RunError::because("the bench run's result.json is not JSON"))?;
             runs[slot].push((wall, result));
         }
     }

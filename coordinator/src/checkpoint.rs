@@ -181,8 +181,10 @@ impl Checkpointer {
                 while let Ok(newer) = receiver.try_recv() {
                     latest = newer;
                 }
-                write_in_place(&mut files[turn], latest.0, &latest.1)
-                    .map_err(RunError::io(format!("cannot write the checkpoint {}", CHECKPOINT_FILES[turn])))?;
+                write_in_place(&mut files[turn], latest.0, &latest.1).map_err(RunError::io(format!(
+                    "cannot write the checkpoint {}",
+                    CHECKPOINT_FILES[turn]
+                )))?;
                 turn = 1 - turn;
             }
             Ok(())

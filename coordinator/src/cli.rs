@@ -90,11 +90,15 @@ pub struct RunArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
     /// Continue the killed run whose output folder is DIR from its last checkpoint.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["problem", "task", "optimizer", "population", "generations", "seed", "out", "force"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["problem", "task", "optimizer", "settings", "population", "generations", "seed", "out", "force"])]
     pub resume: Option<PathBuf>,
     /// The optimizer.
     #[arg(long, value_enum, default_value_t = OptimizerKind::De)]
     pub optimizer: OptimizerKind,
+    /// A setting of the optimizer, KEY=VALUE (repeatable); each optimizer's keys and
+    /// defaults are listed under --optimizer.
+    #[arg(long = "setting", value_name = "KEY=VALUE")]
+    pub settings: Vec<String>,
     /// Population size NP.
     #[arg(long, default_value_t = 40)]
     pub population: usize,

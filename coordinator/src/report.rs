@@ -23,6 +23,8 @@ pub struct RunReport {
     /// optimizer, population, generations, seed.
     #[serde(flatten)]
     pub settings: RunSettings,
+    /// The optimizer's own settings, defaults filled in.
+    pub optimizer_settings: serde_json::Value,
     pub workers: usize,
     /// best_design, best_cost_m, best_replicate, nof, corner_simulations,
     /// infeasible_candidates, history.
@@ -72,6 +74,7 @@ impl RunReport {
             task: label.to_string(),
             source: source.to_string(),
             settings: *settings,
+            optimizer_settings: serde_json::Value::Null,
             workers,
             evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
             outcome,
@@ -139,8 +142,7 @@ pub fn write_history(
 /// Writes `result.json` (after the history files: it is written last).
 /// Returns its path.
 pub fn write_result(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
-    let json =
-        serde_json::to_string_pretty(report).map_err(RunError::because("cannot encode the result"))?;
+    let json = serde_json::to_string_pretty(report).map_err(RunError::because("cannot encode the result"))?;
     let path = dir.join(RESULT_FILE);
     write_atomically(&path, json.as_bytes())
         .map_err(RunError::io(format!("cannot write {RESULT_FILE} in {}", dir.display())))?;

@@ -7,7 +7,7 @@ use robopt_worker::constraints;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluator::{Evaluator, Job};
-use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, OptimizerSnapshot, Point, SearchBox};
+use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, OptimizerSnapshot, Point, SearchBox, SettingsTable};
 use crate::RunError;
 
 /// Most uniform draws spent looking for one feasible initial member.
@@ -104,8 +104,9 @@ pub fn initial_population(
         .collect()
 }
 
-/// Checks the settings before any work.
-pub fn check_settings(settings: &RunSettings) -> Result<(), RunError> {
+/// Checks the settings before any work: the population, the generations,
+/// and the optimizer's own settings `given` (`--setting KEY=VALUE`).
+pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(), RunError> {
     let minimum = settings.optimizer.minimum_population();
     if settings.population < minimum {
         return Err(RunError::bad_input(format!(
@@ -119,7 +120,7 @@ pub fn check_settings(settings: &RunSettings) -> Result<(), RunError> {
             "--generations 0: a run needs at least one generation after the initial population",
         ));
     }
-    Ok(())
+    settings.optimizer.check_settings(given).map_err(RunError::bad_input)
 }
 
 /// The best design costed so far.
@@ -145,15 +146,29 @@ pub struct RunState {
 }
 
 impl RunState {
-    /// Draws the initial population; refused when no design is feasible.
+    /// Draws the initial population of an optimizer with its default
+    /// settings; refused when no design is feasible.
     pub fn new(problem: &Problem, settings: &RunSettings) -> Result<RunState, RunError> {
-        check_settings(settings)?;
+        RunState::with_settings(problem, settings, &SettingsTable::new())
+    }
+
+    /// [`RunState::new`] with the optimizer's settings `given` (defaults for
+    /// the rest).
+    pub fn with_settings(
+        problem: &Problem,
+        settings: &RunSettings,
+        given: &SettingsTable,
+    ) -> Result<RunState, RunError> {
+        check_settings(settings, given)?;
         let bounds = search_box(problem);
         let mut rng = optimizer_rng(settings.seed);
         let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;
         Ok(RunState {
             settings: *settings,
-            optimizer: settings.optimizer.build(bounds, initial, rng),
+            optimizer: settings
+                .optimizer
+                .build(given, bounds, initial, rng)
+                .map_err(RunError::bad_input)?,
             next_generation: 0,
             best: None,
             nof: 0,

@@ -87,7 +87,8 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
                 generations: args.generations,
                 seed: args.seed,
             };
-            let state = RunState::new(&loaded.problem, &settings)?;
+            let given = crate::optimizer::parse_settings(&args.settings).map_err(RunError::bad_input)?;
+            let state = RunState::with_settings(&loaded.problem, &settings, &given)?;
             let out_dir = args.out.clone().unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))
             });
@@ -173,6 +174,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     let cpu_s = report::cpu_seconds() - cpu_start;
     let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
     report.pool = pool_report;
+    report.optimizer_settings = state.optimizer.settings_json();
     report.resumed = args.resume.is_some();
     let path = report::write_result(&out_dir, &report)?;
     // The result supersedes the checkpoint.

@@ -79,8 +79,10 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             x,
             y
         );
-        write_atomically(path, csv.as_bytes())
-            .map_err(RunError::io(format!("cannot write --trajectory-csv {}", path.display())))?;
+        write_atomically(path, csv.as_bytes()).map_err(RunError::io(format!(
+            "cannot write --trajectory-csv {}",
+            path.display()
+        )))?;
     }
 
     if args.json {

@@ -12,9 +12,10 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{Fitness, Member, Optimizer, Point, SearchBox};
+use super::{Algorithm, Fitness, Member, Optimizer, Point, SearchBox};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DeSettings {
     /// Differential weight F; default 0.8.
     pub f: f64,
@@ -40,9 +41,25 @@ pub struct DifferentialEvolution {
     initialised: bool,
 }
 
-impl DifferentialEvolution {
+impl Algorithm for DifferentialEvolution {
+    const NAME: &'static str = "de";
+    const ABOUT: &'static str = "differential evolution, DE/rand/1/bin (Storn & Price 1997); settings f (0.8), cr (0.5)";
+    // r1, r2, r3 and the target must be four different members.
+    const MINIMUM_POPULATION: usize = 4;
+    type Settings = DeSettings;
+
+    fn check(settings: &DeSettings) -> Result<(), String> {
+        if !(settings.f.is_finite() && settings.f > 0.0 && settings.f <= 2.0) {
+            return Err(format!("f = {}: the differential weight must lie in (0, 2]", settings.f));
+        }
+        if !(0.0..=1.0).contains(&settings.cr) {
+            return Err(format!("cr = {}: a crossover rate lies in [0, 1]", settings.cr));
+        }
+        Ok(())
+    }
+
     /// `initial` needs at least 4 points, all inside `bounds`.
-    pub fn new(settings: DeSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
+    fn new(settings: DeSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
         assert!(initial.len() >= 4, "DE/rand/1 needs a population of at least 4");
         DifferentialEvolution {
             settings,
@@ -53,6 +70,13 @@ impl DifferentialEvolution {
             initialised: false,
         }
     }
+
+    fn settings(&self) -> &DeSettings {
+        &self.settings
+    }
+}
+
+impl DifferentialEvolution {
 
     fn trial(&mut self, i: usize) -> Point {
         let np = self.population.len();

@@ -11,9 +11,10 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{best_index, Fitness, Member, Optimizer, Point, SearchBox};
+use super::{best_index, Algorithm, Fitness, Member, Optimizer, Point, SearchBox};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct GaSettings {
     /// Probability that a pair of parents is crossed; default 0.8.
     pub crossover_probability: f64,
@@ -48,9 +49,32 @@ pub struct GeneticAlgorithm {
     initialised: bool,
 }
 
-impl GeneticAlgorithm {
+impl Algorithm for GeneticAlgorithm {
+    const NAME: &'static str = "ga";
+    const ABOUT: &'static str = "real-coded genetic algorithm after Deb (2000): tournament, SBX, polynomial mutation, elitism; settings crossover_probability (0.8), mutation_probability (0.175), crossover_eta (20), mutation_eta (100)";
+    // Two parents per crossover.
+    const MINIMUM_POPULATION: usize = 2;
+    type Settings = GaSettings;
+
+    fn check(settings: &GaSettings) -> Result<(), String> {
+        for (key, p) in [
+            ("crossover_probability", settings.crossover_probability),
+            ("mutation_probability", settings.mutation_probability),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(format!("{key} = {p}: a probability lies in [0, 1]"));
+            }
+        }
+        for (key, eta) in [("crossover_eta", settings.crossover_eta), ("mutation_eta", settings.mutation_eta)] {
+            if !(eta.is_finite() && eta >= 0.0) {
+                return Err(format!("{key} = {eta}: a distribution index is a finite number >= 0"));
+            }
+        }
+        Ok(())
+    }
+
     /// `initial` needs at least 2 points, all inside `bounds`.
-    pub fn new(settings: GaSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
+    fn new(settings: GaSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
         assert!(initial.len() >= 2, "a GA needs a population of at least 2");
         GeneticAlgorithm {
             settings,
@@ -61,6 +85,13 @@ impl GeneticAlgorithm {
             initialised: false,
         }
     }
+
+    fn settings(&self) -> &GaSettings {
+        &self.settings
+    }
+}
+
+impl GeneticAlgorithm {
 
     /// Binary tournament: the better of two members drawn at random.
     fn tournament(&mut self) -> usize {
@@ -235,7 +266,7 @@ mod tests {
         let bounds = cube(4, -5.0, 5.0);
         let mut rng = optimizer_rng(5);
         let initial = (0..20).map(|_| bounds.sample(&mut rng)).collect();
-        let mut snapshot = OptimizerKind::Ga.build(bounds.clone(), initial, rng);
+        let mut snapshot = OptimizerKind::Ga.build(&Default::default(), bounds.clone(), initial, rng).unwrap();
         let ga = snapshot.as_optimizer();
         let mut previous = f64::INFINITY;
         for _ in 0..100 {

@@ -200,9 +200,10 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
 }
 
 fn write_outputs(out: &Path, study: &StudyReport) -> Result<(), RunError> {
-    let json =
-        serde_json::to_string_pretty(study).map_err(RunError::because("cannot encode the study"))?;
+    let json = serde_json::to_string_pretty(study).map_err(RunError::because("cannot encode the study"))?;
     figures::write_figures(out, study)?;
-    write_atomically(&out.join("tables.md"), tables(study).as_bytes()).map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
-    write_atomically(&out.join("study.json"), json.as_bytes()).map_err(RunError::io(format!("cannot write study.json in {}", out.display())))
+    write_atomically(&out.join("tables.md"), tables(study).as_bytes())
+        .map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
+    write_atomically(&out.join("study.json"), json.as_bytes())
+        .map_err(RunError::io(format!("cannot write study.json in {}", out.display())))
 }
