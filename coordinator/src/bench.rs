@@ -47,16 +47,9 @@ pub struct EndToEnd {
     pub worker_peak_rss_kb: u64,
 }
 
+/// The median of `values` (the one quantile robopt uses).
 fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
+    robopt_worker::stats::quantile(values, 0.5)
 }
 
 /// Throughput of `CostModel::corner_errors` over `designs` random feasible

@@ -8,22 +8,20 @@ use crate::run::GenerationRecord;
 use crate::RunError;
 
 /// One line of a history figure.
-pub struct Series<'a> {
+pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub colour: RGBColor,
     pub dashed: bool,
-    _marker: std::marker::PhantomData<&'a ()>,
 }
 
-impl<'a> Series<'a> {
+impl Series {
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, colour: RGBColor, dashed: bool) -> Self {
         Series {
             label: label.into(),
             points,
             colour,
             dashed,
-            _marker: std::marker::PhantomData,
         }
     }
 }

@@ -1,20 +1,8 @@
-//! Small statistics for the study: quartiles and the exact Wilcoxon
-//! signed-rank test.
+//! Statistics for the study: the Wilcoxon signed-rank test (exact for up
+//! to 20 pairs). Quantiles are the model's one
+//! ([`robopt_worker::stats::quantile`]).
 
-/// Quantile by linear interpolation between order statistics (type 7).
-pub fn quantile(values: &[f64], p: f64) -> f64 {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    match sorted.len() {
-        0 => f64::NAN,
-        1 => sorted[0],
-        n => {
-            let h = (n - 1) as f64 * p;
-            let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
-            sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-        }
-    }
-}
+pub use robopt_worker::stats::quantile;
 
 /// Two-sided p-value of the Wilcoxon signed-rank test of paired samples
 /// `a`, `b` (differences a − b; zeros dropped, tied |d| get average ranks).
@@ -56,44 +44,14 @@ pub fn wilcoxon_signed_rank(a: &[f64], b: &[f64]) -> Option<(f64, f64)> {
         let sd = ((n * (n + 1) * (2 * n + 1)) as f64 / 24.0).sqrt();
         let z = observed / sd;
         // Two-sided normal tail by the complementary error function.
-        erfc(z / std::f64::consts::SQRT_2)
+        libm::erfc(z / std::f64::consts::SQRT_2)
     };
     Some((w_plus, p.min(1.0)))
-}
-
-/// erfc by Numerical Recipes' Chebyshev fit (relative error < 1.2e-7).
-fn erfc(x: f64) -> f64 {
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t
-        * (-z * z - 1.26551223
-            + t * (1.00002368
-                + t * (0.37409196
-                    + t * (0.09678418
-                        + t * (-0.18628806
-                            + t * (0.27886807
-                                + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-            .exp();
-    if x >= 0.0 {
-        r
-    } else {
-        2.0 - r
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn quartiles_interpolate() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
-        assert_eq!(
-            (quantile(&v, 0.25), quantile(&v, 0.5), quantile(&v, 0.75)),
-            (2.0, 3.0, 4.0)
-        );
-        assert_eq!(quantile(&[1.0, 2.0], 0.5), 1.5);
-    }
 
     #[test]
     fn wilcoxon_matches_the_exact_tables() {
@@ -109,8 +67,16 @@ mod tests {
     }
 
     #[test]
-    fn the_normal_tail_is_right() {
-        assert!((erfc(0.0) - 1.0).abs() < 1e-7);
-        assert!((erfc(1.959964 / std::f64::consts::SQRT_2) - 0.05).abs() < 1e-6);
+    fn beyond_twenty_pairs_the_normal_approximation_agrees_with_scipy() {
+        // 25 pairs, differences ±1 … ±25: W+ = 187 (W− = 138);
+        // scipy.stats.wilcoxon(d, method="approx", correction=False) gives
+        // statistic 138, p = 0.5097549306564958 (SciPy 1.x, measured).
+        let signs = [
+            1, -1, 1, 1, -1, 1, -1, 1, 1, -1, 1, 1, -1, 1, -1, 1, 1, -1, 1, -1, 1, 1, -1, 1, -1,
+        ];
+        let d: Vec<f64> = (1..=25).zip(signs).map(|(k, s)| f64::from(k * s)).collect();
+        let (w, p) = wilcoxon_signed_rank(&d, &[0.0; 25]).unwrap();
+        assert_eq!(w, 187.0);
+        assert!((p - 0.5097549306564958).abs() < 1e-12, "{p}");
     }
 }

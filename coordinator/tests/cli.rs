@@ -291,8 +291,13 @@ fn a_run_reproduces_bit_for_bit_and_cost_reproduces_its_best() {
             "{optimizer}: robopt cost reproduces best_cost_m"
         );
         let history = a["history"].as_array().unwrap();
-        for pair in history.windows(2) {
-            assert!(pair[1]["best_cost_m"].as_f64() <= pair[0]["best_cost_m"].as_f64());
+        assert_eq!(history.len(), 11, "the initial population and 10 generations");
+        let best: Vec<f64> = history
+            .iter()
+            .map(|g| g["best_cost_m"].as_f64().expect("every generation has a best cost"))
+            .collect();
+        for pair in best.windows(2) {
+            assert!(pair[1] <= pair[0], "{optimizer}: the best cost rose: {best:?}");
         }
     }
     // A finished result is not overwritten without --force.

@@ -231,11 +231,6 @@ impl Problem {
         Ok(problem)
     }
 
-    /// The problem as a TOML document, defaults filled in.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
-    }
-
     /// No tolerance and no disturbance: one simulation of the nominal arm is
     /// the whole cost (the study's "computational error").
     pub fn is_deterministic(&self) -> bool {
@@ -477,7 +472,7 @@ mod tests {
     #[test]
     fn the_default_problem_round_trips_through_toml() {
         let p = Problem::default();
-        assert_eq!(Problem::from_toml(&p.to_toml()).unwrap(), p);
+        assert_eq!(Problem::from_toml(&toml::to_string(&p).unwrap()).unwrap(), p);
     }
 
     fn refusal(text: &str) -> String {

@@ -420,9 +420,8 @@ mod tests {
 
     #[test]
     fn credentials_are_one_user_password_line_and_the_password_is_never_shown() {
-        let dir = std::env::temp_dir().join(format!("robopt-cred-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let file = dir.join("c");
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("c");
         std::fs::write(&file, "alice:s3cret\n").unwrap();
         let c = Credentials::load(&file, "--credentials").unwrap();
         assert_eq!(c.user, "alice");
@@ -442,7 +441,7 @@ mod tests {
             );
             assert!(!message.contains("pw"), "{message}");
         }
-        std::fs::remove_dir_all(&dir).unwrap();
+        drop(dir);
         assert!(Credentials::load(&file, "--credentials")
             .unwrap_err()
             .to_string()
@@ -498,7 +497,7 @@ mod tests {
             worker_id: 42,
             pid: 3,
             cores: 8,
-            items_costed: 0,
+            detail: 0,
         };
         assert_eq!(hello_from_bytes(bytes_of(&hello)), Some(hello));
         assert_eq!(hello_from_bytes(&bytes_of(&hello)[1..]), None);

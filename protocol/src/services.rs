@@ -13,7 +13,7 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 use crate::messages::{PoolControl, ResultMessage, WorkMessage, WorkerHello};
 
 /// Bumped whenever a message layout or meaning changes.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Most workers one pool admits.
 pub const MAX_WORKERS: usize = 128;

@@ -69,15 +69,33 @@ impl Proc {
         Proc { child: Some(child) }
     }
 
+    /// The child's pid.
+    ///
+    /// # Panics
+    /// If the child is gone (a pid of 0 would address the whole process
+    /// group in kill(2)).
     pub fn pid(&self) -> u32 {
-        self.child.as_ref().map_or(0, |c| c.id())
+        self.child
+            .as_ref()
+            .map(|c| c.id())
+            .expect("the process was already finished")
     }
 
-    pub fn signal(&self, signal: i32) {
-        // SAFETY: kill(2) on our own child's pid.
-        unsafe {
-            libc::kill(self.pid() as i32, signal);
+    /// Sends `signal` to the child, if there still is one; whether it was sent.
+    pub fn signal(&self, signal: i32) -> bool {
+        let Some(pid) = self
+            .child
+            .as_ref()
+            .map(|c| c.id())
+            .and_then(|pid| i32::try_from(pid).ok())
+        else {
+            return false;
+        };
+        if pid <= 0 {
+            return false;
         }
+        // SAFETY: kill(2) on our own child's (positive) pid.
+        unsafe { libc::kill(pid, signal) == 0 }
     }
 
     /// Waits up to `timeout` for the process to end; kills it past that.
@@ -299,4 +317,22 @@ pub fn read_result(dir: &std::path::Path) -> serde_json::Value {
 /// its history, its number of corner simulations.
 pub fn result_numbers(result: &serde_json::Value) -> [serde_json::Value; 4] {
     ["best_design", "best_cost_m", "history", "corner_simulations"].map(|key| result[key].clone())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_finished_process_is_never_signalled() {
+        // Without a child there is nothing to signal: kill(0, …) would go to
+        // this whole process group.
+        let gone = Proc { child: None };
+        assert!(!gone.signal(libc::SIGTERM));
+        let sleeper = Command::new("sleep").arg("30").spawn().expect("sleep starts");
+        let proc = Proc { child: Some(sleeper) };
+        assert!(proc.signal(libc::SIGTERM));
+        let (code, _, _) = proc.finish(Duration::from_secs(5));
+        assert_eq!(code, None, "ended by the signal, not by an exit code");
+    }
 }

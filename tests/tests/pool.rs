@@ -207,10 +207,12 @@ fn a_second_coordinator_on_a_pool_is_refused() {
     assert_pool_gone(&pool);
 }
 
-#[test]
-fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
-    let dir = scratch("version");
-    let pool = unique_pool("version");
+/// A worker that announces `flag value` is refused: it exits with code 2
+/// saying `why`, the coordinator names `value` and runs on with a proper
+/// worker.
+fn an_alien_worker_is_refused_on_both_sides(tag: &str, flag: &str, value: &str, why: &str) {
+    let dir = scratch(tag);
+    let pool = unique_pool(tag);
     let coordinator = Proc::start(
         "robopt",
         &[
@@ -232,32 +234,35 @@ fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
     );
     let alien = Proc::start(
         "robopt-worker",
-        &[
-            "--pool",
-            &pool,
-            "--announce-protocol-version",
-            "999",
-            "--join-timeout-s",
-            "20",
-        ],
+        &["--pool", &pool, flag, value, "--join-timeout-s", "20"],
     );
     let (code, _, alien_stderr) = alien.finish(Duration::from_secs(20));
     assert_eq!(code, Some(2), "{alien_stderr}");
     assert!(
-        alien_stderr.contains("refused") && alien_stderr.contains("protocol version"),
+        alien_stderr.contains("refused") && alien_stderr.contains(why) && alien_stderr.contains(value),
         "{alien_stderr}"
     );
     let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "20"]);
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "the run goes on with a proper worker: {stderr}");
     assert!(
-        stderr.contains("refused a worker") && stderr.contains("999"),
+        stderr.contains("refused a worker") && stderr.contains(value),
         "{stderr}"
     );
     let result: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/result.json")).unwrap()).unwrap();
     assert_eq!(result["pool"]["refused_workers"].as_u64(), Some(1));
     let _ = worker.finish(Duration::from_secs(10));
     assert_pool_gone(&pool);
+}
+
+#[test]
+fn a_worker_of_another_protocol_version_is_refused_on_both_sides() {
+    an_alien_worker_is_refused_on_both_sides("version", "--announce-protocol-version", "999", "protocol version");
+}
+
+#[test]
+fn a_worker_built_from_other_model_code_is_refused_on_both_sides() {
+    an_alien_worker_is_refused_on_both_sides("build", "--announce-model-build", "00000000deadbeef", "model build");
 }
 
 #[test]

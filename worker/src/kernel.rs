@@ -105,27 +105,34 @@ pub enum Isa {
 }
 
 impl Isa {
+    /// Whether this processor can run the kernel compiled for `self`: the
+    /// AVX2 path is compiled for AVX2 *and* FMA, so it needs both.
+    pub fn is_supported(self) -> bool {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx512 | Isa::Avx2 => false,
+            Isa::Baseline => true,
+        }
+    }
+
     /// The best one this processor has.
     pub fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Baseline
+        [Isa::Avx512, Isa::Avx2]
+            .into_iter()
+            .find(|isa| isa.is_supported())
+            .unwrap_or(Isa::Baseline)
     }
 
     /// Every one this processor can run.
     pub fn available() -> Vec<Isa> {
-        match Isa::detect() {
-            Isa::Avx512 => vec![Isa::Avx512, Isa::Avx2, Isa::Baseline],
-            Isa::Avx2 => vec![Isa::Avx2, Isa::Baseline],
-            Isa::Baseline => vec![Isa::Baseline],
-        }
+        [Isa::Avx512, Isa::Avx2, Isa::Baseline]
+            .into_iter()
+            .filter(|isa| isa.is_supported())
+            .collect()
     }
 
     pub fn name(self) -> &'static str {
@@ -150,8 +157,8 @@ pub fn simulate_lanes<const N: usize>(
 /// [`simulate_lanes`] on a given instruction set (for tests and benches).
 ///
 /// # Panics
-/// If `isa` is not available on this processor, or `noise` is given and not
-/// `plan.steps()` long.
+/// If `isa` is not supported by this processor ([`Isa::is_supported`]), or
+/// `noise` is given and not `plan.steps()` long.
 pub fn simulate_lanes_on<const N: usize>(
     isa: Isa,
     plan: &CommandPlan,
@@ -166,22 +173,14 @@ pub fn simulate_lanes_on<const N: usize>(
         );
     }
     let noise = noise.map(|n| n.values.as_slice());
+    assert!(isa.is_supported(), "{} is not available on this processor", isa.name());
     match isa {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => {
-            assert!(
-                std::arch::is_x86_feature_detected!("avx512f"),
-                "AVX-512 is not available"
-            );
-            // SAFETY: the processor supports AVX-512F (checked above).
-            unsafe { lanes_avx512(plan, arms, noise) }
-        }
+        // SAFETY: the processor supports AVX-512F (asserted above).
+        Isa::Avx512 => unsafe { lanes_avx512(plan, arms, noise) },
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => {
-            assert!(std::arch::is_x86_feature_detected!("avx2"), "AVX2 is not available");
-            // SAFETY: the processor supports AVX2 (checked above).
-            unsafe { lanes_avx2(plan, arms, noise) }
-        }
+        // SAFETY: the processor supports AVX2 and FMA (asserted above).
+        Isa::Avx2 => unsafe { lanes_avx2(plan, arms, noise) },
         _ => lanes(plan, arms, noise),
     }
 }
@@ -355,6 +354,17 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_avx2_path_is_offered_only_with_fma() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let both = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+            assert_eq!(Isa::Avx2.is_supported(), both);
+            assert_eq!(Isa::available().contains(&Isa::Avx2), both);
+        }
+        assert!(Isa::available().contains(&Isa::detect()) && Isa::Baseline.is_supported());
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! torque disturbance, one corner simulation, the L8 corners and the robust
 //! cost. Knows nothing about optimizers.
 
+pub mod build_id;
 pub mod constraints;
 pub mod corners;
 pub mod cost;
@@ -13,9 +14,11 @@ pub mod montecarlo;
 #[cfg(feature = "serve")]
 pub mod serve;
 pub mod simulation;
+pub mod stats;
 pub mod trajectory;
 pub mod trig;
 
+pub use build_id::MODEL_BUILD_ID;
 pub use constraints::Feasibility;
 pub use cost::{mean_error, CostModel, Evaluation};
 pub use dynamics::Arm;

@@ -14,6 +14,7 @@ use serde::Serialize;
 use crate::disturbance;
 use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
 use crate::simulation::{CommandPlan, Unreachable};
+use crate::stats::quantile_of_sorted;
 
 /// The "corner" numbers of the Monte Carlo streams (L8 uses 0–7).
 pub const DESIGN_STREAM: u32 = 1000;
@@ -26,7 +27,7 @@ pub struct McStats {
     pub mean_m: f64,
     /// Sample standard deviation (n − 1).
     pub std_m: f64,
-    /// Nearest-rank percentiles.
+    /// Percentiles ([`crate::stats::quantile`], type 7).
     pub p95_m: f64,
     pub p99_m: f64,
     pub max_m: f64,
@@ -104,13 +105,12 @@ fn statistics(errors: &mut [f64]) -> McStats {
     let mean = errors.iter().sum::<f64>() / n as f64;
     let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n.max(2) - 1) as f64;
     errors.sort_by(f64::total_cmp);
-    let rank = |p: f64| errors[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
     McStats {
         samples: n,
         mean_m: mean,
         std_m: var.sqrt(),
-        p95_m: rank(0.95),
-        p99_m: rank(0.99),
+        p95_m: quantile_of_sorted(errors, 0.95),
+        p99_m: quantile_of_sorted(errors, 0.99),
         max_m: errors[n - 1],
     }
 }
@@ -127,7 +127,9 @@ mod tests {
         let three = monte_carlo(&problem, design, 203, 5, 3).unwrap();
         assert_eq!(one, three);
         assert_eq!(one.samples, 203);
-        assert!(one.mean_m > 0.0 && one.std_m > 0.0 && one.p95_m <= one.p99_m && one.p99_m <= one.max_m);
+        // The samples are drawn from the seed: another seed, other numbers.
+        let other = monte_carlo(&problem, design, 203, 6, 3).unwrap();
+        assert_ne!(one.mean_m, other.mean_m);
     }
 
     #[test]
@@ -144,9 +146,12 @@ mod tests {
     }
 
     #[test]
-    fn percentiles_are_nearest_rank() {
-        let mut errors: Vec<f64> = (1..=100).map(f64::from).collect();
+    fn statistics_are_the_mean_sample_deviation_and_type_7_percentiles() {
+        let mut errors: Vec<f64> = (1..=100).rev().map(f64::from).collect();
         let s = statistics(&mut errors);
-        assert_eq!((s.p95_m, s.p99_m, s.max_m, s.mean_m), (95.0, 99.0, 100.0, 50.5));
+        assert_eq!((s.max_m, s.mean_m), (100.0, 50.5));
+        // NumPy: np.percentile(np.arange(1, 101), [95, 99]), np.std(…, ddof=1).
+        assert!((s.p95_m - 95.05).abs() < 1e-12 && (s.p99_m - 99.01).abs() < 1e-12);
+        assert!((s.std_m - 29.011491975882016).abs() < 1e-12, "{}", s.std_m);
     }
 }

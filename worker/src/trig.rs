@@ -10,6 +10,22 @@
 //! r ∈ [−π/4, π/4] the minimax polynomials of fdlibm's `__kernel_sin` and
 //! `__kernel_cos`. Error within about 1 ulp for the angles a manipulator
 //! reaches (the tests bound it against libm).
+//!
+//! **What is portable, exactly.** The time loop — commanded torque, forward
+//! dynamics, Euler steps, the final forward kinematics and distance — uses
+//! only this sincos and IEEE operations: the same bits on any IEEE-754
+//! machine. Three places call the platform's libm and are the same bits only
+//! where its functions are (every x86-64 Linux with glibc ≥ 2.28, where
+//! robopt is built and tested): the closed-form inverse kinematics of the
+//! planar arm's two task points (`acos`, `atan2`, `sin`, `cos`), the reach
+//! check (`hypot`) and the GA's SBX and polynomial mutation (`pow`); and the
+//! standard normal draws of the disturbance and the Monte Carlo come from
+//! `rand_distr`'s ziggurat, whose rare wedge and tail steps call `exp` and
+//! `ln`. Measured against the `libm` crate (musl's), glibc differs in the
+//! last bit for 7.6 % of `acos` and 18 % of `atan2` arguments: a build on
+//! musl or macOS would start its trajectories one ulp elsewhere, and every
+//! number after differs. Swapping them for a portable library here would
+//! have moved every result of the study (the golden test), so they stay.
 
 // fdlibm's constants, written as it publishes them (more digits than an f64
 // holds, which is how they are quoted and checked).

@@ -192,8 +192,10 @@ mod tests {
     fn the_bound_rule_keeps_trials_in_a_tight_box() {
         // Large F throws mutants far outside; `minimise` asserts every asked
         // point is inside the box.
+        // The minimum of −x0 sits on the upper bound, which the midpoint rule
+        // approaches but never crosses.
         let bounds = cube(3, 0.0, 1e-3);
-        let (best, _) = minimise(OptimizerKind::De, bounds, 10, 50, 4, |x| Fitness::feasible(-x[0]));
-        assert!(best.cost <= 0.0);
+        let (best, point) = minimise(OptimizerKind::De, bounds, 10, 50, 4, |x| Fitness::feasible(-x[0]));
+        assert!(best.cost < -0.999e-3, "{} at {point:?}", best.cost);
     }
 }

@@ -1,7 +1,9 @@
 //! Hands work items to workers and collects their results, independent of
-//! the transport (shared memory here; the same shape fits zenoh): credits per
-//! worker, batches, re-sending the items of a worker that left or stopped
-//! answering, and de-duplication (the first result for an item wins).
+//! the transport (iceoryx2 shared memory for workers on this host, zenoh for
+//! workers on others, or both at once): credits per worker, batches sized to
+//! each worker's speed and link, re-sending the items of a worker that left
+//! or stopped answering, hedging a slow worker's items at a generation's
+//! end, and de-duplication (the first result for an item wins).
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};

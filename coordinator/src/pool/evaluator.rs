@@ -172,7 +172,7 @@ impl PoolEvaluator {
                 t.worker_count() + r.as_mut().map_or(0, |r| r.goodbyes_due())
             };
             while members(&transport, &mut remote) > 0 && Instant::now() < deadline {
-                transport.exited_pids.extend(spawn::exited(&mut self.children));
+                transport.children_exited(spawn::exited(&mut self.children));
                 // Short waits: of two goodbyes sent within a millisecond,
                 // the second woke a 2 ms wait only at its timeout here, in
                 // every one of a dozen traced runs.

@@ -21,6 +21,7 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
+use super::admission::{screen, Screened};
 use super::dispatcher::{log_dropped, TransportEvent, WorkerId};
 use super::shm::TransportStats;
 use crate::RunError;
@@ -180,10 +181,6 @@ impl RemoteTransport {
         self.problem = problem;
     }
 
-    pub fn worker_count(&self) -> usize {
-        self.workers.len()
-    }
-
     /// Workers whose goodbye may still come: the admitted ones, and those
     /// whose token went less than [`GOODBYE_GRACE`] ago.
     pub fn goodbyes_due(&mut self) -> usize {
@@ -192,7 +189,10 @@ impl RemoteTransport {
     }
 
     fn publish_control(&self, kind: ControlKind, worker_id: u64) {
-        let message = PoolControl::new(kind, worker_id, self.run_id);
+        self.publish(PoolControl::new(kind, worker_id, self.run_id));
+    }
+
+    fn publish(&self, message: PoolControl) {
         let _ = self.control.put(remote::bytes_of(&message)).wait();
     }
 
@@ -201,14 +201,14 @@ impl RemoteTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        match super::screen(hello, "a remote worker") {
-            super::Screened::Admissible => {}
-            super::Screened::Refuse => {
+        match screen(hello, "a remote worker", self.run_id) {
+            Screened::Admissible => {}
+            Screened::Refuse(refusal) => {
                 self.stats.refused_workers += 1;
-                self.publish_control(ControlKind::Refuse, hello.worker_id);
+                self.publish(refusal);
                 return Ok(None);
             }
-            super::Screened::Malformed => {
+            Screened::Malformed => {
                 self.stats.dropped_messages += 1;
                 return Ok(None);
             }
@@ -278,7 +278,7 @@ impl RemoteTransport {
                             let admitted = self.workers.remove(&hello.worker_id).is_some();
                             if admitted || self.departed.remove(&hello.worker_id).is_some() {
                                 self.stats.goodbyes += 1;
-                                self.stats.items_costed_by_workers += hello.items_costed;
+                                self.stats.items_costed_by_workers += hello.items_costed();
                             }
                             if admitted {
                                 events.push(TransportEvent::Left {
@@ -377,7 +377,7 @@ mod tests {
             worker_id,
             pid: 1,
             cores: 3,
-            items_costed: 0,
+            detail: robopt_worker::MODEL_BUILD_ID,
         }
     }
 

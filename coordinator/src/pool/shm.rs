@@ -20,7 +20,8 @@ use robopt_protocol::messages::{
 use robopt_protocol::services::{self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS};
 use robopt_protocol::PROTOCOL_VERSION;
 
-use super::dispatcher::{log_dropped, Transport, TransportEvent, WorkerId};
+use super::admission::{screen, Screened};
+use super::dispatcher::{log_dropped, TransportEvent, WorkerId};
 use crate::RunError;
 
 type Ipc = ipc::Service;
@@ -60,10 +61,7 @@ pub struct ShmTransport {
     results: Subscriber<Ipc, ResultMessage, ()>,
     listener: Listener<Ipc>,
     last_liveness: Instant,
-    /// Pids of spawned children that exited, reported by the pool.
-    pub exited_pids: Vec<u32>,
-    /// Workers absent from the node list, since when.
-    missing_since: BTreeMap<WorkerId, Instant>,
+    liveness: Liveness,
     pub stats: TransportStats,
     _services: PoolServices,
     _lock: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
@@ -128,8 +126,7 @@ impl ShmTransport {
             results,
             listener,
             last_liveness: Instant::now(),
-            exited_pids: Vec::new(),
-            missing_since: BTreeMap::new(),
+            liveness: Liveness::default(),
             stats: TransportStats::default(),
             _services: shared,
             _lock: lock,
@@ -138,7 +135,10 @@ impl ShmTransport {
     }
 
     fn publish_control(&self, kind: ControlKind, worker_id: u64) {
-        let message = PoolControl::new(kind, worker_id, self.run_id);
+        self.publish(PoolControl::new(kind, worker_id, self.run_id));
+    }
+
+    fn publish(&self, message: PoolControl) {
         if let Ok(sample) = self.control.loan_uninit() {
             let _ = sample.write_payload(message).send();
         }
@@ -164,14 +164,14 @@ impl ShmTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        match super::screen(hello, "a worker") {
-            super::Screened::Admissible => {}
-            super::Screened::Refuse => {
+        match screen(hello, "a worker", self.run_id) {
+            Screened::Admissible => {}
+            Screened::Refuse(refusal) => {
                 self.stats.refused_workers += 1;
-                self.publish_control(ControlKind::Refuse, hello.worker_id);
+                self.publish(refusal);
                 return Ok(None);
             }
-            super::Screened::Malformed => {
+            Screened::Malformed => {
                 self.stats.dropped_messages += 1;
                 log_dropped(
                     self.stats.dropped_messages,
@@ -227,7 +227,7 @@ impl ShmTransport {
                 Some(HelloKind::Goodbye) if hello.protocol_version == PROTOCOL_VERSION => {
                     if self.workers.remove(&hello.worker_id).is_some() {
                         self.stats.goodbyes += 1;
-                        self.stats.items_costed_by_workers += hello.items_costed;
+                        self.stats.items_costed_by_workers += hello.items_costed();
                         events.push(TransportEvent::Left {
                             worker: hello.worker_id,
                             died: false,
@@ -270,21 +270,55 @@ impl ShmTransport {
         Ok(events)
     }
 
+    /// Pids of spawned children that exited (reaped): their workers are
+    /// gone at the next look.
+    pub fn children_exited(&mut self, pids: impl IntoIterator<Item = u32>) {
+        self.liveness.exited_pids.extend(pids);
+    }
+
     /// Workers whose node died or vanished, or whose process exited.
     fn check_liveness(&mut self) -> Vec<TransportEvent> {
         self.last_liveness = Instant::now();
         let Ok(nodes) = services::pool_nodes(&self.pool) else {
             return Vec::new();
         };
+        let members: Vec<(WorkerId, u32)> = self.workers.iter().map(|(&id, ports)| (id, ports.pid)).collect();
+        let gone = self.liveness.judge(&members, &nodes, Instant::now());
+        if nodes.iter().any(|n| !n.alive) {
+            self.node.try_cleanup_dead_nodes();
+        }
+        gone.into_iter()
+            .map(|id| {
+                self.workers.remove(&id);
+                TransportEvent::Left { worker: id, died: true }
+            })
+            .collect()
+    }
+}
+
+/// What the transport knows of its workers' lives besides the node list.
+#[derive(Debug, Default)]
+struct Liveness {
+    /// Pids of spawned children that exited since the last look.
+    exited_pids: Vec<u32>,
+    /// Workers absent from the node list, since when.
+    missing_since: BTreeMap<WorkerId, Instant>,
+}
+
+impl Liveness {
+    /// The members (id, pid) that are gone: their process exited, iceoryx2
+    /// reports their node dead, or their node has been missing from the
+    /// listings for longer than [`MISSING_GRACE`] (a node being set up or
+    /// torn down can be missing from one). The exits are used up: a pid the
+    /// system reuses for a later worker never marks that worker dead.
+    fn judge(&mut self, members: &[(WorkerId, u32)], nodes: &[services::PoolNode], now: Instant) -> Vec<WorkerId> {
+        let exited = std::mem::take(&mut self.exited_pids);
         let mut gone = Vec::new();
-        let now = Instant::now();
-        for (&id, ports) in &self.workers {
+        for &(id, pid) in members {
             let name = services::worker_node_name(id);
             let alive = nodes.iter().any(|n| n.alive && n.name == name);
             let dead = nodes.iter().any(|n| !n.alive && n.name == name);
-            // A process that exited, or a node iceoryx2 reports dead, is
-            // gone; a node merely missing from one listing gets a grace.
-            if self.exited_pids.contains(&ports.pid) || (dead && !alive) {
+            if exited.contains(&pid) || (dead && !alive) {
                 gone.push(id);
             } else if alive {
                 self.missing_since.remove(&id);
@@ -292,21 +326,17 @@ impl ShmTransport {
                 gone.push(id);
             }
         }
-        if nodes.iter().any(|n| !n.alive) {
-            self.node.try_cleanup_dead_nodes();
+        for id in &gone {
+            self.missing_since.remove(id);
         }
-        gone.into_iter()
-            .map(|id| {
-                self.workers.remove(&id);
-                self.missing_since.remove(&id);
-                TransportEvent::Left { worker: id, died: true }
-            })
-            .collect()
+        gone
     }
 }
 
-impl Transport for ShmTransport {
-    fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
+impl ShmTransport {
+    /// Sends one batch to one worker (nothing if it left: the dispatcher
+    /// re-sends its items).
+    pub fn send(&mut self, worker: WorkerId, items: &[WorkItem]) -> Result<(), RunError> {
         let Some(ports) = self.workers.get(&worker) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
@@ -322,16 +352,6 @@ impl Transport for ShmTransport {
         }
         let _ = ports.wakeup.notify_with_custom_event_id(PoolEvent::Work.into());
         Ok(())
-    }
-
-    fn poll(&mut self, timeout: Duration) -> Result<Vec<TransportEvent>, RunError> {
-        let mut events = self.drain()?;
-        if events.is_empty() {
-            self.wait(timeout, None)?;
-            events = self.drain()?;
-        }
-        events.extend(self.liveness_events());
-        Ok(events)
     }
 }
 
@@ -378,10 +398,63 @@ impl ShmTransport {
 
     /// Deaths, looked for at most every 100 ms, or at once when a child exited.
     pub fn liveness_events(&mut self) -> Vec<TransportEvent> {
-        if self.last_liveness.elapsed() >= Duration::from_millis(100) || !self.exited_pids.is_empty() {
+        if self.last_liveness.elapsed() >= Duration::from_millis(100) || !self.liveness.exited_pids.is_empty() {
             self.check_liveness()
         } else {
             Vec::new()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn node(id: WorkerId, alive: bool) -> services::PoolNode {
+        services::PoolNode {
+            name: services::worker_node_name(id),
+            pid: 1,
+            alive,
+        }
+    }
+
+    #[test]
+    fn an_exit_marks_its_worker_gone_once_and_never_a_later_worker_with_its_pid() {
+        let mut liveness = Liveness::default();
+        let t0 = Instant::now();
+        liveness.exited_pids.push(100);
+        assert_eq!(
+            liveness.judge(&[(1, 100), (2, 200)], &[node(1, true), node(2, true)], t0),
+            vec![1]
+        );
+        assert!(liveness.exited_pids.is_empty(), "the exits are used up");
+        // The system gives pid 100 to a replacement: it is alive.
+        assert_eq!(
+            liveness.judge(&[(2, 200), (3, 100)], &[node(2, true), node(3, true)], t0),
+            Vec::<WorkerId>::new()
+        );
+    }
+
+    #[test]
+    fn a_dead_node_is_gone_at_once_and_a_missing_one_after_the_grace() {
+        let mut liveness = Liveness::default();
+        let t0 = Instant::now();
+        assert_eq!(liveness.judge(&[(1, 10)], &[node(1, false)], t0), vec![1]);
+        assert_eq!(liveness.judge(&[(2, 20)], &[], t0), Vec::<WorkerId>::new());
+        assert_eq!(
+            liveness.judge(&[(2, 20)], &[], t0 + MISSING_GRACE / 2),
+            Vec::<WorkerId>::new()
+        );
+        assert_eq!(liveness.judge(&[(2, 20)], &[], t0 + MISSING_GRACE * 2), vec![2]);
+        // Seen again in time: the clock starts over.
+        assert_eq!(liveness.judge(&[(4, 40)], &[], t0), Vec::<WorkerId>::new());
+        assert_eq!(
+            liveness.judge(&[(4, 40)], &[node(4, true)], t0 + MISSING_GRACE / 2),
+            Vec::<WorkerId>::new()
+        );
+        assert_eq!(
+            liveness.judge(&[(4, 40)], &[], t0 + MISSING_GRACE * 2),
+            Vec::<WorkerId>::new()
+        );
     }
 }

@@ -8,30 +8,14 @@ use robopt_protocol::services::PoolName;
 
 use crate::RunError;
 
-/// The worker executable: `robopt-worker` beside this executable, else on
-/// PATH, else this executable's own `worker` subcommand (the same library
-/// and code, so `cargo run -- run` works without building the worker
-/// binary first).
+/// The worker executable: this executable's own `worker` subcommand (the
+/// same code as `robopt-worker`). Never a `robopt-worker` found beside it or
+/// on PATH: that one may be left from another build, whose model computes
+/// other numbers (the handshake would refuse it, and the run would have no
+/// workers).
 pub fn worker_command() -> Result<(PathBuf, Vec<String>), RunError> {
     let me = std::env::current_exe().map_err(RunError::because("cannot find this executable"))?;
-    let beside = me.with_file_name("robopt-worker");
-    if beside.is_file() {
-        return Ok((beside, Vec::new()));
-    }
-    if let Some(path) = std::env::var_os("PATH") {
-        for dir in std::env::split_paths(&path) {
-            let candidate = dir.join("robopt-worker");
-            if candidate.is_file() {
-                return Ok((candidate, Vec::new()));
-            }
-        }
-    }
-    if me.is_file() {
-        return Ok((me, vec!["worker".to_string()]));
-    }
-    Err(RunError::failed(
-        "robopt-worker was found neither beside robopt nor on PATH; build it with `cargo build --release --workspace`",
-    ))
+    Ok((me, vec!["worker".to_string()]))
 }
 
 /// When spawned workers may open the pool's shared services.

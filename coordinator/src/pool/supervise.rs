@@ -33,7 +33,7 @@ impl Supervised<'_> {
         let exited = spawn::exited(self.children);
         if !exited.is_empty() {
             self.children.retain(|c| !exited.contains(&c.id()));
-            self.shm.exited_pids.extend(exited);
+            self.shm.children_exited(exited);
         }
     }
 }

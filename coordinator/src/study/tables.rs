@@ -40,7 +40,11 @@ pub(crate) fn tables(study: &StudyReport) -> String {
         md.push('\n');
     }
     let _ = writeln!(md, "## Across seeds: DE against GA (what the study could not show)\n");
-    let _ = writeln!(md, "Paired by seed; Wilcoxon signed-rank test of DE − GA, exact two-sided p (with {} seeds the smallest possible p is {:.4}).\n", study.seeds, 2.0 / f64::from(1u32 << study.seeds.min(20)));
+    let _ = writeln!(
+        md,
+        "Paired by seed; Wilcoxon signed-rank test of DE − GA, two-sided p: {}.\n",
+        wilcoxon_kind(study.seeds)
+    );
     let _ = writeln!(
         md,
         "| case | DE median (m) | DE IQR (m) | GA median (m) | GA IQR (m) | DE below GA (seeds) | Wilcoxon p |"
@@ -92,4 +96,17 @@ pub(crate) fn tables(study: &StudyReport) -> String {
     }
     md.push_str(&claims(study));
     md
+}
+
+/// How the p-values were computed: exact (and the smallest possible p) up
+/// to 20 pairs, by the normal approximation beyond.
+fn wilcoxon_kind(pairs: usize) -> String {
+    if pairs <= 20 {
+        format!(
+            "exact (with {pairs} seeds the smallest possible p is {:.4})",
+            2.0 / (1u64 << pairs) as f64
+        )
+    } else {
+        format!("normal approximation without continuity correction ({pairs} seeds)")
+    }
 }

@@ -11,6 +11,10 @@ pub enum ControlKind {
     Refuse = 2,
     /// The run is over: the worker (or every worker, for id 0) must exit.
     Stop = 3,
+    /// The worker is refused: its model build differs from the
+    /// coordinator's (same protocol, other numbers); `run_id` carries the
+    /// coordinator's model build identity instead of a run.
+    RefuseBuild = 4,
 }
 
 /// Layout frozen across protocol versions: never reorder or resize.
@@ -24,7 +28,8 @@ pub struct PoolControl {
     pub kind: u32,
     /// The worker addressed; 0 addresses every worker.
     pub worker_id: u64,
-    /// The run the coordinator is serving.
+    /// The run the coordinator is serving (in a
+    /// [`ControlKind::RefuseBuild`], the coordinator's model build).
     pub run_id: u64,
     pub coordinator_pid: u32,
     pub _reserved: u32,
@@ -36,6 +41,7 @@ impl PoolControl {
             1 => Some(ControlKind::Welcome),
             2 => Some(ControlKind::Refuse),
             3 => Some(ControlKind::Stop),
+            4 => Some(ControlKind::RefuseBuild),
             _ => None,
         }
     }

@@ -25,22 +25,35 @@ pub struct WorkerHello {
     pub pid: u32,
     /// Cores the worker will use.
     pub cores: u32,
-    /// In a goodbye: the work items this worker costed.
-    pub items_costed: u64,
+    /// In a hello: the identity of the worker's model build (a hash of the
+    /// source that decides the numbers); in a goodbye: the work items the
+    /// worker costed.
+    pub detail: u64,
 }
 
 impl WorkerHello {
     /// A message of this process, worker `worker_id`, speaking
-    /// `protocol_version` (ours but in tests of the refusal).
-    pub fn new(protocol_version: u32, kind: HelloKind, worker_id: u64, cores: u32, items_costed: u64) -> WorkerHello {
+    /// `protocol_version` (ours but in tests of the refusal); `detail` as
+    /// the kind says.
+    pub fn new(protocol_version: u32, kind: HelloKind, worker_id: u64, cores: u32, detail: u64) -> WorkerHello {
         WorkerHello {
             protocol_version,
             kind: kind as u32,
             worker_id,
             pid: std::process::id(),
             cores,
-            items_costed,
+            detail,
         }
+    }
+
+    /// A hello's model build identity.
+    pub fn model_build(&self) -> u64 {
+        self.detail
+    }
+
+    /// A goodbye's count of items costed.
+    pub fn items_costed(&self) -> u64 {
+        self.detail
     }
 
     pub fn kind(&self) -> Option<HelloKind> {

@@ -117,14 +117,12 @@ impl WireProblem {
 pub struct WorkItem {
     /// Unique within the run.
     pub item_id: u64,
-    pub generation: u32,
-    /// The disturbance realisation, when each evaluation draws its own.
-    pub replicate: u32,
     /// l1, l2, m1, m2 (m, m, kg, kg).
     pub design: [f64; 4],
+    /// The disturbance realisation, when each evaluation draws its own.
+    pub replicate: u32,
     /// Bit r set: simulate corner r.
     pub corner_mask: u32,
-    pub _reserved: u32,
 }
 
 /// A batch of work for one worker.
@@ -145,11 +143,9 @@ pub struct WorkMessage {
 impl WorkItem {
     pub const EMPTY: WorkItem = WorkItem {
         item_id: 0,
-        generation: 0,
-        replicate: 0,
         design: [0.0; 4],
+        replicate: 0,
         corner_mask: 0,
-        _reserved: 0,
     };
 }
 

@@ -7,7 +7,7 @@ use robopt_protocol::error::cause_chain;
 use robopt_protocol::remote::{Credentials, Endpoint};
 use robopt_protocol::services::PoolName;
 
-use super::session::ServeEnd;
+use super::session::{Identity, ServeEnd};
 use super::shm::{remove_pool_files_if_last, serve, ServeOptions};
 use super::zenoh::{serve_remote, RemoteOptions};
 use super::ServeError;
@@ -36,6 +36,9 @@ pub struct WorkerArgs {
     /// Announce another protocol version (for testing the refusal).
     #[arg(long, hide = true)]
     pub announce_protocol_version: Option<u32>,
+    /// Announce another model build, 16 hex digits (for testing the refusal).
+    #[arg(long, hide = true, value_parser = parse_build)]
+    pub announce_model_build: Option<u64>,
     /// Spawned by a coordinator: open the pool only once stdin has a byte or
     /// ends (the coordinator has created the pool's services).
     #[arg(long, hide = true, requires = "pool")]
@@ -73,9 +76,11 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
         )));
     }
     let join_timeout = Duration::from_secs_f64(args.join_timeout_s);
-    let announced_version = args
-        .announce_protocol_version
-        .unwrap_or(robopt_protocol::PROTOCOL_VERSION);
+    let defaults = Identity::default();
+    let identity = Identity {
+        protocol_version: args.announce_protocol_version.unwrap_or(defaults.protocol_version),
+        model_build: args.announce_model_build.unwrap_or(defaults.model_build),
+    };
     if let Some(connect) = &args.connect {
         let options = RemoteOptions {
             endpoint: Endpoint::parse(connect, "--connect")?,
@@ -95,7 +100,7 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
                 None => std::thread::available_parallelism().map_or(1, |n| n.get()),
             },
             join_timeout,
-            announced_version,
+            identity,
             verbose: args.verbose,
         };
         let (end, _) = serve_remote(&options)?;
@@ -111,7 +116,7 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
         pool: pool.clone(),
         cores: 1,
         join_timeout,
-        announced_version,
+        identity,
         verbose: args.verbose,
         start_on_stdin: args.start_on_stdin,
     };
@@ -119,4 +124,8 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
     remove_pool_files_if_last(&pool);
     let (end, _) = outcome?;
     Ok((end, format!("pool {}", pool.as_str())))
+}
+
+fn parse_build(text: &str) -> Result<u64, String> {
+    u64::from_str_radix(text, 16).map_err(|e| format!("{text:?}: not 16 hex digits ({e})"))
 }

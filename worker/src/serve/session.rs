@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 use robopt_protocol::messages::{ControlKind, HelloKind, PoolControl, WorkerHello};
 
+use crate::build_id::model_build_text;
+
 /// How often a worker looks for its coordinator, and the longest pause
 /// between hellos until it is admitted.
 pub const LIVENESS_PERIOD: Duration = Duration::from_millis(250);
@@ -55,12 +57,28 @@ pub struct Welcome {
     pub coordinator_pid: u32,
 }
 
+/// What a worker says it is: its protocol version and its model build (ours
+/// but in tests of the refusals).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Identity {
+    pub protocol_version: u32,
+    pub model_build: u64,
+}
+
+impl Default for Identity {
+    fn default() -> Self {
+        Identity {
+            protocol_version: robopt_protocol::PROTOCOL_VERSION,
+            model_build: crate::MODEL_BUILD_ID,
+        }
+    }
+}
+
 /// One worker's side of the exchange.
 #[derive(Debug)]
 pub struct Session {
     id: u64,
-    /// Our protocol version, except in tests of the refusal.
-    announced_version: u32,
+    identity: Identity,
     cores: u32,
     /// Whom the worker serves, for messages: "the coordinator of pool
     /// NAME", "the coordinator at tcp/…".
@@ -76,7 +94,7 @@ pub struct Session {
 impl Session {
     pub fn new(
         id: u64,
-        announced_version: u32,
+        identity: Identity,
         cores: u32,
         peer: String,
         join_timeout: Duration,
@@ -85,7 +103,7 @@ impl Session {
         let now = Instant::now();
         Session {
             id,
-            announced_version,
+            identity,
             cores,
             peer,
             join_timeout,
@@ -154,7 +172,13 @@ impl Session {
             }
             Some(ControlKind::Refuse) if to_me => Some(ServeEnd::Refused(format!(
                 "{} speaks protocol version {}, this worker {}: rebuild robopt-worker from the same source as robopt",
-                self.peer, message.protocol_version, self.announced_version
+                self.peer, message.protocol_version, self.identity.protocol_version
+            ))),
+            Some(ControlKind::RefuseBuild) if to_me => Some(ServeEnd::Refused(format!(
+                "{} runs model build {}, this worker {}: the two would compute different numbers; rebuild robopt-worker from the same source as robopt",
+                self.peer,
+                model_build_text(message.run_id),
+                model_build_text(self.identity.model_build)
             ))),
             Some(ControlKind::Stop) if self.serves(message.run_id) => Some(ServeEnd::Stopped),
             _ => None,
@@ -183,8 +207,14 @@ impl Session {
         }
     }
 
+    /// A hello (carrying the model build) or a goodbye (carrying the items
+    /// costed).
     fn message(&self, kind: HelloKind, items_costed: u64) -> WorkerHello {
-        WorkerHello::new(self.announced_version, kind, self.id, self.cores, items_costed)
+        let detail = match kind {
+            HelloKind::Hello => self.identity.model_build,
+            HelloKind::Goodbye => items_costed,
+        };
+        WorkerHello::new(self.identity.protocol_version, kind, self.id, self.cores, detail)
     }
 }
 
@@ -195,7 +225,7 @@ mod tests {
     fn session(timeout_ms: u64) -> Session {
         Session::new(
             7,
-            robopt_protocol::PROTOCOL_VERSION,
+            Identity::default(),
             2,
             "the coordinator of pool p".into(),
             Duration::from_millis(timeout_ms),
@@ -215,6 +245,7 @@ mod tests {
             (first.kind(), first.worker_id, first.cores),
             (Some(HelloKind::Hello), 7, 2)
         );
+        assert_eq!(first.model_build(), crate::MODEL_BUILD_ID);
         assert!(s.due_hello().unwrap().is_none(), "not again within a millisecond");
         std::thread::sleep(Duration::from_millis(2));
         assert!(s.due_hello().unwrap().is_some());
@@ -251,7 +282,7 @@ mod tests {
             Some(ServeEnd::Stopped)
         );
         let goodbye = s.goodbye(&ServeEnd::Stopped, 12).expect("a goodbye");
-        assert_eq!((goodbye.kind(), goodbye.items_costed), (Some(HelloKind::Goodbye), 12));
+        assert_eq!((goodbye.kind(), goodbye.items_costed()), (Some(HelloKind::Goodbye), 12));
     }
 
     #[test]
@@ -266,6 +297,17 @@ mod tests {
             "{message}"
         );
         assert!(s.goodbye(&end, 0).is_none());
+        let mut s = session(10_000);
+        let end = s
+            .on_control(&control(ControlKind::RefuseBuild, 7, 0xabc))
+            .expect("refused");
+        let ServeEnd::Refused(message) = &end else {
+            panic!("{end:?}")
+        };
+        assert!(
+            message.contains("0000000000000abc") && message.contains(&model_build_text(crate::MODEL_BUILD_ID)),
+            "both builds named: {message}"
+        );
         assert!(session(1).goodbye(&ServeEnd::Stopped, 0).is_none(), "never admitted");
     }
 

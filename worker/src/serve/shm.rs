@@ -11,7 +11,7 @@ use robopt_protocol::messages::{WorkMessage, WorkerHello};
 use robopt_protocol::services::{self, PoolEvent, PoolName, COORDINATOR_NODE};
 
 use super::batch::{cost_batch, RunCache};
-use super::session::{new_worker_id, ServeEnd, Session, LIVENESS_PERIOD};
+use super::session::{new_worker_id, Identity, ServeEnd, Session, LIVENESS_PERIOD};
 use super::ServeError;
 
 /// How a worker on this host was started.
@@ -22,8 +22,8 @@ pub struct ServeOptions {
     pub cores: u32,
     /// Give up when no coordinator has admitted this worker in this time.
     pub join_timeout: Duration,
-    /// Announce this protocol version instead of ours (tests of the refusal).
-    pub announced_version: u32,
+    /// What the worker says it is (ours but in tests of the refusals).
+    pub identity: Identity,
     /// Report joins and leaves on stderr.
     pub verbose: bool,
     /// Open the pool's shared services only once stdin has a byte or ends.
@@ -104,7 +104,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
 
     let mut session = Session::new(
         id,
-        options.announced_version,
+        options.identity,
         options.cores,
         format!("the coordinator of pool {}", options.pool.as_str()),
         options.join_timeout,

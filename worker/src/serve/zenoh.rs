@@ -17,7 +17,7 @@ use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use super::batch::{cost_batch, RunCache};
-use super::session::{new_worker_id, ServeEnd, Session};
+use super::session::{new_worker_id, Identity, ServeEnd, Session};
 use super::ServeError;
 
 /// How a remote worker was started.
@@ -28,7 +28,7 @@ pub struct RemoteOptions {
     /// Costing threads, announced to the coordinator as cores.
     pub threads: usize,
     pub join_timeout: Duration,
-    pub announced_version: u32,
+    pub identity: Identity,
     pub verbose: bool,
 }
 
@@ -196,7 +196,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeErr
 
     let mut exchange = Session::new(
         id,
-        options.announced_version,
+        options.identity,
         u32::try_from(options.threads).unwrap_or(u32::MAX),
         format!("the coordinator at {}", options.endpoint),
         options.join_timeout,
