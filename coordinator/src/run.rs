@@ -304,13 +304,17 @@ mod tests {
     use super::*;
     use crate::evaluator::InProcess;
 
-    fn quick(problem: &Problem, optimizer: OptimizerKind, seed: u64) -> RunOutcome {
-        let settings = RunSettings {
+    fn run_settings(optimizer: OptimizerKind, population: usize, generations: usize, seed: u64) -> RunSettings {
+        RunSettings {
             optimizer,
-            population: 12,
-            generations: 8,
+            population,
+            generations,
             seed,
-        };
+        }
+    }
+
+    fn quick(problem: &Problem, optimizer: OptimizerKind, seed: u64) -> RunOutcome {
+        let settings = run_settings(optimizer, 12, 8, seed);
         optimise(problem, &settings, &mut InProcess::new(problem, seed), &mut Silent).unwrap()
     }
 
@@ -353,12 +357,7 @@ mod tests {
     fn de_with_np_40_over_50_generations_reports_2040_evaluations() {
         let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
         problem.task.duration = 0.05; // the count, not the physics, is under test
-        let settings = RunSettings {
-            optimizer: OptimizerKind::De,
-            population: 40,
-            generations: 50,
-            seed: 1,
-        };
+        let settings = run_settings(OptimizerKind::De, 40, 50, 1);
         let outcome = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap();
         assert_eq!(outcome.nof, 2040);
         assert_eq!(outcome.corner_simulations, 2040 - outcome.infeasible_candidates);
@@ -378,12 +377,7 @@ mod tests {
     fn de_and_ga_beat_random_search_at_the_same_budget() {
         let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
         problem.task.duration = 0.5;
-        let settings = |optimizer| RunSettings {
-            optimizer,
-            population: 20,
-            generations: 20,
-            seed: 5,
-        };
+        let settings = |optimizer| run_settings(optimizer, 20, 20, 5);
         let budget = 20 * 21;
         let bounds = search_box(&problem);
         let mut rng = optimizer_rng(99);
@@ -407,12 +401,7 @@ mod tests {
     fn a_run_continued_from_a_snapshot_ends_where_an_uninterrupted_one_does() {
         let problem = short_task();
         for optimizer in [OptimizerKind::De, OptimizerKind::Ga] {
-            let settings = RunSettings {
-                optimizer,
-                population: 12,
-                generations: 8,
-                seed: 6,
-            };
+            let settings = run_settings(optimizer, 12, 8, 6);
             let whole = optimise(&problem, &settings, &mut InProcess::new(&problem, 6), &mut Silent).unwrap();
             let mut state = RunState::new(&problem, &settings).unwrap();
             let mut evaluator = InProcess::new(&problem, 6);
@@ -432,24 +421,9 @@ mod tests {
     fn too_small_a_population_or_no_generations_is_refused() {
         let problem = short_task();
         let bad = [
-            RunSettings {
-                optimizer: OptimizerKind::De,
-                population: 3,
-                generations: 5,
-                seed: 1,
-            },
-            RunSettings {
-                optimizer: OptimizerKind::Ga,
-                population: 1,
-                generations: 5,
-                seed: 1,
-            },
-            RunSettings {
-                optimizer: OptimizerKind::De,
-                population: 10,
-                generations: 0,
-                seed: 1,
-            },
+            run_settings(OptimizerKind::De, 3, 5, 1),
+            run_settings(OptimizerKind::Ga, 1, 5, 1),
+            run_settings(OptimizerKind::De, 10, 0, 1),
         ];
         for settings in bad {
             let e = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap_err();
@@ -461,12 +435,7 @@ mod tests {
     fn a_box_with_no_feasible_design_is_refused() {
         let mut problem = short_task();
         problem.bounds.joint_limits[1] = [3.0, 3.1]; // no elbow angle reaches the task
-        let settings = RunSettings {
-            optimizer: OptimizerKind::De,
-            population: 4,
-            generations: 1,
-            seed: 1,
-        };
+        let settings = run_settings(OptimizerKind::De, 4, 1, 1);
         let e = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap_err();
         assert!(
             e.to_string().contains("no design within the bounds can reach the task"),

@@ -329,53 +329,50 @@ pub fn from_bytes<T: Pod>(bytes: &[u8]) -> Option<T> {
     (bytes.len() == std::mem::size_of::<T>()).then(|| bytemuck::pod_read_unaligned(bytes))
 }
 
-/// A message with a trailing item array: its bytes up to its last valid
+/// A message with a header and a trailing array of items, of which the
+/// first `count` are valid: it crosses the network cut after its last valid
 /// item.
-fn prefix<T: Pod>(message: &T, header: usize, items: usize, item_size: usize) -> &[u8] {
-    &bytemuck::bytes_of(message)[..header + items * item_size]
+pub trait Batch: Pod {
+    type Item: Pod;
+    /// Bytes before the item array.
+    const HEADER: usize;
+    /// Valid items, as the message states it.
+    fn count(&self) -> usize;
+}
+
+impl Batch for WorkMessage {
+    type Item = WorkItem;
+    const HEADER: usize = std::mem::offset_of!(WorkMessage, items);
+    fn count(&self) -> usize {
+        self.count as usize
+    }
+}
+
+impl Batch for ResultMessage {
+    type Item = ResultItem;
+    const HEADER: usize = std::mem::offset_of!(ResultMessage, items);
+    fn count(&self) -> usize {
+        self.count as usize
+    }
+}
+
+/// The bytes of `message` up to its last valid item.
+pub fn batch_bytes<T: Batch>(message: &T) -> &[u8] {
+    let n = message.count().min(MAX_BATCH_ITEMS);
+    &bytemuck::bytes_of(message)[..T::HEADER + n * std::mem::size_of::<T::Item>()]
 }
 
 /// The message whose bytes up to its last valid item these are: exactly
-/// that length for the count it states, else `None`.
-fn from_prefix<T: Pod>(bytes: &[u8], header: usize, item_size: usize, count: impl Fn(&T) -> usize) -> Option<T> {
-    if bytes.len() < header || bytes.len() > std::mem::size_of::<T>() {
+/// that length for the count it states, else `None` (a peer's bytes are
+/// never trusted).
+pub fn batch_from_bytes<T: Batch>(bytes: &[u8]) -> Option<T> {
+    if bytes.len() < T::HEADER || bytes.len() > std::mem::size_of::<T>() {
         return None;
     }
     let mut message = T::zeroed();
     bytemuck::bytes_of_mut(&mut message)[..bytes.len()].copy_from_slice(bytes);
-    let n = count(&message);
-    (n <= MAX_BATCH_ITEMS && bytes.len() == header + n * item_size).then_some(message)
-}
-
-const WORK_HEADER: usize = std::mem::offset_of!(WorkMessage, items);
-const RESULTS_HEADER: usize = std::mem::offset_of!(ResultMessage, items);
-
-pub fn work_bytes(message: &WorkMessage) -> &[u8] {
-    let n = (message.count as usize).min(MAX_BATCH_ITEMS);
-    prefix(message, WORK_HEADER, n, std::mem::size_of::<WorkItem>())
-}
-
-pub fn work_from_bytes(bytes: &[u8]) -> Option<WorkMessage> {
-    from_prefix(
-        bytes,
-        WORK_HEADER,
-        std::mem::size_of::<WorkItem>(),
-        |m: &WorkMessage| m.count as usize,
-    )
-}
-
-pub fn results_bytes(message: &ResultMessage) -> &[u8] {
-    let n = (message.count as usize).min(MAX_BATCH_ITEMS);
-    prefix(message, RESULTS_HEADER, n, std::mem::size_of::<ResultItem>())
-}
-
-pub fn results_from_bytes(bytes: &[u8]) -> Option<ResultMessage> {
-    from_prefix(
-        bytes,
-        RESULTS_HEADER,
-        std::mem::size_of::<ResultItem>(),
-        |m: &ResultMessage| m.count as usize,
-    )
+    let n = message.count();
+    (n <= MAX_BATCH_ITEMS && bytes.len() == T::HEADER + n * std::mem::size_of::<T::Item>()).then_some(message)
 }
 
 pub fn hello_from_bytes(bytes: &[u8]) -> Option<WorkerHello> {
@@ -463,20 +460,26 @@ mod tests {
             item.design = [0.3, 0.2 + i as f64, 1.5, 0.75];
             item.corner_mask = 0xff;
         }
-        let bytes = work_bytes(&work);
-        assert_eq!(bytes.len(), WORK_HEADER + 3 * std::mem::size_of::<WorkItem>());
+        let bytes = batch_bytes(&work);
+        assert_eq!(
+            bytes.len(),
+            <WorkMessage as Batch>::HEADER + 3 * std::mem::size_of::<WorkItem>()
+        );
         // The same bytes as the record in memory.
         assert_eq!(bytes, &bytemuck::bytes_of(&work)[..bytes.len()]);
-        assert_eq!(work_from_bytes(bytes), Some(work));
+        assert_eq!(batch_from_bytes::<WorkMessage>(bytes), Some(work));
         // A count that does not match the length, a truncated or an overlong
         // message are refused.
-        assert_eq!(work_from_bytes(&bytes[..bytes.len() - 1]), None);
+        assert_eq!(batch_from_bytes::<WorkMessage>(&bytes[..bytes.len() - 1]), None);
         let mut lying = work;
         lying.count = 4;
-        assert_eq!(work_from_bytes(&bytemuck::bytes_of(&lying)[..bytes.len()]), None);
+        assert_eq!(
+            batch_from_bytes::<WorkMessage>(&bytemuck::bytes_of(&lying)[..bytes.len()]),
+            None
+        );
         lying.count = 1000;
-        assert_eq!(work_from_bytes(bytemuck::bytes_of(&lying)), None);
-        assert_eq!(work_from_bytes(&[0u8; 4]), None);
+        assert_eq!(batch_from_bytes::<WorkMessage>(bytemuck::bytes_of(&lying)), None);
+        assert_eq!(batch_from_bytes::<WorkMessage>(&[0u8; 4]), None);
 
         let mut results = ResultMessage {
             run_id: 7,
@@ -487,9 +490,12 @@ mod tests {
             items: [ResultItem::EMPTY; MAX_BATCH_ITEMS],
         };
         results.items[0].errors_m[3] = 1.25e-4;
-        let bytes = results_bytes(&results);
-        assert_eq!(bytes.len(), RESULTS_HEADER + std::mem::size_of::<ResultItem>());
-        assert_eq!(results_from_bytes(bytes), Some(results));
+        let bytes = batch_bytes(&results);
+        assert_eq!(
+            bytes.len(),
+            <ResultMessage as Batch>::HEADER + std::mem::size_of::<ResultItem>()
+        );
+        assert_eq!(batch_from_bytes::<ResultMessage>(bytes), Some(results));
 
         let hello = WorkerHello {
             protocol_version: 1,

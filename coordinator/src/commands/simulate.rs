@@ -6,10 +6,9 @@ use std::fmt::Write as _;
 use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan};
 use serde_json::json;
 
-use super::common::{describe_task, design_json, problem_of};
+use super::common::{design_json, json_report, problem_of, TextReport};
 use crate::cli::SimulateArgs;
 use crate::input::{parse_design, read_torque_noise, write_atomically};
-use crate::report::reconstructed_note;
 use crate::RunError;
 
 /// `robopt simulate`: one experiment.
@@ -86,7 +85,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
     }
 
     if args.json {
-        let value = json!({
+        let fields = json!({
             "final_error_m": outcome.final_error_m,
             "final_q": [outcome.final_q[0], outcome.final_q[1]],
             "final_qd": [outcome.final_qd[0], outcome.final_qd[1]],
@@ -94,37 +93,29 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             "design": design_json(&design),
             "actual": design_json(&actual),
             "steps": steps,
-            "seed": args.seed,
             "disturbance": noise_source,
-            "problem_source": loaded.source,
-            "problem": problem,
-            "note": reconstructed_note(problem),
         });
-        return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
+        return Ok(json_report(fields, &loaded, args.seed));
     }
-    let mut out = String::new();
-    let _ = writeln!(out, "task          {} ({})", loaded.source, describe_task(problem));
-    let _ = writeln!(out, "commanded     {design}");
-    let _ = writeln!(out, "as built      {actual}");
-    let _ = writeln!(out, "disturbance   {noise_source}");
-    let _ = writeln!(
-        out,
-        "final angles  θ1 = {:.9} rad, θ2 = {:.9} rad",
-        outcome.final_q[0], outcome.final_q[1]
+    let mut text = TextReport::new(&loaded);
+    text.line("commanded", design);
+    text.line("as built", actual);
+    text.line("disturbance", &noise_source);
+    text.line(
+        "final angles",
+        format_args!("θ1 = {:.9} rad, θ2 = {:.9} rad", outcome.final_q[0], outcome.final_q[1]),
     );
-    let _ = writeln!(
-        out,
-        "final rates   θ̇1 = {:.6e} rad/s, θ̇2 = {:.6e} rad/s",
-        outcome.final_qd[0], outcome.final_qd[1]
+    text.line(
+        "final rates",
+        format_args!(
+            "θ̇1 = {:.6e} rad/s, θ̇2 = {:.6e} rad/s",
+            outcome.final_qd[0], outcome.final_qd[1]
+        ),
     );
-    let _ = writeln!(
-        out,
-        "final point   ({:.9}, {:.9}) m",
-        outcome.final_position[0], outcome.final_position[1]
+    text.line(
+        "final point",
+        format_args!("({:.9}, {:.9}) m", outcome.final_position[0], outcome.final_position[1]),
     );
-    let _ = writeln!(out, "final error   {:.6e} m", outcome.final_error_m);
-    if let Some(note) = reconstructed_note(problem) {
-        let _ = writeln!(out, "note          {note}");
-    }
-    Ok(out)
+    text.line("final error", format_args!("{:.6e} m", outcome.final_error_m));
+    Ok(text.finish())
 }

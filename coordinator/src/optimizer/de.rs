@@ -12,7 +12,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{Algorithm, Fitness, Member, Optimizer, Point, SearchBox};
+use super::{Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -32,13 +32,7 @@ impl Default for DeSettings {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DifferentialEvolution {
     settings: DeSettings,
-    bounds: SearchBox,
-    rng: ChaCha8Rng,
-    population: Vec<Member>,
-    /// The points of the last `ask`: the initial population until it has
-    /// been told, then the trials.
-    pending: Vec<Point>,
-    initialised: bool,
+    g: Generations,
 }
 
 impl Algorithm for DifferentialEvolution {
@@ -60,14 +54,9 @@ impl Algorithm for DifferentialEvolution {
 
     /// `initial` needs at least 4 points, all inside `bounds`.
     fn new(settings: DeSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
-        assert!(initial.len() >= 4, "DE/rand/1 needs a population of at least 4");
         DifferentialEvolution {
             settings,
-            bounds,
-            rng,
-            population: Vec::new(),
-            pending: initial,
-            initialised: false,
+            g: Generations::new(bounds, initial, rng, Self::MINIMUM_POPULATION),
         }
     }
 
@@ -79,9 +68,9 @@ impl Algorithm for DifferentialEvolution {
 impl DifferentialEvolution {
 
     fn trial(&mut self, i: usize) -> Point {
-        let np = self.population.len();
+        let np = self.g.population.len();
         let mut pick = |taken: &[usize]| loop {
-            let r = self.rng.random_range(0..np);
+            let r = self.g.rng.random_range(0..np);
             if !taken.contains(&r) {
                 return r;
             }
@@ -89,22 +78,22 @@ impl DifferentialEvolution {
         let r1 = pick(&[i]);
         let r2 = pick(&[i, r1]);
         let r3 = pick(&[i, r1, r2]);
-        let dimension = self.bounds.dimension();
-        let j_rand = self.rng.random_range(0..dimension);
-        let target = &self.population[i].point;
+        let dimension = self.g.bounds.dimension();
+        let j_rand = self.g.rng.random_range(0..dimension);
+        let target = &self.g.population[i].point;
         let (a, b, c) = (
-            &self.population[r1].point,
-            &self.population[r2].point,
-            &self.population[r3].point,
+            &self.g.population[r1].point,
+            &self.g.population[r2].point,
+            &self.g.population[r3].point,
         );
         (0..dimension)
             .map(|j| {
-                let crossover = self.rng.random::<f64>() < self.settings.cr || j == j_rand;
+                let crossover = self.g.rng.random::<f64>() < self.settings.cr || j == j_rand;
                 if !crossover {
                     return target[j];
                 }
                 let mutant = a[j] + self.settings.f * (b[j] - c[j]);
-                let (lo, hi) = (self.bounds.lower[j], self.bounds.upper[j]);
+                let (lo, hi) = (self.g.bounds.lower[j], self.g.bounds.upper[j]);
                 if mutant < lo {
                     0.5 * (target[j] + lo)
                 } else if mutant > hi {
@@ -119,31 +108,26 @@ impl DifferentialEvolution {
 
 impl Optimizer for DifferentialEvolution {
     fn ask(&mut self) -> Vec<Point> {
-        if self.initialised {
-            self.pending = (0..self.population.len()).map(|i| self.trial(i)).collect();
+        if self.g.initialised() {
+            let trials = (0..self.g.population.len()).map(|i| self.trial(i)).collect();
+            self.g.set_trials(trials);
         }
-        self.pending.clone()
+        self.g.asked()
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {
-        assert_eq!(fitness.len(), self.pending.len(), "one fitness per asked point");
-        let told = std::mem::take(&mut self.pending)
-            .into_iter()
-            .zip(fitness.iter().copied());
-        if !self.initialised {
-            self.population = told.map(|(point, fitness)| Member { point, fitness }).collect();
-            self.initialised = true;
+        let Some(told) = self.g.tell(fitness) else {
             return;
-        }
-        for (member, (point, fitness)) in self.population.iter_mut().zip(told) {
-            if fitness.not_worse_than(&member.fitness) {
-                *member = Member { point, fitness };
+        };
+        for (member, trial) in self.g.population.iter_mut().zip(told) {
+            if trial.fitness.not_worse_than(&member.fitness) {
+                *member = trial;
             }
         }
     }
 
     fn population(&self) -> &[Member] {
-        &self.population
+        &self.g.population
     }
 }
 
@@ -155,19 +139,13 @@ mod tests {
     #[test]
     fn de_reaches_the_minimum_of_the_sphere() {
         // NP 40, 200 generations (8 040 evaluations) in [-5, 5]⁴.
-        let (best, point) = minimise(OptimizerKind::De, cube(4, -5.0, 5.0), 40, 200, 1, |x| {
-            Fitness::feasible(sphere(x))
-        });
-        assert!(best.cost < 1e-8, "sphere: {} at {point:?}", best.cost);
+        assert_reaches(OptimizerKind::De, "sphere", sphere, (4, -5.0, 5.0), 40, 200, 1, 1e-8);
     }
 
     #[test]
     fn de_reaches_the_minimum_of_the_4d_rosenbrock() {
         // NP 40, 1500 generations (60 040 evaluations) in [-2, 2]⁴; minimum 0 at (1, 1, 1, 1).
-        let (best, point) = minimise(OptimizerKind::De, cube(4, -2.0, 2.0), 40, 1500, 2, |x| {
-            Fitness::feasible(rosenbrock(x))
-        });
-        assert!(best.cost < 1e-6, "rosenbrock: {} at {point:?}", best.cost);
+        let point = assert_reaches(OptimizerKind::De, "rosenbrock", rosenbrock, (4, -2.0, 2.0), 40, 1500, 2, 1e-6);
         assert!(point.iter().all(|x| (x - 1.0).abs() < 1e-2), "{point:?}");
     }
 

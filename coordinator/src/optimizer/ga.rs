@@ -11,7 +11,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{best_index, Algorithm, Fitness, Member, Optimizer, Point, SearchBox};
+use super::{best_index, Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -42,11 +42,7 @@ impl Default for GaSettings {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GeneticAlgorithm {
     settings: GaSettings,
-    bounds: SearchBox,
-    rng: ChaCha8Rng,
-    population: Vec<Member>,
-    pending: Vec<Point>,
-    initialised: bool,
+    g: Generations,
 }
 
 impl Algorithm for GeneticAlgorithm {
@@ -75,14 +71,9 @@ impl Algorithm for GeneticAlgorithm {
 
     /// `initial` needs at least 2 points, all inside `bounds`.
     fn new(settings: GaSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
-        assert!(initial.len() >= 2, "a GA needs a population of at least 2");
         GeneticAlgorithm {
             settings,
-            bounds,
-            rng,
-            population: Vec::new(),
-            pending: initial,
-            initialised: false,
+            g: Generations::new(bounds, initial, rng, Self::MINIMUM_POPULATION),
         }
     }
 
@@ -95,10 +86,10 @@ impl GeneticAlgorithm {
 
     /// Binary tournament: the better of two members drawn at random.
     fn tournament(&mut self) -> usize {
-        let np = self.population.len();
-        let a = self.rng.random_range(0..np);
-        let b = self.rng.random_range(0..np);
-        if self.population[b].fitness.deb_cmp(&self.population[a].fitness).is_lt() {
+        let np = self.g.population.len();
+        let a = self.g.rng.random_range(0..np);
+        let b = self.g.rng.random_range(0..np);
+        if self.g.population[b].fitness.deb_cmp(&self.g.population[a].fitness).is_lt() {
             b
         } else {
             a
@@ -114,12 +105,12 @@ impl GeneticAlgorithm {
         let mut c1 = p1.to_vec();
         let mut c2 = p2.to_vec();
         for j in 0..p1.len() {
-            if self.rng.random::<f64>() > 0.5 || (p1[j] - p2[j]).abs() <= 1e-14 {
+            if self.g.rng.random::<f64>() > 0.5 || (p1[j] - p2[j]).abs() <= 1e-14 {
                 continue;
             }
-            let (lo, hi) = (self.bounds.lower[j], self.bounds.upper[j]);
+            let (lo, hi) = (self.g.bounds.lower[j], self.g.bounds.upper[j]);
             let (y1, y2) = (p1[j].min(p2[j]), p1[j].max(p2[j]));
-            let u: f64 = self.rng.random();
+            let u: f64 = self.g.rng.random();
             let spread = |beta: f64| {
                 let alpha = 2.0 - beta.powf(-(eta + 1.0));
                 if u <= 1.0 / alpha {
@@ -132,7 +123,7 @@ impl GeneticAlgorithm {
             let beta_high = spread(1.0 + 2.0 * (hi - y2) / (y2 - y1));
             let low = (0.5 * ((y1 + y2) - beta_low * (y2 - y1))).clamp(lo, hi);
             let high = (0.5 * ((y1 + y2) + beta_high * (y2 - y1))).clamp(lo, hi);
-            if self.rng.random::<f64>() < 0.5 {
+            if self.g.rng.random::<f64>() < 0.5 {
                 (c1[j], c2[j]) = (high, low);
             } else {
                 (c1[j], c2[j]) = (low, high);
@@ -149,15 +140,15 @@ impl GeneticAlgorithm {
         let eta = self.settings.mutation_eta;
         let power = 1.0 / (eta + 1.0);
         for (j, y) in point.iter_mut().enumerate() {
-            if self.rng.random::<f64>() >= self.settings.mutation_probability {
+            if self.g.rng.random::<f64>() >= self.settings.mutation_probability {
                 continue;
             }
-            let (lo, hi) = (self.bounds.lower[j], self.bounds.upper[j]);
+            let (lo, hi) = (self.g.bounds.lower[j], self.g.bounds.upper[j]);
             if hi <= lo {
                 continue;
             }
             let (d1, d2) = ((*y - lo) / (hi - lo), (hi - *y) / (hi - lo));
-            let u: f64 = self.rng.random();
+            let u: f64 = self.g.rng.random();
             let delta = if u < 0.5 {
                 (2.0 * u + (1.0 - 2.0 * u) * (1.0 - d1).powf(eta + 1.0)).powf(power) - 1.0
             } else {
@@ -168,13 +159,13 @@ impl GeneticAlgorithm {
     }
 
     fn offspring(&mut self) -> Vec<Point> {
-        let np = self.population.len();
+        let np = self.g.population.len();
         let mut children = Vec::with_capacity(np + 1);
         while children.len() < np {
             let (first, second) = (self.tournament(), self.tournament());
-            let a = self.population[first].point.clone();
-            let b = self.population[second].point.clone();
-            let (mut c1, mut c2) = if self.rng.random::<f64>() < self.settings.crossover_probability {
+            let a = self.g.population[first].point.clone();
+            let b = self.g.population[second].point.clone();
+            let (mut c1, mut c2) = if self.g.rng.random::<f64>() < self.settings.crossover_probability {
                 self.sbx(&a, &b)
             } else {
                 (a, b)
@@ -191,47 +182,39 @@ impl GeneticAlgorithm {
 
 impl Optimizer for GeneticAlgorithm {
     fn ask(&mut self) -> Vec<Point> {
-        if self.initialised {
-            self.pending = self.offspring();
+        if self.g.initialised() {
+            let children = self.offspring();
+            self.g.set_trials(children);
         }
-        self.pending.clone()
+        self.g.asked()
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {
-        assert_eq!(fitness.len(), self.pending.len(), "one fitness per asked point");
-        let mut next: Vec<Member> = std::mem::take(&mut self.pending)
-            .into_iter()
-            .zip(fitness.iter().copied())
-            .map(|(point, fitness)| Member { point, fitness })
-            .collect();
-        if self.initialised {
-            // Elitism: when no child is as good as the best parent, that
-            // parent takes the place of the worst child.
-            if let (Some(elite), Some(best_child)) = (best_index(&self.population), best_index(&next)) {
-                if self.population[elite]
-                    .fitness
-                    .deb_cmp(&next[best_child].fitness)
-                    .is_lt()
-                {
-                    let worst = (0..next.len())
-                        .reduce(|w, i| {
-                            if next[i].fitness.deb_cmp(&next[w].fitness).is_ge() {
-                                i
-                            } else {
-                                w
-                            }
-                        })
-                        .unwrap_or(0);
-                    next[worst] = self.population[elite].clone();
-                }
+        let Some(mut next) = self.g.tell(fitness) else {
+            return;
+        };
+        // Elitism: when no child is as good as the best parent, that parent
+        // takes the place of the worst child.
+        let population = &self.g.population;
+        if let (Some(elite), Some(best_child)) = (best_index(population), best_index(&next)) {
+            if population[elite].fitness.deb_cmp(&next[best_child].fitness).is_lt() {
+                let worst = (0..next.len())
+                    .reduce(|w, i| {
+                        if next[i].fitness.deb_cmp(&next[w].fitness).is_ge() {
+                            i
+                        } else {
+                            w
+                        }
+                    })
+                    .unwrap_or(0);
+                next[worst] = population[elite].clone();
             }
         }
-        self.population = next;
-        self.initialised = true;
+        self.g.population = next;
     }
 
     fn population(&self) -> &[Member] {
-        &self.population
+        &self.g.population
     }
 }
 
@@ -243,10 +226,7 @@ mod tests {
     #[test]
     fn ga_reaches_the_minimum_of_the_sphere() {
         // NP 40, 300 generations (12 040 evaluations) in [-5, 5]⁴.
-        let (best, point) = minimise(OptimizerKind::Ga, cube(4, -5.0, 5.0), 40, 300, 1, |x| {
-            Fitness::feasible(sphere(x))
-        });
-        assert!(best.cost < 1e-4, "sphere: {} at {point:?}", best.cost);
+        assert_reaches(OptimizerKind::Ga, "sphere", sphere, (4, -5.0, 5.0), 40, 300, 1, 1e-4);
     }
 
     #[test]
@@ -254,10 +234,7 @@ mod tests {
         // NP 40, 3000 generations (120 040 evaluations) in [-2, 2]⁴: a GA is
         // a slower finisher than DE in this curved valley (seeds 1–5 ended
         // between 0.002 and 0.012), so the stated tolerance is looser.
-        let (best, point) = minimise(OptimizerKind::Ga, cube(4, -2.0, 2.0), 40, 3000, 2, |x| {
-            Fitness::feasible(rosenbrock(x))
-        });
-        assert!(best.cost < 0.05, "rosenbrock: {} at {point:?}", best.cost);
+        let point = assert_reaches(OptimizerKind::Ga, "rosenbrock", rosenbrock, (4, -2.0, 2.0), 40, 3000, 2, 0.05);
         assert!(point.iter().all(|x| (x - 1.0).abs() < 0.25), "{point:?}");
     }
 

@@ -126,6 +126,67 @@ pub fn best_index(population: &[Member]) -> Option<usize> {
     })
 }
 
+/// The bookkeeping every generational optimizer shares: the box, its random
+/// stream, the population, and the points of the last `ask` — the initial
+/// population until it has been told, then each generation's trials.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Generations {
+    pub bounds: SearchBox,
+    pub rng: ChaCha8Rng,
+    /// After the first `tell`: the members and their fitness.
+    pub population: Vec<Member>,
+    pending: Vec<Point>,
+    initialised: bool,
+}
+
+impl Generations {
+    /// `initial` needs at least `minimum` points, all inside `bounds`
+    /// (the run loop checks the population against the optimizer's minimum).
+    pub fn new(bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng, minimum: usize) -> Generations {
+        assert!(initial.len() >= minimum, "a population of at least {minimum} is needed");
+        Generations {
+            bounds,
+            rng,
+            population: Vec::new(),
+            pending: initial,
+            initialised: false,
+        }
+    }
+
+    /// Whether the initial population has been told, so trials are due.
+    pub fn initialised(&self) -> bool {
+        self.initialised
+    }
+
+    /// This generation's trials are `trials`.
+    pub fn set_trials(&mut self, trials: Vec<Point>) {
+        self.pending = trials;
+    }
+
+    /// The points to cost now.
+    pub fn asked(&self) -> Vec<Point> {
+        self.pending.clone()
+    }
+
+    /// The asked points with their `fitness`; `None` the first time, when
+    /// they become the population.
+    pub fn tell(&mut self, fitness: &[Fitness]) -> Option<Vec<Member>> {
+        assert_eq!(fitness.len(), self.pending.len(), "one fitness per asked point");
+        let told: Vec<Member> = std::mem::take(&mut self.pending)
+            .into_iter()
+            .zip(fitness.iter().copied())
+            .map(|(point, fitness)| Member { point, fitness })
+            .collect();
+        if self.initialised {
+            Some(told)
+        } else {
+            self.population = told;
+            self.initialised = true;
+            None
+        }
+    }
+}
+
 /// An optimizer's facts, beside ask/tell: its name, what it is (with its
 /// reference), the smallest population it works with, and its settings.
 /// The registry in `mod.rs` builds every command-line and checkpoint

@@ -41,3 +41,24 @@ pub fn cube(d: usize, lo: f64, hi: f64) -> SearchBox {
         upper: vec![hi; d],
     }
 }
+
+/// Minimises `objective` over [lo, hi]^d with `np` members for `generations`
+/// under `seed`, asserts that the best cost ends below `target`, and returns
+/// the best point.
+#[allow(clippy::too_many_arguments)]
+pub fn assert_reaches(
+    kind: OptimizerKind,
+    name: &str,
+    objective: fn(&[f64]) -> f64,
+    (d, lo, hi): (usize, f64, f64),
+    np: usize,
+    generations: usize,
+    seed: u64,
+    target: f64,
+) -> Point {
+    let (best, point) = minimise(kind, cube(d, lo, hi), np, generations, seed, |x| {
+        Fitness::feasible(objective(x))
+    });
+    assert!(best.cost < target, "{kind} on {name}: {} at {point:?}", best.cost);
+    point
+}

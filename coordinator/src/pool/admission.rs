@@ -6,7 +6,9 @@ use robopt_protocol::PROTOCOL_VERSION;
 use robopt_worker::build_id::model_build_text;
 use robopt_worker::MODEL_BUILD_ID;
 
+use super::dispatcher::log_dropped;
 use super::remote::REMOTE_ID_BIT;
+use super::shm::TransportStats;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Screened {
@@ -44,6 +46,32 @@ pub(super) fn screen(hello: &WorkerHello, sender: &str, run_id: u64) -> Screened
         ))
     } else {
         Screened::Admissible
+    }
+}
+
+/// Screens `hello` and counts what is not admitted in `stats`: `Ok` to go
+/// on admitting, `Err(Some(refusal))` to publish the refusal,
+/// `Err(None)` to drop the hello.
+pub(super) fn admissible(
+    hello: &WorkerHello,
+    sender: &str,
+    run_id: u64,
+    stats: &mut TransportStats,
+) -> Result<(), Option<PoolControl>> {
+    match screen(hello, sender, run_id) {
+        Screened::Admissible => Ok(()),
+        Screened::Refuse(refusal) => {
+            stats.refused_workers += 1;
+            Err(Some(refusal))
+        }
+        Screened::Malformed => {
+            stats.dropped_messages += 1;
+            log_dropped(
+                stats.dropped_messages,
+                &format!("a hello from {sender} with worker id {:016x}", hello.worker_id),
+            );
+            Err(None)
+        }
     }
 }
 

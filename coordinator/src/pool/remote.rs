@@ -13,7 +13,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
-use robopt_protocol::messages::{ControlKind, HelloKind, PoolControl, WireProblem, WorkItem, WorkMessage, WorkerHello};
+use robopt_protocol::messages::{
+    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
+};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use robopt_protocol::services::MAX_WORKERS;
 use robopt_protocol::PROTOCOL_VERSION;
@@ -21,7 +23,7 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
-use super::admission::{screen, Screened};
+use super::admission::admissible;
 use super::dispatcher::{log_dropped, TransportEvent, WorkerId};
 use super::shm::TransportStats;
 use crate::RunError;
@@ -201,17 +203,11 @@ impl RemoteTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        match screen(hello, "a remote worker", self.run_id) {
-            Screened::Admissible => {}
-            Screened::Refuse(refusal) => {
-                self.stats.refused_workers += 1;
+        if let Err(refusal) = admissible(hello, "a remote worker", self.run_id, &mut self.stats) {
+            if let Some(refusal) = refusal {
                 self.publish(refusal);
-                return Ok(None);
             }
-            Screened::Malformed => {
-                self.stats.dropped_messages += 1;
-                return Ok(None);
-            }
+            return Ok(None);
         }
         // Admitted only with its liveliness token present, so that its
         // death is seen; it repeats its hello until welcomed.
@@ -291,7 +287,7 @@ impl RemoteTransport {
                     }
                 }
                 Incoming::Results { key, bytes } => {
-                    let message = remote::results_from_bytes(&bytes);
+                    let message = remote::batch_from_bytes::<ResultMessage>(&bytes);
                     let from = keys::worker_of(&key);
                     let usable = message.as_ref().filter(|m| {
                         m.run_id == self.run_id && from == Some(m.worker_id) && self.workers.contains_key(&m.worker_id)
@@ -324,7 +320,7 @@ impl RemoteTransport {
         for message in WorkMessage::batches(self.run_id, self.seed, self.problem, items) {
             remote
                 .work
-                .put(remote::work_bytes(&message))
+                .put(remote::batch_bytes(&message))
                 .wait()
                 .map_err(|e| RunError::failed_because("cannot send work to a remote worker", ZenohCause(e)))?;
         }
@@ -420,7 +416,7 @@ mod tests {
             .wait()
             .unwrap();
         // Results of a worker that never joined are dropped.
-        peer.put(keys::results(5), remote::results_bytes(&results(5, RUN)))
+        peer.put(keys::results(5), remote::batch_bytes(&results(5, RUN)))
             .wait()
             .unwrap();
         let events = drain_until(&mut t, |t, _| t.stats.dropped_messages >= 1);
@@ -452,14 +448,14 @@ mod tests {
         // Under its key but naming another worker, of another run, or
         // malformed: dropped. Only the genuine message is used.
         let dropped_before = t.stats.dropped_messages;
-        peer.put(keys::results(9), remote::results_bytes(&results(5, RUN)))
+        peer.put(keys::results(9), remote::batch_bytes(&results(5, RUN)))
             .wait()
             .unwrap();
-        peer.put(keys::results(9), remote::results_bytes(&results(9, RUN + 1)))
+        peer.put(keys::results(9), remote::batch_bytes(&results(9, RUN + 1)))
             .wait()
             .unwrap();
         peer.put(keys::results(9), &b"not a message"[..]).wait().unwrap();
-        peer.put(keys::results(9), remote::results_bytes(&results(9, RUN)))
+        peer.put(keys::results(9), remote::batch_bytes(&results(9, RUN)))
             .wait()
             .unwrap();
         let events = drain_until(&mut t, |_, events| !events.is_empty());

@@ -20,7 +20,7 @@ use robopt_protocol::messages::{
 use robopt_protocol::services::{self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS};
 use robopt_protocol::PROTOCOL_VERSION;
 
-use super::admission::{screen, Screened};
+use super::admission::admissible;
 use super::dispatcher::{log_dropped, TransportEvent, WorkerId};
 use crate::RunError;
 
@@ -164,21 +164,11 @@ impl ShmTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
-        match screen(hello, "a worker", self.run_id) {
-            Screened::Admissible => {}
-            Screened::Refuse(refusal) => {
-                self.stats.refused_workers += 1;
+        if let Err(refusal) = admissible(hello, "a worker", self.run_id, &mut self.stats) {
+            if let Some(refusal) = refusal {
                 self.publish(refusal);
-                return Ok(None);
             }
-            Screened::Malformed => {
-                self.stats.dropped_messages += 1;
-                log_dropped(
-                    self.stats.dropped_messages,
-                    &format!("a hello with worker id {:016x}", hello.worker_id),
-                );
-                return Ok(None);
-            }
+            return Ok(None);
         }
         if !self.workers.contains_key(&hello.worker_id) {
             if self.workers.len() >= MAX_WORKERS {

@@ -7,7 +7,7 @@ use robopt_protocol::error::cause_chain;
 use robopt_protocol::remote::{Credentials, Endpoint};
 use robopt_protocol::services::PoolName;
 
-use super::session::{Identity, ServeEnd};
+use super::session::{Identity, Joining, ServeEnd};
 use super::shm::{remove_pool_files_if_last, serve, ServeOptions};
 use super::zenoh::{serve_remote, RemoteOptions};
 use super::ServeError;
@@ -89,19 +89,21 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
                 .as_deref()
                 .map(|path| Credentials::load(path, "--credentials"))
                 .transpose()?,
-            threads: match args.threads {
-                Some(0) => {
-                    return Err(ServeError::Usage(
-                        "--threads 0: a worker needs at least one costing thread".to_string(),
-                    ))
-                }
-                Some(n) if n > 1024 => return Err(ServeError::Usage(format!("--threads {n}: at most 1024"))),
-                Some(n) => n,
-                None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            joining: Joining {
+                identity,
+                cores: match args.threads {
+                    Some(0) => {
+                        return Err(ServeError::Usage(
+                            "--threads 0: a worker needs at least one costing thread".to_string(),
+                        ))
+                    }
+                    Some(n) if n > 1024 => return Err(ServeError::Usage(format!("--threads {n}: at most 1024"))),
+                    Some(n) => n as u32,
+                    None => std::thread::available_parallelism().map_or(1, |n| n.get() as u32),
+                },
+                join_timeout,
+                verbose: args.verbose,
             },
-            join_timeout,
-            identity,
-            verbose: args.verbose,
         };
         let (end, _) = serve_remote(&options)?;
         return Ok((end, format!("the coordinator at {connect}")));
@@ -114,10 +116,12 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
     let pool = PoolName::parse(pool)?;
     let options = ServeOptions {
         pool: pool.clone(),
-        cores: 1,
-        join_timeout,
-        identity,
-        verbose: args.verbose,
+        joining: Joining {
+            identity,
+            cores: 1,
+            join_timeout,
+            verbose: args.verbose,
+        },
         start_on_stdin: args.start_on_stdin,
     };
     let outcome = serve(&options);

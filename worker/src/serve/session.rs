@@ -74,17 +74,27 @@ impl Default for Identity {
     }
 }
 
+/// How a worker joins, on either transport.
+#[derive(Debug, Clone, Copy)]
+pub struct Joining {
+    /// What it says it is.
+    pub identity: Identity,
+    /// Cores (costing threads) it announces.
+    pub cores: u32,
+    /// It gives up when no coordinator admits it in this time.
+    pub join_timeout: Duration,
+    /// Report joins and leaves on stderr.
+    pub verbose: bool,
+}
+
 /// One worker's side of the exchange.
 #[derive(Debug)]
 pub struct Session {
     id: u64,
-    identity: Identity,
-    cores: u32,
+    joining: Joining,
     /// Whom the worker serves, for messages: "the coordinator of pool
     /// NAME", "the coordinator at tcp/…".
     peer: String,
-    join_timeout: Duration,
-    verbose: bool,
     started: Instant,
     hello_every: Duration,
     next_hello: Instant,
@@ -92,22 +102,12 @@ pub struct Session {
 }
 
 impl Session {
-    pub fn new(
-        id: u64,
-        identity: Identity,
-        cores: u32,
-        peer: String,
-        join_timeout: Duration,
-        verbose: bool,
-    ) -> Session {
+    pub fn new(id: u64, joining: Joining, peer: String) -> Session {
         let now = Instant::now();
         Session {
             id,
-            identity,
-            cores,
+            joining,
             peer,
-            join_timeout,
-            verbose,
             started: now,
             hello_every: Duration::from_millis(1),
             next_hello: now,
@@ -129,7 +129,7 @@ impl Session {
         if self.welcome.is_some() {
             return Ok(None);
         }
-        if self.started.elapsed() > self.join_timeout {
+        if self.started.elapsed() > self.joining.join_timeout {
             return Err(ServeEnd::NoCoordinator);
         }
         let now = Instant::now();
@@ -158,10 +158,10 @@ impl Session {
         let to_me = message.worker_id == self.id;
         match message.kind() {
             Some(ControlKind::Welcome) if to_me => {
-                if self.verbose && self.welcome.is_none() {
+                if self.joining.verbose && self.welcome.is_none() {
                     eprintln!(
                         "robopt-worker {:016x}: joined {} (coordinator pid {}, {} cores)",
-                        self.id, self.peer, message.coordinator_pid, self.cores
+                        self.id, self.peer, message.coordinator_pid, self.joining.cores
                     );
                 }
                 self.welcome = Some(Welcome {
@@ -172,13 +172,13 @@ impl Session {
             }
             Some(ControlKind::Refuse) if to_me => Some(ServeEnd::Refused(format!(
                 "{} speaks protocol version {}, this worker {}: rebuild robopt-worker from the same source as robopt",
-                self.peer, message.protocol_version, self.identity.protocol_version
+                self.peer, message.protocol_version, self.joining.identity.protocol_version
             ))),
             Some(ControlKind::RefuseBuild) if to_me => Some(ServeEnd::Refused(format!(
                 "{} runs model build {}, this worker {}: the two would compute different numbers; rebuild robopt-worker from the same source as robopt",
                 self.peer,
                 model_build_text(message.run_id),
-                model_build_text(self.identity.model_build)
+                model_build_text(self.joining.identity.model_build)
             ))),
             Some(ControlKind::Stop) if self.serves(message.run_id) => Some(ServeEnd::Stopped),
             _ => None,
@@ -199,7 +199,7 @@ impl Session {
 
     /// Says on stderr, with --verbose, how the worker left.
     pub fn report_leaving(&self, end: &ServeEnd, items_costed: u64) {
-        if self.verbose {
+        if self.joining.verbose {
             eprintln!(
                 "robopt-worker {:016x}: leaving {} ({end:?}, {items_costed} items costed)",
                 self.id, self.peer
@@ -211,10 +211,16 @@ impl Session {
     /// costed).
     fn message(&self, kind: HelloKind, items_costed: u64) -> WorkerHello {
         let detail = match kind {
-            HelloKind::Hello => self.identity.model_build,
+            HelloKind::Hello => self.joining.identity.model_build,
             HelloKind::Goodbye => items_costed,
         };
-        WorkerHello::new(self.identity.protocol_version, kind, self.id, self.cores, detail)
+        WorkerHello::new(
+            self.joining.identity.protocol_version,
+            kind,
+            self.id,
+            self.joining.cores,
+            detail,
+        )
     }
 }
 
@@ -223,14 +229,13 @@ mod tests {
     use super::*;
 
     fn session(timeout_ms: u64) -> Session {
-        Session::new(
-            7,
-            Identity::default(),
-            2,
-            "the coordinator of pool p".into(),
-            Duration::from_millis(timeout_ms),
-            false,
-        )
+        let joining = Joining {
+            identity: Identity::default(),
+            cores: 2,
+            join_timeout: Duration::from_millis(timeout_ms),
+            verbose: false,
+        };
+        Session::new(7, joining, "the coordinator of pool p".into())
     }
 
     fn control(kind: ControlKind, worker_id: u64, run_id: u64) -> PoolControl {

@@ -3,29 +3,21 @@
 //! Leaves on SIGINT/SIGTERM, on the coordinator's stop, or by itself when
 //! its coordinator is gone.
 
-use std::time::Duration;
-
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use robopt_protocol::messages::{WorkMessage, WorkerHello};
 use robopt_protocol::services::{self, PoolEvent, PoolName, COORDINATOR_NODE};
 
 use super::batch::{cost_batch, RunCache};
-use super::session::{new_worker_id, Identity, ServeEnd, Session, LIVENESS_PERIOD};
+use super::session::{new_worker_id, Joining, ServeEnd, Session, LIVENESS_PERIOD};
 use super::ServeError;
 
 /// How a worker on this host was started.
 #[derive(Debug, Clone)]
 pub struct ServeOptions {
     pub pool: PoolName,
-    /// Cores announced to the coordinator (a worker costs on one thread).
-    pub cores: u32,
-    /// Give up when no coordinator has admitted this worker in this time.
-    pub join_timeout: Duration,
-    /// What the worker says it is (ours but in tests of the refusals).
-    pub identity: Identity,
-    /// Report joins and leaves on stderr.
-    pub verbose: bool,
+    /// How it joins (it costs on one thread, so it announces one core).
+    pub joining: Joining,
     /// Open the pool's shared services only once stdin has a byte or ends.
     pub start_on_stdin: bool,
 }
@@ -104,11 +96,8 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
 
     let mut session = Session::new(
         id,
-        options.identity,
-        options.cores,
+        options.joining,
         format!("the coordinator of pool {}", options.pool.as_str()),
-        options.join_timeout,
-        options.verbose,
     );
     let mut last_look = std::time::Instant::now();
     let mut cache: Option<RunCache> = None;

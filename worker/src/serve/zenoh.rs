@@ -17,7 +17,7 @@ use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use super::batch::{cost_batch, RunCache};
-use super::session::{new_worker_id, Identity, ServeEnd, Session};
+use super::session::{new_worker_id, Joining, ServeEnd, Session};
 use super::ServeError;
 
 /// How a remote worker was started.
@@ -25,11 +25,8 @@ use super::ServeError;
 pub struct RemoteOptions {
     pub endpoint: Endpoint,
     pub credentials: Option<Credentials>,
-    /// Costing threads, announced to the coordinator as cores.
-    pub threads: usize,
-    pub join_timeout: Duration,
-    pub identity: Identity,
-    pub verbose: bool,
+    /// How it joins; it announces its costing threads as cores.
+    pub joining: Joining,
 }
 
 /// What the zenoh callbacks hand to the worker's loop.
@@ -80,7 +77,7 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
                 }
             });
         }
-        if started.elapsed() > options.join_timeout {
+        if started.elapsed() > options.joining.join_timeout {
             return Ok(Err(ServeEnd::NoCoordinator));
         }
         if !told {
@@ -88,8 +85,8 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
                 "robopt-worker: no coordinator listens at {} yet (robopt run … --listen {}); waiting up to {:.0} s, until {} (--join-timeout-s)",
                 options.endpoint,
                 options.endpoint,
-                options.join_timeout.as_secs_f64(),
-                clock_time_after(options.join_timeout.saturating_sub(started.elapsed()))
+                options.joining.join_timeout.as_secs_f64(),
+                clock_time_after(options.joining.join_timeout.saturating_sub(started.elapsed()))
             );
             told = true;
         }
@@ -167,7 +164,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeErr
     let (queue_tx, queue_rx) = mpsc::channel::<WorkMessage>();
     let queue_rx = Arc::new(Mutex::new(queue_rx));
     let publish_failed = Arc::new(Mutex::new(None::<zenoh::Error>));
-    let threads: Vec<_> = (0..options.threads)
+    let threads: Vec<_> = (0..options.joining.cores)
         .map(|_| {
             let queue = Arc::clone(&queue_rx);
             let results = Arc::clone(&results);
@@ -183,7 +180,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeErr
                     let Ok(message) = message else { return };
                     let reply = cost_batch(&mut cache, &message, id);
                     counted.fetch_add(u64::from(reply.count), Ordering::Relaxed);
-                    if let Err(e) = results.put(remote::results_bytes(&reply)).wait() {
+                    if let Err(e) = results.put(remote::batch_bytes(&reply)).wait() {
                         if let Ok(mut failed) = failed.lock() {
                             failed.get_or_insert(e);
                         }
@@ -194,14 +191,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeErr
         })
         .collect();
 
-    let mut exchange = Session::new(
-        id,
-        options.identity,
-        u32::try_from(options.threads).unwrap_or(u32::MAX),
-        format!("the coordinator at {}", options.endpoint),
-        options.join_timeout,
-        options.verbose,
-    );
+    let mut exchange = Session::new(id, options.joining, format!("the coordinator at {}", options.endpoint));
     let mut coordinator_seen = false;
     let outcome = loop {
         if stop.load(Ordering::Relaxed) {
@@ -236,7 +226,7 @@ pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeErr
                 }
             }
             Incoming::Work(bytes) => {
-                let Some(message) = remote::work_from_bytes(&bytes) else {
+                let Some(message) = remote::batch_from_bytes::<WorkMessage>(&bytes) else {
                     continue; // not a work message of this version
                 };
                 if exchange.serves(message.run_id) && queue_tx.send(message).is_err() {
