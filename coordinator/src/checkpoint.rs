@@ -174,14 +174,20 @@ impl Checkpointer {
                     .open(&path)
                     .map_err(RunError::io(format!("cannot write the checkpoint {}", path.display())))
             };
-            let mut files = [open(CHECKPOINT_FILES[0])?, open(CHECKPOINT_FILES[1])?];
+            // Opened at their first write: a run that fails before its
+            // first generation leaves no checkpoint behind.
+            let mut files: [Option<std::fs::File>; 2] = [None, None];
             let mut turn = 0;
             while let Ok(mut latest) = receiver.recv() {
                 // Skip to the newest state waiting.
                 while let Ok(newer) = receiver.try_recv() {
                     latest = newer;
                 }
-                write_in_place(&mut files[turn], latest.0, &latest.1).map_err(RunError::io(format!(
+                let file = match &mut files[turn] {
+                    Some(file) => file,
+                    slot => slot.insert(open(CHECKPOINT_FILES[turn])?),
+                };
+                write_in_place(file, latest.0, &latest.1).map_err(RunError::io(format!(
                     "cannot write the checkpoint {}",
                     CHECKPOINT_FILES[turn]
                 )))?;
@@ -236,8 +242,8 @@ mod tests {
 
     #[test]
     fn the_newest_intact_file_wins_and_a_torn_one_is_ignored() {
-        let dir = std::env::temp_dir().join(format!("robopt-ck-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path();
         let mut a = std::fs::File::create(dir.join(CHECKPOINT_FILES[0])).unwrap();
         let mut b = std::fs::File::create(dir.join(CHECKPOINT_FILES[1])).unwrap();
         write_in_place(&mut a, 7, b"seven").unwrap();
@@ -253,6 +259,5 @@ mod tests {
             read_intact(&dir.join(CHECKPOINT_FILES[1])),
             Some((8, b"eight, longer".to_vec()))
         );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -28,6 +28,10 @@ pub enum RunError {
     /// An endpoint, credentials file or zenoh configuration.
     #[error(transparent)]
     Remote(#[from] RemoteError),
+    /// SIGINT or SIGTERM stopped the command; `continue_with` is the
+    /// command that continues it, when there is one.
+    #[error("interrupted by {}{}", crate::interrupt::signal_name(*signal), continue_with.as_ref().map(|c| format!("; continue with: {c}")).unwrap_or_default())]
+    Interrupted { signal: i32, continue_with: Option<String> },
     /// A file could not be read or written; `context` names it.
     #[error("{context}")]
     Io {
@@ -83,6 +87,8 @@ impl RunError {
                 | RemoteError::Credentials { .. }
                 | RemoteError::CredentialsUnreadable { .. },
             ) => EXIT_BAD_INPUT,
+            // As a shell reports a process a signal ended: 128 + signal.
+            RunError::Interrupted { signal, .. } => u8::try_from(128 + signal).unwrap_or(EXIT_FAILED),
             _ => EXIT_FAILED,
         }
     }

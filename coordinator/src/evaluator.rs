@@ -42,6 +42,7 @@ impl Evaluator for InProcess {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
         jobs.iter()
             .map(|job| {
+                crate::interrupt::check()?;
                 self.model
                     .corner_errors(job.design, job.replicate, &self.corners, &mut self.errors)
                     .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;

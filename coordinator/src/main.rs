@@ -12,6 +12,12 @@ use robopt_protocol::error::cause_chain;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Worker(_)) {
+        if let Err(error) = robopt_coordinator::interrupt::install() {
+            eprintln!("robopt: {}", cause_chain(&error));
+            return ExitCode::from(error.exit_code());
+        }
+    }
     let result = match &cli.command {
         Command::Run(args) => commands::run(args),
         Command::Simulate(args) => commands::simulate(args),

@@ -101,8 +101,21 @@ pub fn prepare_output(dir: &Path, force: bool) -> Result<(), RunError> {
             result.display()
         )));
     }
+    if crate::checkpoint::has_checkpoint(dir) && !force {
+        return Err(RunError::bad_input(format!(
+            "--out {}: it holds the checkpoint of a run that did not finish; continue it with robopt run --resume {}, or pass --force to start over",
+            dir.display(),
+            dir.display()
+        )));
+    }
     std::fs::create_dir_all(dir)
         .map_err(|e| RunError::bad_input(format!("--out {}: cannot create the folder: {e}", dir.display())))?;
+    // With --force the old run's files go now: a run that then fails or is
+    // stopped must not sit beside another run's result.
+    for old in [RESULT_FILE, "history.csv", "history.svg"] {
+        let _ = std::fs::remove_file(dir.join(old));
+    }
+    crate::checkpoint::remove_checkpoints(dir);
     let probe = dir.join(".robopt-write-probe");
     std::fs::write(&probe, b"")
         .and_then(|()| std::fs::remove_file(&probe))

@@ -53,8 +53,17 @@ pub struct RunOutcome {
     pub corner_simulations: u64,
     /// Candidates rejected as infeasible without simulation.
     pub infeasible_candidates: u64,
+    /// Candidates whose simulation diverged (counted infeasible).
+    pub diverged_candidates: u64,
     pub history: Vec<GenerationRecord>,
 }
+
+/// The violation a design whose simulation diverged is ranked by under
+/// Deb's rules: larger than any measured violation (bound excess as a
+/// fraction of the width, reach in m, joint limits in rad), so it loses to
+/// every design whose constraints can be measured, and two diverged designs
+/// tie. It is never a cost.
+pub const DIVERGED_VIOLATION: f64 = 1.0e3;
 
 /// Hooks into the loop after each generation: progress, checkpoints.
 pub trait RunObserver {
@@ -90,6 +99,7 @@ pub fn initial_population(
 ) -> Result<Vec<Point>, RunError> {
     (0..population)
         .map(|_| {
+            crate::interrupt::check()?;
             (0..INITIAL_DRAWS_PER_MEMBER)
                 .map(|_| bounds.sample(rng))
                 .find(|p| constraints::check(problem, design_of(p)).is_feasible())
@@ -142,6 +152,7 @@ pub struct RunState {
     pub best: Option<BestSoFar>,
     pub nof: u64,
     pub infeasible_candidates: u64,
+    pub diverged_candidates: u64,
     pub history: Vec<GenerationRecord>,
 }
 
@@ -173,6 +184,7 @@ impl RunState {
             best: None,
             nof: 0,
             infeasible_candidates: 0,
+            diverged_candidates: 0,
             history: Vec::with_capacity(settings.generations + 1),
         })
     }
@@ -190,6 +202,9 @@ impl RunState {
         let mut jobs = Vec::new();
         let mut job_slots = Vec::new();
         for (i, point) in points.iter().enumerate() {
+            if i % 1024 == 0 {
+                crate::interrupt::check()?;
+            }
             let design = design_of(point);
             let check = constraints::check(problem, design);
             if check.is_feasible() {
@@ -218,10 +233,10 @@ impl RunState {
         }
         for ((&slot, job), &cost) in job_slots.iter().zip(&jobs).zip(&costs) {
             if !cost.is_finite() {
-                return Err(RunError::failed(format!(
-                    "the cost of {} is {cost}: the simulation diverged",
-                    job.design
-                )));
+                // A corner diverged: infeasible, whoever costed it.
+                self.diverged_candidates += 1;
+                fitness[slot] = Fitness::infeasible(DIVERGED_VIOLATION);
+                continue;
             }
             fitness[slot] = Fitness::feasible(cost);
             if self.best.is_none_or(|b| cost < b.cost_m) {
@@ -250,6 +265,16 @@ impl RunState {
             feasible: feasible.len(),
             nof: self.nof,
         };
+        if record.generation == 0 && record.feasible == 0 && self.diverged_candidates > 0 {
+            return Err(RunError::failed(format!(
+                "the simulation diverged for every feasible design of the initial population ({} of {}): \
+                 explicit Euler is unstable at dt = {} s for these arms; try a smaller simulation.dt (e.g. {})",
+                self.diverged_candidates,
+                points.len(),
+                problem.simulation.dt,
+                problem.simulation.dt / 10.0
+            )));
+        }
         self.history.push(record);
         self.next_generation += 1;
         Ok(record)
@@ -268,6 +293,7 @@ impl RunState {
             nof: self.nof,
             corner_simulations: costed * corners_per_job,
             infeasible_candidates: self.infeasible_candidates,
+            diverged_candidates: self.diverged_candidates,
             history: self.history.clone(),
         })
     }

@@ -243,10 +243,21 @@ pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<
     })
 }
 
+/// Who handles SIGINT and SIGTERM in a process with a pool node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Signals {
+    /// iceoryx2 turns them into termination requests its waits report (a
+    /// worker).
+    Iceoryx,
+    /// The process has its own handler and checks it itself (the
+    /// coordinator, which must stop also while it is not waiting).
+    Own,
+}
+
 /// Creates a node of the pool; `name` is [`COORDINATOR_NODE`] or
-/// [`worker_node_name`]. Termination signals are turned into requests the
-/// waits report, so a process always shuts down cleanly.
-pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, PoolError> {
+/// [`worker_node_name`]. Termination signals become requests that the
+/// process checks, so it always shuts down cleanly.
+pub fn create_node(pool: &PoolName, name: &str, signals: Signals) -> Result<Node<ipc::Service>, PoolError> {
     // iceoryx2 logs warnings (e.g. that no config file was found) on stderr;
     // ours says what went wrong in words a user can act on.
     set_log_level(LogLevel::Error);
@@ -255,7 +266,10 @@ pub fn create_node(pool: &PoolName, name: &str) -> Result<Node<ipc::Service>, Po
     let node = NodeBuilder::new()
         .name(&node_name)
         .config(&config)
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .signal_handling_mode(match signals {
+            Signals::Iceoryx => SignalHandlingMode::HandleTerminationRequests,
+            Signals::Own => SignalHandlingMode::Disabled,
+        })
         .create::<ipc::Service>()
         .map_err(iceoryx(format!("join pool {}", pool.as_str())))?;
     restrict_pool_files(pool);

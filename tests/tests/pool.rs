@@ -156,8 +156,11 @@ fn sigint_of_robopt_stops_its_workers_and_leaves_nothing() {
     std::thread::sleep(Duration::from_millis(300));
     robopt.signal(libc::SIGINT);
     let (code, _, stderr) = robopt.finish(Duration::from_secs(15));
-    assert_eq!(code, Some(1), "an interrupted run fails: {stderr}");
-    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_eq!(code, Some(130), "an interrupted run ends as SIGINT says (128 + 2): {stderr}");
+    assert!(
+        stderr.contains("interrupted by SIGINT") && stderr.contains(&format!("robopt run --resume {}", out.display())),
+        "the message names the command that continues the run: {stderr}"
+    );
     assert!(!out.join("result.json").exists(), "no result from an interrupted run");
     assert_pool_gone(&pool);
 }
@@ -203,7 +206,7 @@ fn a_second_coordinator_on_a_pool_is_refused() {
     assert!(stderr.contains("already has a coordinator"), "{stderr}");
     first.signal(libc::SIGTERM);
     let (code, _, _) = first.finish(Duration::from_secs(10));
-    assert_eq!(code, Some(1));
+    assert_eq!(code, Some(143), "128 + SIGTERM");
     assert_pool_gone(&pool);
 }
 

@@ -17,10 +17,14 @@ pub struct Evaluation {
     pub feasibility: Feasibility,
     /// The designs simulated, in L8 row order (one in the deterministic case).
     pub corner_designs: Vec<Design>,
-    /// Their final errors, m; empty when a task point is out of reach.
+    /// Their final errors, m (+∞ for a corner whose simulation diverged);
+    /// empty when a task point is out of reach.
     pub corner_errors_m: Vec<f64>,
-    /// Mean of `corner_errors_m`, m; None when nothing could be simulated.
+    /// Mean of `corner_errors_m`, m; None when nothing could be simulated
+    /// or a corner diverged.
     pub mean_error_m: Option<f64>,
+    /// The corners whose simulation diverged ([`crate::simulation::diverged`]).
+    pub diverged_corners: Vec<usize>,
 }
 
 /// The simulations one cost of `problem` takes: its 8 corners, or 1 in the
@@ -106,7 +110,8 @@ impl CostModel {
         constraints::check(&self.problem, design)
     }
 
-    /// Every corner's error, one lane per corner.
+    /// Every corner's error, one lane per corner; +∞ where the simulation
+    /// diverged.
     fn lane_errors<const N: usize>(&mut self, designs: &[Design; N], replicate: u32) -> [f64; N] {
         let arms = LaneArms::new(designs, &self.problem.simulation);
         let d = &self.problem.disturbance;
@@ -120,11 +125,11 @@ impl CostModel {
             self.fresh_noise = fresh;
             Some(&self.fresh_noise)
         };
-        simulate_lanes(&self.plan, &arms, noise).final_error_m
+        simulate_lanes(&self.plan, &arms, noise).errors(&self.plan)
     }
 
     /// The final errors of corners `corners` of `nominal`, written to `out`
-    /// in the same order. The command plan is built once and all corners
+    /// in the same order (+∞ for a corner whose simulation diverged). The command plan is built once and all corners
     /// run together in the kernel; a corner's error does not depend on which
     /// others were asked for. `replicate` picks the disturbance realisation
     /// when each evaluation draws its own; with common random numbers it is
@@ -167,17 +172,22 @@ impl CostModel {
         let corners: Vec<usize> = (0..corner_designs.len()).collect();
         let mut errors = vec![0.0; corners.len()];
         match self.corner_errors(nominal, replicate, &corners, &mut errors) {
-            Ok(()) => Evaluation {
-                feasibility,
-                corner_designs,
-                mean_error_m: Some(mean_error(&errors)),
-                corner_errors_m: errors,
-            },
+            Ok(()) => {
+                let diverged_corners: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
+                Evaluation {
+                    feasibility,
+                    corner_designs,
+                    mean_error_m: diverged_corners.is_empty().then(|| mean_error(&errors)),
+                    corner_errors_m: errors,
+                    diverged_corners,
+                }
+            }
             Err(_) => Evaluation {
                 feasibility,
                 corner_designs,
                 corner_errors_m: Vec::new(),
                 mean_error_m: None,
+                diverged_corners: Vec::new(),
             },
         }
     }

@@ -64,6 +64,22 @@ pub struct LaneOutcome<const N: usize> {
     pub final_error_m: [f64; N],
 }
 
+impl<const N: usize> LaneOutcome<N> {
+    /// Each lane's final error, m, or +∞ where its simulation diverged
+    /// ([`crate::simulation::diverged`]) — the errors a cost uses.
+    pub fn errors(&self, plan: &CommandPlan) -> [f64; N] {
+        std::array::from_fn(|l| {
+            let q = [self.final_q[0][l], self.final_q[1][l]];
+            let qd = [self.final_qd[0][l], self.final_qd[1][l]];
+            if crate::simulation::diverged(plan.start_q.as_slice(), &q, &qd) {
+                f64::INFINITY
+            } else {
+                self.final_error_m[l]
+            }
+        })
+    }
+}
+
 /// The torque disturbance of N lanes, laid out for the kernel: entry
 /// `(k·2 + j)·N + l` is n_k of joint j in lane l.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -27,6 +27,9 @@ pub struct McStats {
     pub mean_m: f64,
     /// Sample standard deviation (n − 1).
     pub std_m: f64,
+    /// Samples whose simulation diverged (their error counts as +∞, so the
+    /// mean and deviation are then +∞ too).
+    pub diverged: usize,
     /// Percentiles ([`crate::stats::quantile`], type 7).
     pub p95_m: f64,
     pub p99_m: f64,
@@ -58,7 +61,7 @@ fn batch(
     let arms = LaneArms::new(&designs, &problem.simulation);
     let d = &problem.disturbance;
     if d.is_off() {
-        return simulate_lanes(plan, &arms, None).final_error_m;
+        return simulate_lanes(plan, &arms, None).errors(plan);
     }
     let steps = plan.steps();
     scratch.resize(steps, [0.0; 2]);
@@ -68,7 +71,17 @@ fn batch(
         disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, scratch);
         noise.set_lane(LANES, l, scratch);
     }
-    simulate_lanes(plan, &arms, Some(noise)).final_error_m
+    simulate_lanes(plan, &arms, Some(noise)).errors(plan)
+}
+
+/// Why a Monte Carlo check gave no statistics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum McError {
+    #[error(transparent)]
+    Unreachable(#[from] Unreachable),
+    /// The caller asked it to stop.
+    #[error("the Monte Carlo check was stopped")]
+    Stopped,
 }
 
 /// `samples` Monte Carlo experiments of `nominal` on `threads` threads.
@@ -78,7 +91,20 @@ pub fn monte_carlo(
     samples: usize,
     seed: u64,
     threads: usize,
-) -> Result<McStats, Unreachable> {
+) -> Result<McStats, McError> {
+    monte_carlo_until(problem, nominal, samples, seed, threads, &|| false)
+}
+
+/// [`monte_carlo`], giving up with [`McError::Stopped`] as soon as `stop`
+/// says so (it is asked before every batch of 8 samples).
+pub fn monte_carlo_until(
+    problem: &Problem,
+    nominal: Design,
+    samples: usize,
+    seed: u64,
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<McStats, McError> {
     let plan = CommandPlan::new(problem, nominal)?;
     let batches = samples.div_ceil(LANES);
     let threads = threads.clamp(1, batches.max(1));
@@ -90,23 +116,35 @@ pub fn monte_carlo(
             scope.spawn(move || {
                 let (mut noise, mut scratch) = (LaneNoise::default(), Vec::new());
                 for (b, out) in chunk.chunks_mut(LANES).enumerate() {
+                    if stop() {
+                        return;
+                    }
                     let first = (t * per_thread + b) * LANES;
                     out.copy_from_slice(&batch(problem, plan, nominal, seed, first, &mut noise, &mut scratch));
                 }
             });
         }
     });
+    if stop() {
+        return Err(McError::Stopped);
+    }
     errors.truncate(samples);
     Ok(statistics(&mut errors))
 }
 
 fn statistics(errors: &mut [f64]) -> McStats {
     let n = errors.len();
+    let diverged = errors.iter().filter(|e| !e.is_finite()).count();
     let mean = errors.iter().sum::<f64>() / n as f64;
-    let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n.max(2) - 1) as f64;
+    let var = if diverged > 0 {
+        f64::INFINITY
+    } else {
+        errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / (n.max(2) - 1) as f64
+    };
     errors.sort_by(f64::total_cmp);
     McStats {
         samples: n,
+        diverged,
         mean_m: mean,
         std_m: var.sqrt(),
         p95_m: quantile_of_sorted(errors, 0.95),

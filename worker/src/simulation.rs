@@ -77,6 +77,25 @@ impl CommandPlan {
     }
 }
 
+/// A joint that turned farther than this from its start, rad (16 turns).
+pub const DIVERGED_TURN_RAD: f64 = 100.0;
+/// A joint rate beyond this, rad/s (about 95 000 rpm).
+pub const DIVERGED_RATE_RAD_S: f64 = 1.0e4;
+
+/// Whether a run diverged — explicit Euler went unstable (dt too large for
+/// the arm's inertia and friction) or the arm spun away: its final state is
+/// not finite, a joint turned more than [`DIVERGED_TURN_RAD`] from its
+/// start, or a joint rate exceeds [`DIVERGED_RATE_RAD_S`]. Such a run has no
+/// error worth the name; the cost counts it as +∞, so its design is
+/// infeasible, the same wherever it was costed.
+pub fn diverged(start_q: &[f64], final_q: &[f64], final_qd: &[f64]) -> bool {
+    let turned = start_q
+        .iter()
+        .zip(final_q)
+        .any(|(s, q)| !q.is_finite() || (q - s).abs() > DIVERGED_TURN_RAD);
+    turned || final_qd.iter().any(|r| !r.is_finite() || r.abs() > DIVERGED_RATE_RAD_S)
+}
+
 /// Where one experiment ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
@@ -88,6 +107,17 @@ pub struct Outcome {
     pub final_position: [f64; 2],
     /// ‖final_position − destination‖, m.
     pub final_error_m: f64,
+}
+
+impl Outcome {
+    /// See [`diverged`].
+    pub fn diverged(&self, plan: &CommandPlan) -> bool {
+        diverged(
+            plan.start_q.as_slice(),
+            self.final_q.as_slice(),
+            self.final_qd.as_slice(),
+        )
+    }
 }
 
 /// The state before step k and the torque the drives deliver during it.

@@ -9,46 +9,14 @@ use std::time::{Duration, Instant};
 use robopt_protocol::services::PoolName;
 
 use super::common::problem_of;
-use crate::checkpoint::{remove_checkpoints, Checkpoint, Checkpointer};
+use crate::checkpoint::{has_checkpoint, remove_checkpoints, Checkpoint, Checkpointer};
 use crate::cli::RunArgs;
 use crate::evaluator::InProcess;
 use crate::pool::{PoolEvaluator, PoolOptions};
+use crate::progress::Progress;
 use crate::report::{self, RunReport};
 use crate::run::{run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
 use crate::RunError;
-
-/// Progress on stderr (hidden when stderr is not a terminal).
-struct Progress {
-    bar: indicatif::ProgressBar,
-    started: Instant,
-    nof_at_start: u64,
-}
-
-impl Progress {
-    fn new(state: &RunState) -> Progress {
-        let bar = indicatif::ProgressBar::new(state.settings.generations as u64 + 1);
-        bar.set_position(state.next_generation as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:30} generation {pos}/{len}  {msg}  {eta} left")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Progress {
-            bar,
-            started: Instant::now(),
-            nof_at_start: state.nof,
-        }
-    }
-}
-
-impl RunObserver for Progress {
-    fn generation_done(&mut self, record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
-        let rate = (record.nof - self.nof_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
-        self.bar
-            .set_message(format!("best {:.4e} m  {rate:.0} evaluations/s", record.best_cost_m));
-        self.bar.inc(1);
-        Ok(())
-    }
-}
 
 /// Progress and checkpoints, after every generation.
 struct Hooks {
@@ -129,73 +97,101 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     }
     let listen = args.listen.resolve(if args.no_spawn { 1 } else { workers })?;
     let use_pool = workers > 0 || args.no_spawn || listen.is_some();
+    let created_folder = !out_dir.exists();
     if args.resume.is_none() {
         report::prepare_output(&out_dir, args.force)?;
     }
-
-    let started = Instant::now();
-    let cpu_start = report::cpu_seconds();
-    let mut hooks = Hooks {
-        progress: Progress::new(&state),
-        checkpoint: Checkpointer::new(
-            &out_dir,
-            Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
-        ),
-    };
-    let (outcome, pool_report) = if use_pool {
-        let options = PoolOptions {
-            pool: pool_name,
-            workers,
-            spawn: !args.no_spawn,
-            join_timeout: Duration::from_secs_f64(args.join_timeout_s),
-            listen,
+    let execute = || -> Result<String, RunError> {
+        let started = Instant::now();
+        let cpu_start = report::cpu_seconds();
+        let mut hooks = Hooks {
+            progress: Progress::new(&state),
+            checkpoint: Checkpointer::new(
+                &out_dir,
+                Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
+            ),
         };
-        let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
-        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
-        // The workers say goodbye and exit while the history is written.
-        evaluator.stop_workers();
-        let history = outcome
-            .as_ref()
-            .ok()
-            .map(|o| report::write_history(&out_dir, &label, &settings, &o.history));
-        let pool_report = evaluator.finish();
-        let outcome = outcome?;
-        history.unwrap_or(Ok(()))?;
-        (outcome, Some(pool_report))
-    } else {
-        let mut evaluator = InProcess::new(problem, settings.seed);
-        let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?;
-        report::write_history(&out_dir, &label, &settings, &outcome.history)?;
-        (outcome, None)
-    };
-    hooks.progress.bar.finish_and_clear();
-    hooks.checkpoint.finish()?;
-    let wall_s = started.elapsed().as_secs_f64();
-    let cpu_s = report::cpu_seconds() - cpu_start;
-    let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
-    report.pool = pool_report;
-    report.optimizer_settings = state.optimizer.settings_json();
-    report.resumed = args.resume.is_some();
-    let path = report::write_result(&out_dir, &report)?;
-    // The result supersedes the checkpoint.
-    remove_checkpoints(&out_dir);
+        let (outcome, pool_report) = if use_pool {
+            let options = PoolOptions {
+                pool: pool_name,
+                workers,
+                spawn: !args.no_spawn,
+                join_timeout: Duration::from_secs_f64(args.join_timeout_s),
+                listen,
+            };
+            let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
+            let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
+            // The workers say goodbye and exit while the history is written.
+            evaluator.stop_workers();
+            let history = outcome
+                .as_ref()
+                .ok()
+                .map(|o| report::write_history(&out_dir, &label, &settings, &o.history));
+            let pool_report = evaluator.finish();
+            let outcome = outcome?;
+            history.unwrap_or(Ok(()))?;
+            (outcome, Some(pool_report))
+        } else {
+            let mut evaluator = InProcess::new(problem, settings.seed);
+            let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?;
+            report::write_history(&out_dir, &label, &settings, &outcome.history)?;
+            (outcome, None)
+        };
+        hooks.progress.bar.finish_and_clear();
+        hooks.checkpoint.finish()?;
+        let wall_s = started.elapsed().as_secs_f64();
+        let cpu_s = report::cpu_seconds() - cpu_start;
+        let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
+        report.pool = pool_report;
+        report.optimizer_settings = state.optimizer.settings_json();
+        report.resumed = args.resume.is_some();
+        let path = report::write_result(&out_dir, &report)?;
+        // The result supersedes the checkpoint.
+        remove_checkpoints(&out_dir);
 
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{} on {} (seed {}): best cost {:.6e} m after {} evaluations ({} corner simulations) in {wall_s:.2} s",
-        settings.optimizer.name().to_uppercase(),
-        source,
-        settings.seed,
-        report.outcome.best_cost_m,
-        report.outcome.nof,
-        report.outcome.corner_simulations
-    );
-    let _ = writeln!(out, "best design  {}", report.outcome.best_design);
-    let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
-    if let Some(note) = report.note {
-        let _ = writeln!(out, "note         {note}");
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "{} on {} (seed {}): best cost {:.6e} m after {} evaluations ({} corner simulations) in {wall_s:.2} s",
+            settings.optimizer.name().to_uppercase(),
+            source,
+            settings.seed,
+            report.outcome.best_cost_m,
+            report.outcome.nof,
+            report.outcome.corner_simulations
+        );
+        let _ = writeln!(out, "best design  {}", report.outcome.best_design);
+        let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
+        if let Some(note) = report.note {
+            let _ = writeln!(out, "note         {note}");
+        }
+        let _ = std::io::stderr().flush();
+        Ok(out)
+    };
+    execute().map_err(|error| after_failure(error, &out_dir, created_folder))
+}
+
+/// A run that failed or was stopped: with a checkpoint, the error says how
+/// to continue; without one (it failed before its first generation),
+/// nothing is left behind — not even the output folder it made.
+fn after_failure(error: RunError, out_dir: &std::path::Path, created_folder: bool) -> RunError {
+    if has_checkpoint(out_dir) {
+        let resume = format!("robopt run --resume {}", out_dir.display());
+        return match error {
+            RunError::Interrupted { signal, .. } => RunError::Interrupted {
+                signal,
+                continue_with: Some(resume),
+            },
+            RunError::Failed { message, source } => RunError::Failed {
+                message: format!("{message} (the last checkpoint stays: {resume} continues the run)"),
+                source,
+            },
+            other => other,
+        };
     }
-    let _ = std::io::stderr().flush();
-    Ok(out)
+    if created_folder {
+        // Only an empty folder goes.
+        let _ = std::fs::remove_dir(out_dir);
+    }
+    error
 }

@@ -17,9 +17,9 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
     }
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let stats = robopt_worker::montecarlo::monte_carlo(problem, design, args.mc, args.seed, threads)
-        .map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
+    let stats = crate::interrupt::monte_carlo(problem, design, args.mc, args.seed, |e| {
+        RunError::bad_input(format!("{e} (in --design)"))
+    })?;
     let corners = CostModel::new(problem, args.seed).evaluate(design, 0).mean_error_m;
     if args.json {
         let fields = json!({

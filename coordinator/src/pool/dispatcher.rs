@@ -444,6 +444,13 @@ impl Dispatcher {
         }
         match result.status() {
             Some(ItemStatus::Ok) => {}
+            // Counted as +∞ by the evaluator: the design is infeasible.
+            Some(ItemStatus::Diverged) => {
+                done[index] = Some(result);
+                *remaining -= 1;
+                self.stats.results_used += 1;
+                return Ok(());
+            }
             Some(ItemStatus::Unreachable) => {
                 return Err(RunError::failed(format!(
                     "worker {worker:016x} found item {} unreachable although it was checked feasible",

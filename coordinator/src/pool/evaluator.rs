@@ -5,7 +5,7 @@
 use std::process::Child;
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{WireProblem, WorkItem};
+use robopt_protocol::messages::{ItemStatus, WireProblem, WorkItem};
 use robopt_protocol::services::PoolName;
 use robopt_protocol::Problem;
 use robopt_worker::mean_error;
@@ -243,7 +243,13 @@ impl Evaluator for PoolEvaluator {
         match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
             Ok(results) => {
                 let n = self.corner_count;
-                Ok(results.iter().map(|r| mean_error(&r.errors_m[..n])).collect())
+                Ok(results
+                    .iter()
+                    .map(|r| match r.status() {
+                        Some(ItemStatus::Diverged) => f64::INFINITY,
+                        _ => mean_error(&r.errors_m[..n]),
+                    })
+                    .collect())
             }
             Err(DispatchError::NoWorkers { remaining }) => {
                 // The same library, so the same numbers: re-cost the whole

@@ -12,7 +12,6 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
-use iceoryx2_bb_posix::signal::SignalHandler;
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
     ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
@@ -84,7 +83,7 @@ impl ShmTransport {
                 other.pid
             )));
         }
-        let node = services::create_node(&pool, COORDINATOR_NODE)?;
+        let node = services::create_node(&pool, COORDINATOR_NODE, services::Signals::Own)?;
         node.try_cleanup_dead_nodes();
         let lock = services::claim_coordinator(&node)
             .map_err(|e| RunError::bad_input(format!("--pool {}: {e}; pick another pool name", pool.as_str())))?;
@@ -349,10 +348,7 @@ impl ShmTransport {
     /// Blocks until a worker signals, `extra` becomes readable, or `timeout`
     /// passes.
     pub fn wait(&mut self, timeout: Duration, extra: Option<&StreamingSocket>) -> Result<(), RunError> {
-        let interrupted = || RunError::failed("interrupted by a signal (SIGINT or SIGTERM): the pool was shut down");
-        if SignalHandler::termination_requested() {
-            return Err(interrupted());
-        }
+        crate::interrupt::check()?;
         // poll(2) on the listener's socket (and the zenoh side's), as a wait
         // set would, but without attaching and detaching every time: each
         // attachment reads /proc/sys/fs/epoll/max_user_watches, several
@@ -374,9 +370,7 @@ impl ShmTransport {
         // SAFETY: `fds` holds `count` valid pollfd entries; a null sigmask
         // leaves the signal mask as it is.
         let ready = unsafe { libc::ppoll(fds.as_mut_ptr(), count as libc::nfds_t, &timeout, std::ptr::null()) };
-        if SignalHandler::termination_requested() {
-            return Err(interrupted());
-        }
+        crate::interrupt::check()?;
         if ready < 0 {
             let error = std::io::Error::last_os_error();
             if error.kind() != std::io::ErrorKind::Interrupted {

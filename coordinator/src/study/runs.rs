@@ -6,7 +6,6 @@ use std::time::{Duration, Instant};
 
 use robopt_protocol::paper::{self, RECONSTRUCTED_NOTE};
 use robopt_protocol::Design;
-use robopt_worker::montecarlo::monte_carlo;
 
 use crate::cli::StudyArgs;
 use crate::evaluator::{Evaluator, InProcess};
@@ -63,7 +62,6 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     let workers = args
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let cases = paper::case_names();
     let (population, generations) = (40usize, 50usize);
 
@@ -99,7 +97,13 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
         let robust = !problem.is_deterministic();
         let centre = Design::from_array(problem.bounds.centre());
         let mc_centre = if robust {
-            Some(monte_carlo(&problem, centre, args.mc, 1, threads).map_err(RunError::failed)?)
+            Some(crate::interrupt::monte_carlo(
+                &problem,
+                centre,
+                args.mc,
+                1,
+                RunError::failed,
+            )?)
         } else {
             None
         };
@@ -149,7 +153,13 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
             let costs: Vec<f64> = runs.iter().map(|r| r.best_cost_m).collect();
             let (median, iqr) = median_iqr(&costs);
             let mc = if robust {
-                Some(monte_carlo(&problem, best.best_design, args.mc, best.seed, threads).map_err(RunError::failed)?)
+                Some(crate::interrupt::monte_carlo(
+                    &problem,
+                    best.best_design,
+                    args.mc,
+                    best.seed,
+                    RunError::failed,
+                )?)
             } else {
                 None
             };

@@ -13,6 +13,9 @@ pub enum ItemStatus {
     Unreachable = 1,
     /// The item or its problem could not be used (corrupt or inconsistent).
     Rejected = 2,
+    /// The simulation of a corner diverged: `errors_m` holds +∞ there (and
+    /// the other corners' errors); the design is infeasible.
+    Diverged = 3,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
@@ -41,6 +44,7 @@ impl ResultItem {
             0 => Some(ItemStatus::Ok),
             1 => Some(ItemStatus::Unreachable),
             2 => Some(ItemStatus::Rejected),
+            3 => Some(ItemStatus::Diverged),
             _ => None,
         }
     }

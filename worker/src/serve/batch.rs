@@ -59,7 +59,8 @@ fn cost_item(cache: &mut RunCache, item: &WorkItem) -> ResultItem {
             for (slot, &corner) in corners.iter().enumerate() {
                 result.errors_m[corner] = errors[slot];
             }
-            result.status = ItemStatus::Ok as u32;
+            let diverged = errors[..corners.len()].iter().any(|e| !e.is_finite());
+            result.status = if diverged { ItemStatus::Diverged } else { ItemStatus::Ok } as u32;
         }
         Ok(Err(_)) => result.status = ItemStatus::Unreachable as u32,
         Err(_) => {}

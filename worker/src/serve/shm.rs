@@ -26,7 +26,11 @@ pub struct ServeOptions {
 /// items this worker costed.
 pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
     let id = new_worker_id();
-    let node = services::create_node(&options.pool, &services::worker_node_name(id))?;
+    let node = services::create_node(
+        &options.pool,
+        &services::worker_node_name(id),
+        services::Signals::Iceoryx,
+    )?;
     // This worker's own channel, which no other process creates.
     let channel = services::open_worker_channel(&node, id)?;
     // The work subscriber exists before the hello, so nothing sent after the

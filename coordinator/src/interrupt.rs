@@ -1,0 +1,74 @@
+//! SIGINT and SIGTERM end any command within a second, whatever it is doing:
+//! the handler only notes the signal, and every loop that can run long
+//! (drawing a population, checking candidates, costing in this process,
+//! waiting for workers, a Monte Carlo check, a study) asks [`check`]. The
+//! command then unwinds as from any error: workers are stopped and reaped,
+//! the pool's files removed, the last checkpoint kept.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
+
+use crate::RunError;
+
+/// The signal received, 0 for none.
+fn received() -> &'static Arc<AtomicUsize> {
+    static RECEIVED: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
+    RECEIVED.get_or_init(|| Arc::new(AtomicUsize::new(0)))
+}
+
+/// Notes SIGINT and SIGTERM from now on instead of dying of them.
+pub fn install() -> Result<(), RunError> {
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_usize(signal, Arc::clone(received()), signal as usize)
+            .map_err(RunError::because(format!("cannot handle signal {signal}")))?;
+    }
+    Ok(())
+}
+
+/// The signal that asked this process to stop, if one did.
+pub fn requested() -> Option<i32> {
+    match received().load(Ordering::Relaxed) {
+        0 => None,
+        signal => i32::try_from(signal).ok(),
+    }
+}
+
+/// `Err(RunError::Interrupted)` once a stop was asked for.
+pub fn check() -> Result<(), RunError> {
+    match requested() {
+        Some(signal) => Err(RunError::Interrupted {
+            signal,
+            continue_with: None,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The name of a stopping signal, for messages.
+pub fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// The Monte Carlo check of `design`, stopped by SIGINT/SIGTERM like every
+/// other long loop; an unreachable design is `bad_input`'s to word.
+pub fn monte_carlo(
+    problem: &robopt_protocol::Problem,
+    design: robopt_protocol::Design,
+    samples: usize,
+    seed: u64,
+    bad_input: impl FnOnce(robopt_worker::Unreachable) -> RunError,
+) -> Result<robopt_worker::montecarlo::McStats, RunError> {
+    use robopt_worker::montecarlo::{monte_carlo_until, McError};
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match monte_carlo_until(problem, design, samples, seed, threads, &|| requested().is_some()) {
+        Ok(stats) => Ok(stats),
+        Err(McError::Unreachable(e)) => Err(bad_input(e)),
+        Err(McError::Stopped) => Err(check()
+            .err()
+            .unwrap_or_else(|| RunError::failed("the Monte Carlo check stopped"))),
+    }
+}
