@@ -114,6 +114,71 @@ pub fn initial_population(
         .collect()
 }
 
+/// What a run will hold in memory, bytes: in this process and in each
+/// spawned worker. Fitted to peak resident sizes measured on this machine
+/// (1 000 000 members, 50-step task: 450 MB with --workers 0, 546 MB here and
+/// 148 MB per worker with 2 workers), rounded up: about 600 B per member
+/// here and 200 B per member in a worker, 200 B per simulation step in
+/// each (plan and common random numbers), and 16 MB of code and buffers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemoryEstimate {
+    pub coordinator_bytes: f64,
+    pub worker_bytes: f64,
+}
+
+impl MemoryEstimate {
+    pub fn of(population: usize, steps: usize) -> MemoryEstimate {
+        let (p, n) = (population as f64, steps as f64);
+        MemoryEstimate {
+            coordinator_bytes: 16e6 + 600.0 * p + 200.0 * n,
+            worker_bytes: 16e6 + 200.0 * p + 200.0 * n,
+        }
+    }
+
+    /// With `workers` spawned workers on this machine.
+    pub fn total_bytes(&self, workers: usize) -> f64 {
+        self.coordinator_bytes + workers as f64 * self.worker_bytes
+    }
+}
+
+/// Memory this machine can still give, bytes (`MemAvailable`), if known.
+pub fn available_memory_bytes() -> Option<f64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Refuses a population whose run would not fit in the memory this machine
+/// has, before anything is allocated for it; says what it will take when
+/// that is a large share.
+pub fn check_memory(population: usize, steps: usize, workers: usize) -> Result<(), RunError> {
+    let estimate = MemoryEstimate::of(population, steps);
+    let needed = estimate.total_bytes(workers);
+    let Some(available) = available_memory_bytes() else {
+        return Ok(());
+    };
+    let gb = |bytes: f64| bytes / 1e9;
+    if needed > available {
+        return Err(RunError::bad_input(format!(
+            "--population {population}: the run would need about {:.1} GB ({:.1} GB here, {:.1} GB in each of {workers} workers), \
+             more than the {:.1} GB this machine has available; choose a smaller population",
+            gb(needed),
+            gb(estimate.coordinator_bytes),
+            gb(estimate.worker_bytes),
+            gb(available)
+        )));
+    }
+    if needed > 0.25 * available {
+        eprintln!(
+            "robopt: warning: population {population} will take about {:.1} GB of the {:.1} GB available",
+            gb(needed),
+            gb(available)
+        );
+    }
+    Ok(())
+}
+
 /// Checks the settings before any work: the population, the generations,
 /// and the optimizer's own settings `given` (`--setting KEY=VALUE`).
 pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(), RunError> {

@@ -15,6 +15,11 @@ use crate::messages::{PoolControl, ResultMessage, WorkMessage, WorkerHello};
 /// Bumped whenever a message layout or meaning changes.
 pub const PROTOCOL_VERSION: u32 = 2;
 
+/// Messages each of a pool's topics queues per subscriber and publisher:
+/// beyond them the oldest is overwritten, so the dispatcher keeps fewer in
+/// flight to any worker.
+pub const QUEUE_MESSAGES: usize = 64;
+
 /// Most workers one pool admits.
 pub const MAX_WORKERS: usize = 128;
 
@@ -207,13 +212,18 @@ fn events(node: &Node<ipc::Service>, name: &str) -> Result<event::PortFactory<ip
 /// credits bound them), so nothing is overwritten in normal operation.
 pub fn open_pool(node: &Node<ipc::Service>) -> Result<PoolServices, PoolError> {
     Ok(PoolServices {
-        hello: pubsub(node, "robopt/hello", (WORKER_PORTS, COORDINATOR_PORTS), 64)?,
-        control: pubsub(node, "robopt/control", (COORDINATOR_PORTS, WORKER_PORTS), 64)?,
+        hello: pubsub(node, "robopt/hello", (WORKER_PORTS, COORDINATOR_PORTS), QUEUE_MESSAGES)?,
+        control: pubsub(
+            node,
+            "robopt/control",
+            (COORDINATOR_PORTS, WORKER_PORTS),
+            QUEUE_MESSAGES,
+        )?,
         results: pubsub(
             node,
             &format!("robopt/v{PROTOCOL_VERSION}/results"),
             (WORKER_PORTS, COORDINATOR_PORTS),
-            64,
+            QUEUE_MESSAGES,
         )?,
         coordinator_events: events(node, "robopt/coordinator-events")?,
         control_events: events(node, "robopt/control-events")?,
@@ -237,7 +247,7 @@ pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<
             node,
             &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"),
             (COORDINATOR_PORTS, COORDINATOR_PORTS),
-            64,
+            QUEUE_MESSAGES,
         )?,
         events: events(node, &format!("robopt/worker-events/{worker_id:016x}"))?,
     })

@@ -156,7 +156,11 @@ fn sigint_of_robopt_stops_its_workers_and_leaves_nothing() {
     std::thread::sleep(Duration::from_millis(300));
     robopt.signal(libc::SIGINT);
     let (code, _, stderr) = robopt.finish(Duration::from_secs(15));
-    assert_eq!(code, Some(130), "an interrupted run ends as SIGINT says (128 + 2): {stderr}");
+    assert_eq!(
+        code,
+        Some(130),
+        "an interrupted run ends as SIGINT says (128 + 2): {stderr}"
+    );
     assert!(
         stderr.contains("interrupted by SIGINT") && stderr.contains(&format!("robopt run --resume {}", out.display())),
         "the message names the command that continues the run: {stderr}"

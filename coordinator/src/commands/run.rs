@@ -56,6 +56,12 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
                 seed: args.seed,
             };
             let given = crate::optimizer::parse_settings(&args.settings).map_err(RunError::bad_input)?;
+            let spawned = match (args.no_spawn, args.workers) {
+                (true, _) => 0,
+                (false, Some(n)) => n,
+                (false, None) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            };
+            crate::run::check_memory(settings.population, loaded.problem.steps(), spawned)?;
             let state = RunState::with_settings(&loaded.problem, &settings, &given)?;
             let out_dir = args.out.clone().unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))

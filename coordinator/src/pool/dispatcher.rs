@@ -8,7 +8,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{ItemStatus, ResultItem, WorkItem};
+use robopt_protocol::messages::{ItemStatus, ResultItem, WorkItem, MAX_BATCH_ITEMS};
 
 use crate::RunError;
 
@@ -32,6 +32,8 @@ pub enum TransportEvent {
         worker: WorkerId,
         pid: u32,
         cores: u32,
+        /// Messages its queues hold (None: the transport never drops).
+        queue: Option<usize>,
     },
     Left {
         worker: WorkerId,
@@ -82,11 +84,14 @@ struct WorkerSlot {
     transit_s: Option<f64>,
     /// Answered anything during the current call.
     answered: bool,
+    /// Messages its queues hold, if they can overflow.
+    queue: Option<usize>,
 }
 
 impl WorkerSlot {
-    fn new(cores: u32) -> WorkerSlot {
+    fn new(cores: u32, queue: Option<usize>) -> WorkerSlot {
         WorkerSlot {
+            queue,
             cores: cores.max(1),
             outstanding: BTreeMap::new(),
             suspect: false,
@@ -119,6 +124,51 @@ impl WorkerSlot {
             Some(t) if seconds >= t => 0.9 * t + 0.1 * seconds,
             _ => seconds,
         });
+    }
+}
+
+/// The items waiting to be sent, in order, each at most once (a flag per
+/// item, so re-queueing is O(1) in generations of any size).
+struct Queue {
+    order: VecDeque<usize>,
+    queued: Vec<bool>,
+}
+
+impl Queue {
+    /// Items 0 … n−1, in order.
+    fn all(n: usize) -> Queue {
+        Queue {
+            order: (0..n).collect(),
+            queued: vec![true; n],
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    fn pop_front(&mut self) -> Option<usize> {
+        let index = self.order.pop_front()?;
+        self.queued[index] = false;
+        Some(index)
+    }
+
+    /// Queues `index` first unless it is queued; whether it was queued now.
+    fn push_front(&mut self, index: usize) -> bool {
+        let fresh = !std::mem::replace(&mut self.queued[index], true);
+        if fresh {
+            self.order.push_front(index);
+        }
+        fresh
+    }
+
+    /// Queues `index` last unless it is queued; whether it was queued now.
+    fn push_back(&mut self, index: usize) -> bool {
+        let fresh = !std::mem::replace(&mut self.queued[index], true);
+        if fresh {
+            self.order.push_back(index);
+        }
+        fresh
     }
 }
 
@@ -168,9 +218,11 @@ impl Dispatcher {
     pub fn observe(&mut self, event: &TransportEvent) {
         match event {
             // A worker repeats its hello until welcomed: one join each.
-            TransportEvent::Joined { worker, cores, .. } => {
+            TransportEvent::Joined {
+                worker, cores, queue, ..
+            } => {
                 if let std::collections::btree_map::Entry::Vacant(entry) = self.workers.entry(*worker) {
-                    entry.insert(WorkerSlot::new(*cores));
+                    entry.insert(WorkerSlot::new(*cores, *queue));
                     self.stats.workers_joined += 1;
                 }
             }
@@ -204,7 +256,7 @@ impl Dispatcher {
         }
         let mut done: Vec<Option<ResultItem>> = vec![None; items.len()];
         let mut remaining = items.len();
-        let mut pending: VecDeque<usize> = (0..items.len()).collect();
+        let mut pending = Queue::all(items.len());
         let mut idle_since = Instant::now();
         // Whatever an earlier, abandoned call left outstanding is void.
         for slot in self.workers.values_mut() {
@@ -242,8 +294,7 @@ impl Dispatcher {
                                 self.stats.worker_failures += 1;
                             }
                             for (&index, _) in slot.outstanding.iter().rev() {
-                                if done[index].is_none() && !pending.contains(&index) {
-                                    pending.push_front(index);
+                                if done[index].is_none() && pending.push_front(index) {
                                     self.stats.redispatched_items += 1;
                                 }
                             }
@@ -297,7 +348,7 @@ impl Dispatcher {
     /// two batches per core in flight keep it busy across the link; but no
     /// more than an even share of the call per core, so every worker gets
     /// work. Before any item time is known, half a share.
-    fn batch_size(&self, total: usize, transit_s: Option<f64>) -> usize {
+    fn batch_size(&self, total: usize, transit_s: Option<f64>, queue: Option<usize>) -> usize {
         let cores: usize = self.workers.values().map(|w| w.cores as usize).sum::<usize>().max(1);
         let share = total.div_ceil(cores).max(1);
         let work_s = TARGET_BATCH.as_secs_f64().max(2.0 * transit_s.unwrap_or(0.0));
@@ -305,8 +356,12 @@ impl Dispatcher {
             Some(seconds) if seconds > 0.0 => (work_s / seconds).ceil() as usize,
             _ => share.div_ceil(2),
         };
-        // A transport splits a batch into messages of MAX_BATCH_ITEMS.
-        batch.clamp(1, share)
+        // A transport splits a batch into messages of MAX_BATCH_ITEMS. Where
+        // a worker's queues can overflow (a full one drops its oldest
+        // message, whose items then wait out the re-send deadline), two
+        // batches in flight per core take at most half of them.
+        let cap = queue.map_or(usize::MAX, |q| (q / 4).max(1) * MAX_BATCH_ITEMS);
+        batch.clamp(1, share.min(cap))
     }
 
     /// When every item is out and a worker is idle, it also takes the items
@@ -345,7 +400,7 @@ impl Dispatcher {
                 );
             }
             let Some(slot) = self.workers.get(&id) else { continue };
-            let batch = self.batch_size(items.len(), slot.transit_s);
+            let batch = self.batch_size(items.len(), slot.transit_s, slot.queue);
             late.truncate(2 * batch * slot.cores as usize);
             if late.is_empty() {
                 continue;
@@ -367,7 +422,7 @@ impl Dispatcher {
         &mut self,
         transport: &mut dyn Transport,
         items: &[WorkItem],
-        pending: &mut VecDeque<usize>,
+        pending: &mut Queue,
         done: &[Option<ResultItem>],
     ) -> Result<(), RunError> {
         let total = items.len();
@@ -375,7 +430,7 @@ impl Dispatcher {
         let batches: BTreeMap<WorkerId, usize> = self
             .workers
             .iter()
-            .map(|(&id, w)| (id, self.batch_size(total, w.transit_s)))
+            .map(|(&id, w)| (id, self.batch_size(total, w.transit_s, w.queue)))
             .collect();
         // Round robin, one batch per worker per pass, so no worker's credit
         // can swallow the whole call while another idles.
@@ -488,8 +543,8 @@ impl Dispatcher {
     /// Items out longer than the deadline go back to the queue, to be sent
     /// to whichever worker has room (possibly again the slow one: the first
     /// result wins either way).
-    fn resend_overdue(&mut self, items: &[WorkItem], pending: &mut VecDeque<usize>, done: &[Option<ResultItem>]) {
-        let deadline = self.deadline(self.batch_size(items.len(), None));
+    fn resend_overdue(&mut self, items: &[WorkItem], pending: &mut Queue, done: &[Option<ResultItem>]) {
+        let deadline = self.deadline(self.batch_size(items.len(), None, None));
         for slot in self.workers.values_mut() {
             let overdue: Vec<usize> = slot
                 .outstanding
@@ -500,8 +555,7 @@ impl Dispatcher {
             slot.suspect |= !overdue.is_empty();
             for index in overdue {
                 slot.outstanding.remove(&index);
-                if !pending.contains(&index) {
-                    pending.push_back(index);
+                if pending.push_back(index) {
                     self.stats.redispatched_items += 1;
                 }
             }
@@ -597,6 +651,7 @@ mod tests {
                     worker: w,
                     pid: 1,
                     cores: 1,
+                    queue: None,
                 })
                 .collect(),
             queue: Vec::new(),
@@ -700,16 +755,22 @@ mod tests {
                 worker: id,
                 pid: 1,
                 cores: 1,
+                queue: None,
             });
         }
         d.item_seconds = Some(1e-4);
-        let (near, far) = (d.batch_size(10_000, Some(1e-4)), d.batch_size(10_000, Some(0.05)));
+        let (near, far) = (
+            d.batch_size(10_000, Some(1e-4), None),
+            d.batch_size(10_000, Some(0.05), None),
+        );
         // 5 ms of work for the near one, twice the 50 ms transit for the far one.
         assert_eq!((near, far), (50, 1000));
         // Never more than an even share of the call.
-        assert_eq!(d.batch_size(100, Some(0.05)), 50);
+        assert_eq!(d.batch_size(100, Some(0.05), None), 50);
+        // Behind queues of 64 messages, a batch takes at most 16 of them.
+        assert_eq!(d.batch_size(10_000, Some(0.05), Some(64)), 16 * MAX_BATCH_ITEMS);
         // The transit estimate follows a drop at once and a rise slowly.
-        let mut slot = WorkerSlot::new(1);
+        let mut slot = WorkerSlot::new(1, None);
         slot.observe_transit(0.01);
         slot.observe_transit(0.001);
         assert_eq!(slot.transit_s, Some(0.001));

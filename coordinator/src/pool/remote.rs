@@ -228,6 +228,7 @@ impl RemoteTransport {
             worker: hello.worker_id | REMOTE_ID_BIT,
             pid: hello.pid,
             cores: hello.cores.clamp(1, 1024),
+            queue: None,
         }))
     }
 
@@ -434,7 +435,8 @@ mod tests {
             joined.contains(&TransportEvent::Joined {
                 worker: 9 | REMOTE_ID_BIT,
                 pid: 1,
-                cores: 3
+                cores: 3,
+                queue: None,
             }),
             "{joined:?}"
         );

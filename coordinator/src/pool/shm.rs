@@ -198,6 +198,7 @@ impl ShmTransport {
             worker: hello.worker_id,
             pid: hello.pid,
             cores: hello.cores.clamp(1, 1024),
+            queue: Some(services::QUEUE_MESSAGES),
         }))
     }
 
