@@ -114,7 +114,7 @@ fn results_are_bit_identical_for_0_1_2_and_external_workers() {
     // Workers started by hand, before the coordinator.
     let pool = unique_pool("external");
     let workers: Vec<Proc> = (0..2)
-        .map(|_| Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]))
+        .map(|_| Proc::start("robopt-worker", &["--pool", &pool, "--once", "--join-timeout-s", "60"]))
         .collect();
     let result = run(&dir, "external", &["--pool", &pool, "--no-spawn", "--workers", "2"]);
     assert_eq!(numbers(&result), numbers(&in_process), "external pool");
@@ -241,7 +241,7 @@ fn an_alien_worker_is_refused_on_both_sides(tag: &str, flag: &str, value: &str, 
     );
     let alien = Proc::start(
         "robopt-worker",
-        &["--pool", &pool, flag, value, "--join-timeout-s", "20"],
+        &["--pool", &pool, "--once", flag, value, "--join-timeout-s", "20"],
     );
     let (code, _, alien_stderr) = alien.finish(Duration::from_secs(20));
     assert_eq!(code, Some(2), "{alien_stderr}");
@@ -249,7 +249,7 @@ fn an_alien_worker_is_refused_on_both_sides(tag: &str, flag: &str, value: &str, 
         alien_stderr.contains("refused") && alien_stderr.contains(why) && alien_stderr.contains(value),
         "{alien_stderr}"
     );
-    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "20"]);
+    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--once", "--join-timeout-s", "20"]);
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "the run goes on with a proper worker: {stderr}");
     assert!(
@@ -279,7 +279,7 @@ fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
     let coordinator = endless_coordinator(&pool, &dir.join("out"));
     let worker = Proc::start(
         "robopt-worker",
-        &["--pool", &pool, "--join-timeout-s", "30", "--verbose"],
+        &["--pool", &pool, "--once", "--join-timeout-s", "30", "--verbose"],
     );
     // Wait until the worker is busy (its results make the coordinator's
     // progress), then kill the coordinator without a chance to clean up.
@@ -299,7 +299,7 @@ fn a_worker_whose_coordinator_died_exits_and_cleans_up() {
 fn a_worker_leaves_on_sigterm_and_sigint_within_a_second() {
     for (tag, signal) in [("term", libc::SIGTERM), ("int", libc::SIGINT)] {
         let pool = unique_pool(&format!("sig{tag}"));
-        let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]);
+        let worker = Proc::start("robopt-worker", &["--pool", &pool, "--once", "--join-timeout-s", "60"]);
         assert!(
             wait_until(Duration::from_secs(10), || !pool_files(&pool).is_empty()),
             "the worker is up"
@@ -326,7 +326,7 @@ fn the_next_coordinator_clears_what_killed_processes_left() {
     let dir = scratch("leftovers");
     let pool = unique_pool("leftovers");
     // A worker and a coordinator, both killed without a chance to clean up.
-    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]);
+    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--once", "--join-timeout-s", "60"]);
     let coordinator = endless_coordinator(&pool, &dir.join("a"));
     assert!(
         wait_until(Duration::from_secs(10), || dir
@@ -343,5 +343,54 @@ fn the_next_coordinator_clears_what_killed_processes_left() {
     // The next run on that pool clears them and leaves nothing itself.
     let result = run(&dir, "b", &["--pool", &pool, "--workers", "1"]);
     assert!(result["best_cost_m"].is_number());
+    assert_pool_gone(&pool);
+}
+
+/// A worker started by hand serves run after run on its pool (and says
+/// goodbye after each), and leaves only when stopped; then nothing of the
+/// pool is left.
+#[test]
+fn a_worker_started_by_hand_serves_one_run_after_another_until_stopped() {
+    let dir = scratch("many");
+    let pool = unique_pool("many");
+    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60", "--verbose"]);
+    let mut results = Vec::new();
+    for run in ["a", "b", "c"] {
+        let out = dir.join(run);
+        let (code, _, stderr) = Proc::start(
+            "robopt",
+            &[
+                "run",
+                "--task",
+                "paper:det-cubic",
+                "--population",
+                "8",
+                "--generations",
+                "3",
+                "--pool",
+                &pool,
+                "--no-spawn",
+                "--join-timeout-s",
+                "20",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        )
+        .finish(RUN_TIMEOUT);
+        assert_eq!(code, Some(0), "run {run} on the same worker: {stderr}");
+        let result: Value = serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+        assert_eq!(result["pool"]["workers_joined"].as_u64(), Some(1), "{run}");
+        assert_eq!(
+            result["pool"]["items_costed_by_workers"], result["pool"]["results_used"],
+            "run {run}: the worker's goodbye counts what it costed for this run"
+        );
+        results.push(result["best_cost_m"].clone());
+    }
+    assert!(results.windows(2).all(|w| w[0] == w[1]), "the same run three times: {results:?}");
+    assert!(!pool_files(&pool).is_empty(), "the pool stays while its worker waits");
+    assert!(worker.signal(libc::SIGTERM));
+    let (code, _, stderr) = worker.finish(Duration::from_secs(10));
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(stderr.matches("joined the coordinator").count(), 3, "{stderr}");
     assert_pool_gone(&pool);
 }

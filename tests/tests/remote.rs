@@ -146,7 +146,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     let worker = Proc::start_in(
         hosts.worker_ns(),
         "robopt-worker",
-        &["--connect", &endpoint, "--credentials", &credentials, "--threads", "2"],
+        &["--connect", &endpoint, "--once", "--credentials", &credentials, "--threads", "2"],
         None,
     );
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);
@@ -189,6 +189,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     let worker_args = [
         "--connect",
         endpoint.as_str(),
+        "--once",
         "--credentials",
         credentials.as_str(),
         "--threads",
@@ -249,7 +250,7 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     let admitted = Proc::start_in(
         hosts.worker_ns(),
         "robopt-worker",
-        &["--connect", &endpoint, "--credentials", &credentials],
+        &["--connect", &endpoint, "--once", "--credentials", &credentials],
         None,
     );
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);

@@ -62,6 +62,10 @@ pub struct DispatchStats {
     pub items_sent: u64,
     pub results_used: u64,
     pub duplicate_results: u64,
+    /// Results for items of an earlier generation (a hedged or re-sent item
+    /// answered twice, the second time late): harmless, counted, shown only
+    /// with --verbose.
+    pub late_duplicates: u64,
     pub stray_results: u64,
     pub redispatched_items: u64,
     /// Items also sent to an idle worker while a slower one still had them.
@@ -188,6 +192,8 @@ pub const MIN_DEADLINE: Duration = Duration::from_secs(2);
 
 #[derive(Debug, Default)]
 pub struct Dispatcher {
+    /// Say on stderr also what is harmless (late duplicates).
+    pub verbose: bool,
     workers: BTreeMap<WorkerId, WorkerSlot>,
     next_item_id: u64,
     /// Seconds of worker time per item, smoothed over results (sizes the
@@ -481,6 +487,17 @@ impl Dispatcher {
         if let Some(slot) = self.workers.get_mut(&worker) {
             slot.suspect = false;
             slot.answered = true;
+        }
+        if result.item_id < base && result.item_id >= 1 {
+            // Issued in an earlier generation, whose first result won.
+            self.stats.late_duplicates += 1;
+            if self.verbose {
+                log_dropped(
+                    self.stats.late_duplicates,
+                    &format!("a late duplicate result for item {} from worker {worker:016x}", result.item_id),
+                );
+            }
+            return Ok(());
         }
         if result.item_id < base || index >= done.len() {
             self.stats.stray_results += 1;
@@ -809,6 +826,10 @@ mod tests {
             errors_m: [0.0; 8],
         };
         d.accept(1, 1, bad, &mut done, &mut remaining).unwrap();
+        // An item of an earlier call is a late duplicate, not a stray.
+        bad.item_id = 3;
+        d.accept(1, 5, bad, &mut done, &mut remaining).unwrap();
+        assert_eq!((d.stats.late_duplicates, d.stats.stray_results), (1, 1));
         bad.item_id = 1;
         bad.errors_m[0] = f64::NAN;
         d.accept(1, 1, bad, &mut done, &mut remaining).unwrap();

@@ -150,10 +150,10 @@ impl PoolEvaluator {
     pub fn stop_workers(&mut self) {
         if !self.stop_sent {
             self.stop_sent = true;
-            if let Some(transport) = &self.transport {
+            if let Some(transport) = &mut self.transport {
                 transport.stop_all();
             }
-            if let Some(remote) = &self.remote {
+            if let Some(remote) = &mut self.remote {
                 remote.stop_all();
             }
         }

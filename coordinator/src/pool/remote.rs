@@ -87,6 +87,8 @@ pub struct RemoteTransport {
     departed: BTreeMap<u64, Instant>,
     control: Publisher<'static>,
     pub stats: TransportStats,
+    /// Stop was sent: hellos are no longer answered.
+    stopping: bool,
     _hello: Subscriber<()>,
     _results: Subscriber<()>,
     _tokens: Subscriber<()>,
@@ -171,6 +173,7 @@ impl RemoteTransport {
             departed: BTreeMap::new(),
             control,
             stats: TransportStats::default(),
+            stopping: false,
             _hello: hello,
             _results: results,
             _tokens: tokens,
@@ -198,11 +201,16 @@ impl RemoteTransport {
         let _ = self.control.put(remote::bytes_of(&message)).wait();
     }
 
-    pub fn stop_all(&self) {
+    /// Tells every worker the run is over; from now on no worker is admitted.
+    pub fn stop_all(&mut self) {
+        self.stopping = true;
         self.publish_control(ControlKind::Stop, 0);
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
+        if self.stopping {
+            return Ok(None); // the run is over: it may join the next one
+        }
         if let Err(refusal) = admissible(hello, "a remote worker", self.run_id, &mut self.stats) {
             if let Some(refusal) = refusal {
                 self.publish(refusal);

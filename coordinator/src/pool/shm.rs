@@ -62,6 +62,8 @@ pub struct ShmTransport {
     last_liveness: Instant,
     liveness: Liveness,
     pub stats: TransportStats,
+    /// Stop was sent: hellos are no longer answered.
+    stopping: bool,
     _services: PoolServices,
     _lock: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
     node: Node<Ipc>,
@@ -127,6 +129,7 @@ impl ShmTransport {
             last_liveness: Instant::now(),
             liveness: Liveness::default(),
             stats: TransportStats::default(),
+            stopping: false,
             _services: shared,
             _lock: lock,
             node,
@@ -154,7 +157,9 @@ impl ShmTransport {
     }
 
     /// Tells every worker the run is over.
-    pub fn stop_all(&self) {
+    /// Tells every worker the run is over; from now on no worker is admitted.
+    pub fn stop_all(&mut self) {
+        self.stopping = true;
         self.publish_control(ControlKind::Stop, 0);
     }
 
@@ -163,6 +168,9 @@ impl ShmTransport {
     }
 
     fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
+        if self.stopping {
+            return Ok(None); // the run is over: it may join the next one
+        }
         if let Err(refusal) = admissible(hello, "a worker", self.run_id, &mut self.stats) {
             if let Some(refusal) = refusal {
                 self.publish(refusal);

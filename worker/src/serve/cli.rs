@@ -27,9 +27,14 @@ pub struct WorkerArgs {
     /// With --connect: costing threads (default: one per available core).
     #[arg(long, requires = "connect")]
     pub threads: Option<usize>,
-    /// Give up when no coordinator admits this worker within this many seconds.
+    /// Give up when no coordinator admits this worker within this many seconds
+    /// (after a run: when no next run comes in that time).
     #[arg(long, default_value_t = 600.0)]
     pub join_timeout_s: f64,
+    /// Serve one run and leave (without it, a worker waits for the next run on its
+    /// pool after each, until stopped or idle for --join-timeout-s).
+    #[arg(long)]
+    pub once: bool,
     /// Report joining and leaving on stderr.
     #[arg(long)]
     pub verbose: bool,
@@ -104,6 +109,7 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
                 join_timeout,
                 verbose: args.verbose,
             },
+            once: args.once,
         };
         let (end, _) = serve_remote(&options)?;
         return Ok((end, format!("the coordinator at {connect}")));
@@ -123,6 +129,8 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
             verbose: args.verbose,
         },
         start_on_stdin: args.start_on_stdin,
+        // A worker its coordinator started serves that run only.
+        once: args.once || args.start_on_stdin,
     };
     let outcome = serve(&options);
     remove_pool_files_if_last(&pool);

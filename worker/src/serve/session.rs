@@ -26,6 +26,8 @@ pub enum ServeEnd {
     CoordinatorGone,
     /// No coordinator admitted this worker in time.
     NoCoordinator,
+    /// After serving, no coordinator came for its join timeout.
+    Idle,
     /// The coordinator refused this worker (another protocol version, or
     /// over zenoh, its credentials).
     Refused(String),
@@ -33,9 +35,16 @@ pub enum ServeEnd {
 
 impl ServeEnd {
     /// 0 for an orderly end, 2 for a refusal, 1 when no coordinator came.
+
+    /// Whether a worker that serves many runs waits for the next one after
+    /// this end of a run.
+    pub fn ends_a_run(&self) -> bool {
+        matches!(self, ServeEnd::Stopped | ServeEnd::CoordinatorGone)
+    }
+
     pub fn exit_code(&self) -> u8 {
         match self {
-            ServeEnd::Stopped | ServeEnd::Signalled | ServeEnd::CoordinatorGone => 0,
+            ServeEnd::Stopped | ServeEnd::Signalled | ServeEnd::CoordinatorGone | ServeEnd::Idle => 0,
             ServeEnd::Refused(_) => 2,
             ServeEnd::NoCoordinator => 1,
         }
@@ -99,6 +108,11 @@ pub struct Session {
     hello_every: Duration,
     next_hello: Instant,
     welcome: Option<Welcome>,
+    /// Runs this worker has served to their end.
+    runs_served: u64,
+    /// The last run it served: a welcome to it again (a stopping
+    /// coordinator answering a hello) is not taken.
+    finished_run: Option<u64>,
 }
 
 impl Session {
@@ -112,6 +126,29 @@ impl Session {
             hello_every: Duration::from_millis(1),
             next_hello: now,
             welcome: None,
+            runs_served: 0,
+            finished_run: None,
+        }
+    }
+
+    /// After a run ended: wait for the next coordinator as if just started
+    /// (hellos at once and then ever more rarely, the join timeout counted
+    /// afresh, as the time a served worker may stay idle).
+    pub fn next_run(&mut self) {
+        let now = Instant::now();
+        self.finished_run = self.welcome.map(|w| w.run_id).or(self.finished_run);
+        self.welcome = None;
+        self.started = now;
+        self.next_hello = now;
+        self.hello_every = Duration::from_millis(1);
+        self.runs_served += 1;
+        if self.joining.verbose {
+            eprintln!(
+                "robopt-worker {:016x}: waiting for the next run of {} (up to {:.0} s)",
+                self.id,
+                self.peer,
+                self.joining.join_timeout.as_secs_f64()
+            );
         }
     }
 
@@ -130,7 +167,11 @@ impl Session {
             return Ok(None);
         }
         if self.started.elapsed() > self.joining.join_timeout {
-            return Err(ServeEnd::NoCoordinator);
+            return Err(if self.runs_served > 0 {
+                ServeEnd::Idle
+            } else {
+                ServeEnd::NoCoordinator
+            });
         }
         let now = Instant::now();
         if now < self.next_hello {
@@ -157,6 +198,7 @@ impl Session {
         }
         let to_me = message.worker_id == self.id;
         match message.kind() {
+            Some(ControlKind::Welcome) if to_me && self.finished_run == Some(message.run_id) => None,
             Some(ControlKind::Welcome) if to_me => {
                 if self.joining.verbose && self.welcome.is_none() {
                     eprintln!(
@@ -266,6 +308,24 @@ mod tests {
         let mut s = session(5);
         std::thread::sleep(Duration::from_millis(10));
         assert_eq!(s.due_hello(), Err(ServeEnd::NoCoordinator));
+    }
+
+    #[test]
+    fn after_a_run_a_worker_greets_the_next_coordinator_and_may_then_idle_out() {
+        let mut s = session(30);
+        s.on_control(&control(ControlKind::Welcome, 7, 33));
+        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), Some(ServeEnd::Stopped));
+        s.next_run();
+        assert!(!s.serves(33), "the old run is over");
+        s.on_control(&control(ControlKind::Welcome, 7, 33));
+        assert!(!s.serves(33), "a stopping coordinator's welcome is not taken");
+        assert!(s.due_hello().unwrap().is_some(), "a hello at once for the next coordinator");
+        s.on_control(&control(ControlKind::Welcome, 7, 34));
+        assert!(s.serves(34));
+        s.on_control(&control(ControlKind::Stop, 0, 34));
+        s.next_run();
+        std::thread::sleep(Duration::from_millis(40));
+        assert_eq!(s.due_hello(), Err(ServeEnd::Idle), "served, then nobody came: an orderly end");
     }
 
     #[test]

@@ -20,6 +20,9 @@ pub struct ServeOptions {
     pub joining: Joining,
     /// Open the pool's shared services only once stdin has a byte or ends.
     pub start_on_stdin: bool,
+    /// Serve one run and leave (spawned workers); else wait for the next
+    /// run after each, up to the join timeout.
+    pub once: bool,
 }
 
 /// Serves one coordinator until the run ends; returns how it ended and the
@@ -124,7 +127,15 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
                     })
                     .unwrap_or(true);
                 if !alive {
-                    break ServeEnd::CoordinatorGone;
+                    if options.once {
+                        break ServeEnd::CoordinatorGone;
+                    }
+                    session.report_leaving(&ServeEnd::CoordinatorGone, items_costed);
+                    items_costed = 0;
+                    cache = None;
+                    node.try_cleanup_dead_nodes();
+                    session.next_run();
+                    continue;
                 }
             }
         }
@@ -143,8 +154,20 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
                 stop.get_or_insert(end);
             }
         }
-        if let Some(end) = stop {
-            break end;
+        match stop {
+            Some(end) if end.ends_a_run() && !options.once => {
+                if let Some(goodbye) = session.goodbye(&end, items_costed) {
+                    announce(goodbye);
+                }
+                session.report_leaving(&end, items_costed);
+                items_costed = 0;
+                cache = None;
+                node.try_cleanup_dead_nodes();
+                session.next_run();
+                continue;
+            }
+            Some(end) => break end,
+            None => {}
         }
 
         while let Ok(Some(sample)) = work.receive() {

@@ -27,6 +27,8 @@ pub struct RemoteOptions {
     pub credentials: Option<Credentials>,
     /// How it joins; it announces its costing threads as cores.
     pub joining: Joining,
+    /// Serve one run and leave.
+    pub once: bool,
 }
 
 /// What the zenoh callbacks hand to the worker's loop.
@@ -103,16 +105,37 @@ fn clock_time_after(wait: Duration) -> String {
 }
 
 /// Serves one coordinator over zenoh until the run ends.
+/// Serves coordinators over zenoh: one run with `--once`, else run after run
+/// (a session each) until stopped or idle for the join timeout.
 pub fn serve_remote(options: &RemoteOptions) -> Result<(ServeEnd, u64), ServeError> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .map_err(|source| ServeError::Signal { signal, source })?;
     }
-    let session = match connect(options, &stop)? {
-        Ok(session) => session,
-        Err(end) => return Ok((end, 0)),
-    };
+    let mut items_costed = 0;
+    let mut served = false;
+    loop {
+        let session = match connect(options, &stop)? {
+            Ok(session) => session,
+            Err(ServeEnd::NoCoordinator) if served => return Ok((ServeEnd::Idle, items_costed)),
+            Err(end) => return Ok((end, items_costed)),
+        };
+        let (end, items) = serve_session(options, &stop, session)?;
+        items_costed += items;
+        if options.once || !end.ends_a_run() {
+            return Ok((end, items_costed));
+        }
+        served = true;
+    }
+}
+
+/// Serves the coordinator `session` is connected to until its run ends.
+fn serve_session(
+    options: &RemoteOptions,
+    stop: &AtomicBool,
+    session: zenoh::Session,
+) -> Result<(ServeEnd, u64), ServeError> {
     let id = new_worker_id();
     let (tx, rx) = mpsc::channel::<Incoming>();
 
