@@ -29,6 +29,8 @@ pub enum Command {
     Study(StudyArgs),
     /// Monte Carlo check of one design: l, m ~ N(nominal, (tol/3)²) and a fresh disturbance per sample.
     Verify(VerifyArgs),
+    /// Draw a finished run's figures again from its result.json: history.svg and arm.svg.
+    Plot(crate::commands::PlotArgs),
     /// Measure the kernel's throughput and the study's DE case end to end (medians).
     Bench(BenchArgs),
     /// Serve as a pool worker (what robopt-worker does; used when that binary is absent).

@@ -19,6 +19,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => robopt_coordinator::bench::bench(args),
         Command::Study(args) => robopt_coordinator::study::study(args),
         Command::Verify(args) => commands::verify(args),
+        Command::Plot(args) => commands::plot(args),
         Command::Worker(args) => return ExitCode::from(robopt_worker::serve::run_cli(args)),
     };
     match result {

@@ -4,11 +4,13 @@
 
 mod common;
 mod cost;
+mod plot;
 mod run;
 mod simulate;
 mod verify;
 
 pub use cost::cost;
+pub use plot::{plot, PlotArgs};
 pub use run::run;
 pub use simulate::simulate;
 pub use verify::verify;

@@ -58,7 +58,7 @@ pub(crate) fn write_figures(out: &Path, study: &StudyReport) -> Result<(), RunEr
         plot::cost_history(&out.join(format!("history-det-{name}.svg")), &title, &det)?;
     }
     if let (Some(e), Ok(problem)) = (entry(study, "cubic-i", "de"), paper::case("paper:cubic-i")) {
-        plot::arm_motion(&out.join("arm-cubic-i-de.svg"), &problem, e.best_design)?;
+        plot::arm_motion(&out.join("arm-cubic-i-de.svg"), &problem, e.best_design, e.seed)?;
     }
     Ok(())
 }
