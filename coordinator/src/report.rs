@@ -131,11 +131,7 @@ pub fn write_history(
 ) -> Result<(), RunError> {
     write_atomically(&dir.join("history.csv"), history_csv(history).as_bytes())
         .map_err(RunError::io(format!("cannot write history.csv in {}", dir.display())))?;
-    let title = format!(
-        "{task} — {}, seed {}",
-        settings.optimizer.name().to_uppercase(),
-        settings.seed
-    );
+    let title = plot::run_title(task, settings.optimizer.name(), settings.seed);
     plot::run_history(&dir.join("history.svg"), &title, history)
 }
 

@@ -65,18 +65,17 @@ fn read_result(file: &Path) -> Result<RunResult, RunError> {
             file.display()
         ))
     })?;
-    let result: Value = serde_json::from_str(&text)
-        .map_err(|e| RunError::bad_input(format!("{}: not JSON ({e})", file.display())))?;
+    let result: Value =
+        serde_json::from_str(&text).map_err(|e| RunError::bad_input(format!("{}: not JSON ({e})", file.display())))?;
     if !result.is_object() {
         return Err(RunError::bad_input(format!(
             "{}: not a result object (robopt run writes {{\"best_design\": …, \"history\": …}})",
             file.display()
         )));
     }
-    let design: Design = serde_json::from_value(
-        key(file, &result, "best_design", "the design {l1, l2, m1, m2}")?.clone(),
-    )
-    .map_err(|e| refused(file, "best_design", e))?;
+    let design: Design =
+        serde_json::from_value(key(file, &result, "best_design", "the design {l1, l2, m1, m2}")?.clone())
+            .map_err(|e| refused(file, "best_design", e))?;
     design
         .check_physical("best_design")
         .map_err(|e| refused(file, "best_design", e))?;
@@ -103,7 +102,11 @@ fn read_result(file: &Path) -> Result<RunResult, RunError> {
                 .get("generation")
                 .ok_or_else(|| refused(file, &format!("{at}.generation"), "missing"))?;
             let generation = generation.as_u64().ok_or_else(|| {
-                refused(file, &format!("{at}.generation"), format!("{generation} is not a generation number"))
+                refused(
+                    file,
+                    &format!("{at}.generation"),
+                    format!("{generation} is not a generation number"),
+                )
             })? as usize;
             Ok(GenerationRecord {
                 generation,
@@ -116,10 +119,10 @@ fn read_result(file: &Path) -> Result<RunResult, RunError> {
         })
         .collect::<Result<Vec<_>, RunError>>()?;
     let text_of = |name: &str| result.get(name).and_then(Value::as_str);
-    let title = format!(
-        "{} — {}, seed {seed}",
+    let title = plot::run_title(
         text_of("task").unwrap_or("run"),
-        text_of("optimizer").unwrap_or("optimizer").to_uppercase()
+        text_of("optimizer").unwrap_or("optimizer"),
+        seed,
     );
     Ok(RunResult {
         title,

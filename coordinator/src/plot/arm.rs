@@ -101,7 +101,9 @@ fn nominal_motion(problem: &Problem, design: Design) -> Result<Motion, Unreachab
         [(0.0, 0.0), (design.l1 * q[0].cos(), design.l1 * q[0].sin()), (x, y)]
     };
     Ok(Motion {
-        path: (0..=PATH_SAMPLES).map(|i| pose(i as f64 / PATH_SAMPLES as f64)[2]).collect(),
+        path: (0..=PATH_SAMPLES)
+            .map(|i| pose(i as f64 / PATH_SAMPLES as f64)[2])
+            .collect(),
         poses: (0..POSES).map(|i| pose(i as f64 / (POSES - 1) as f64)).collect(),
     })
 }
@@ -216,8 +218,14 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
     let motion = nominal_motion(problem, design).map_err(RunError::because("cannot draw the arm"))?;
     let task = &problem.task;
     let deterministic = problem.is_deterministic();
+    // The seed picks the disturbance; without one it changes nothing.
+    let seeded = if problem.disturbance.is_off() {
+        String::new()
+    } else {
+        format!(", seed {seed}")
+    };
     let title = format!(
-        "arm l1 {:.3} m, l2 {:.3} m, m1 {:.2} kg, m2 {:.2} kg: {} motion in {} s, seed {seed}",
+        "arm l1 {:.3} m, l2 {:.3} m, m1 {:.2} kg, m2 {:.2} kg: {} motion in {} s{seeded}",
         design.l1, design.l2, design.m1, design.m2, task.trajectory, task.duration
     );
     let corners = spread.corner_ends.len();
@@ -263,8 +271,9 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
             Mark::Ring { colour: NOMINAL },
         ));
     }
+    let error = if deterministic { "error" } else { "mean error" };
     entries.push(LegendEntry::new(
-        format!("mean error (the cost): {:.4} mm", spread.mean_error_m * 1e3),
+        format!("{error} (the cost): {:.4} mm", spread.mean_error_m * 1e3),
         Mark::DashedRing { colour: COST },
     ));
 
@@ -273,8 +282,16 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
         let (left, right) = body.split_horizontally(ARM_PANEL);
 
         // The motion, framed to base, links and path.
-        let points = motion.poses.iter().flatten().copied().chain(motion.path.iter().copied());
-        let points = points.chain([(task.start[0], task.start[1]), (task.destination[0], task.destination[1])]);
+        let points = motion
+            .poses
+            .iter()
+            .flatten()
+            .copied()
+            .chain(motion.path.iter().copied());
+        let points = points.chain([
+            (task.start[0], task.start[1]),
+            (task.destination[0], task.destination[1]),
+        ]);
         let mut arm = position_chart(&left, bounding_box(points, 0.06, 0.05), ["x (m)", "y (m)"])?;
         arm.draw_series(LineSeries::new(motion.path.iter().copied(), PATH.stroke_width(2)))?;
         for (i, pose) in motion.poses.iter().enumerate() {
@@ -304,11 +321,7 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
             .copied()
             .chain([(0.0, 0.0), (-r, -r), (r, r)])
             .chain((!deterministic).then_some(nominal));
-        let mut inset = position_chart(
-            &inset_area,
-            bounding_box(extent, 0.1, 1e-3),
-            ["Δx (mm)", "Δy (mm)"],
-        )?;
+        let mut inset = position_chart(&inset_area, bounding_box(extent, 0.1, 1e-3), ["Δx (mm)", "Δy (mm)"])?;
         let ring: Vec<(f64, f64)> = (0..=96)
             .map(|i| {
                 let a = std::f64::consts::TAU * i as f64 / 96.0;
@@ -320,7 +333,6 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
         if !deterministic {
             draw_mark(root, Mark::Ring { colour: NOMINAL }, inset.backend_coord(&nominal), 8)?;
         }
-        draw_mark(root, Mark::Plus { colour: BLACK }, inset.backend_coord(&(0.0, 0.0)), 8)?;
         let number = font(NOTE_PX).pos(Pos::new(HPos::Left, VPos::Bottom));
         for (i, end) in ends.iter().enumerate() {
             let (x, y) = inset.backend_coord(end);
@@ -329,12 +341,17 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
                 root.draw(&Text::new(format!("{}", i + 1), (x + 5, y - 4), number.clone()))?;
             }
         }
+        // The desired point last, over any end point that lands on it.
+        draw_mark(root, Mark::Plus { colour: BLACK }, inset.backend_coord(&(0.0, 0.0)), 8)?;
         draw_frame(root, inset_frame)?;
 
         // A leader from the destination to the inset.
-        let target = (inset_frame[0].0, destination.1.clamp(inset_frame[0].1, inset_frame[1].1));
+        let target = (
+            inset_frame[0].0,
+            destination.1.clamp(inset_frame[0].1, inset_frame[1].1),
+        );
         root.draw(&DashedPathElement::new(
-            vec![(destination.0 + 8, destination.1), target].into_iter(),
+            vec![(destination.0 + 8, destination.1), target],
             5,
             4,
             RGBColor(150, 150, 150).stroke_width(1),

@@ -17,9 +17,7 @@ pub struct Tick {
 impl Tick {
     /// The nearest f64 to `digits × 10^exponent`.
     pub fn value(self) -> f64 {
-        format!("{}e{}", self.digits, self.exponent)
-            .parse()
-            .unwrap_or(f64::NAN)
+        format!("{}e{}", self.digits, self.exponent).parse().unwrap_or(f64::NAN)
     }
 
     /// Shortest scientific form: `2e-4`, `2.5e-4`, `1e-3`, `0`. The style
@@ -366,7 +364,10 @@ mod tests {
             assert_nice_steps(&linear_ticks(lo, hi));
         }
         let four = linear_ticks(9.27e-4, 2.1e-3);
-        assert_eq!(four.iter().map(|t| t.scientific()).collect::<Vec<_>>(), ["1e-3", "1.2e-3", "1.4e-3", "1.6e-3", "1.8e-3", "2e-3"]);
+        assert_eq!(
+            four.iter().map(|t| t.scientific()).collect::<Vec<_>>(),
+            ["1e-3", "1.2e-3", "1.4e-3", "1.6e-3", "1.8e-3", "2e-3"]
+        );
         assert!(linear_ticks(1.0, 1.0).is_empty());
         assert!(linear_ticks(2.0, 1.0).is_empty());
         assert!(linear_ticks(f64::NAN, 1.0).is_empty());

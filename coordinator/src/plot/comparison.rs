@@ -111,7 +111,13 @@ pub fn optimizer_comparison_svg(
         }
         for (i, q) in quartiles.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
-            chart.draw_series(LineSeries::new(coords(q, 1), colour.stroke_width(3)))?;
+            let median = coords(q, 1);
+            if median.len() == 1 {
+                // One record: a line of one point draws nothing.
+                chart.draw_series(median.iter().map(|&p| Circle::new(p, 4, colour.filled())))?;
+            } else {
+                chart.draw_series(LineSeries::new(median, colour.stroke_width(3)))?;
+            }
         }
         let frame = frame_of(chart.plotting_area().get_pixel_range());
         draw_frame(root, frame)?;
@@ -147,11 +153,7 @@ mod tests {
         let q = seed_quartiles(&seeds);
         assert_eq!(
             q,
-            vec![
-                (0.0, [5.5, 6.0, 6.5]),
-                (1.0, [2.5, 3.0, 3.5]),
-                (2.0, [1.5, 2.0, 2.5])
-            ]
+            vec![(0.0, [5.5, 6.0, 6.5]), (1.0, [2.5, 3.0, 3.5]), (2.0, [1.5, 2.0, 2.5])]
         );
         assert_eq!(seed_quartiles(&[vec![(3.0, 1.0)]]), vec![(3.0, [1.0, 1.0, 1.0])]);
         assert!(seed_quartiles(&[]).is_empty());
@@ -159,7 +161,10 @@ mod tests {
 
     #[test]
     fn seeds_recorded_at_other_x_hold_their_last_value_over_the_common_span() {
-        let seeds = vec![vec![(0.0, 4.0), (10.0, 2.0), (20.0, 1.0)], vec![(5.0, 3.0), (25.0, 1.0)]];
+        let seeds = vec![
+            vec![(0.0, 4.0), (10.0, 2.0), (20.0, 1.0)],
+            vec![(5.0, 3.0), (25.0, 1.0)],
+        ];
         let q = seed_quartiles(&seeds);
         let x: Vec<f64> = q.iter().map(|p| p.0).collect();
         assert_eq!(x, vec![5.0, 10.0, 20.0]);

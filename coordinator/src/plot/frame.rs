@@ -86,14 +86,29 @@ pub(crate) fn write_svg(path: &Path, svg: &str) -> Result<(), RunError> {
 /// How an entry of a legend is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Mark {
-    Line { colour: RGBColor, dashed: bool },
+    Line {
+        colour: RGBColor,
+        dashed: bool,
+    },
     /// A shaded band with its line (median and interquartile range).
-    Band { colour: RGBColor },
-    Dot { colour: RGBColor },
-    Ring { colour: RGBColor },
-    Plus { colour: RGBColor },
-    Triangle { colour: RGBColor },
-    DashedRing { colour: RGBColor },
+    Band {
+        colour: RGBColor,
+    },
+    Dot {
+        colour: RGBColor,
+    },
+    Ring {
+        colour: RGBColor,
+    },
+    Plus {
+        colour: RGBColor,
+    },
+    Triangle {
+        colour: RGBColor,
+    },
+    DashedRing {
+        colour: RGBColor,
+    },
     /// No mark: a line of explanation.
     Note,
 }
@@ -166,7 +181,7 @@ pub(crate) fn draw_mark(root: &Area, mark: Mark, (x, y): (i32, i32), half: i32) 
                     (x + (8.0 * a.cos()).round() as i32, y + (8.0 * a.sin()).round() as i32)
                 })
                 .collect();
-            root.draw(&DashedPathElement::new(ring.into_iter(), 4, 3, colour.stroke_width(2)))?
+            root.draw(&DashedPathElement::new(ring, 4, 3, colour.stroke_width(2)))?
         }
         Mark::Note => {}
     }
@@ -179,7 +194,10 @@ pub(crate) fn draw_legend(root: &Area, at: (i32, i32), entries: &[LegendEntry]) 
     let (w, h) = legend_size(entries);
     let (x0, y0) = at;
     root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], WHITE.filled()))?;
-    root.draw(&Rectangle::new([(x0, y0), (x0 + w, y0 + h)], LEGEND_BORDER.stroke_width(1)))?;
+    root.draw(&Rectangle::new(
+        [(x0, y0), (x0 + w, y0 + h)],
+        LEGEND_BORDER.stroke_width(1),
+    ))?;
     for (i, entry) in entries.iter().enumerate() {
         let y = y0 + LEGEND_PAD + ROW * i as i32 + ROW / 2;
         let x = x0 + LEGEND_PAD;
@@ -249,7 +267,11 @@ impl Ranged for Ticked {
 
     fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
         let span = self.range.end - self.range.start;
-        let fraction = if span > 0.0 { (value - self.range.start) / span } else { 0.5 };
+        let fraction = if span > 0.0 {
+            (value - self.range.start) / span
+        } else {
+            0.5
+        };
         limit.0 + (fraction * f64::from(limit.1 - limit.0)).round() as i32
     }
 
@@ -319,3 +341,56 @@ pub(crate) fn beside_legend<'b>(body: &Area<'b>, legend_width: i32) -> (Area<'b>
 
 /// Space between a plotting area and its legend, px.
 pub(crate) const LEGEND_GAP: i32 = 16;
+
+#[cfg(test)]
+mod tests {
+    use super::super::inspect::Figure;
+    use super::*;
+
+    #[test]
+    fn frames_and_legends_are_drawn_as_inspect_finds_them() {
+        let entries = [
+            LegendEntry::new(
+                "a line",
+                Mark::Line {
+                    colour: PALETTE[0],
+                    dashed: true,
+                },
+            ),
+            LegendEntry::new("a note", Mark::Note),
+        ];
+        let mut legend = None;
+        let svg = render("a test figure", (400, 300), |root| {
+            draw_frame(root, [(10, 20), (200, 250)])?;
+            legend = Some(draw_legend(root, (220, 20), &entries)?);
+            Ok(())
+        })
+        .unwrap();
+        let figure = Figure::parse(&svg).unwrap();
+        assert_eq!(figure.frames(), vec![Rect::new(10.0, 20.0, 200.0, 250.0)]);
+        assert_eq!(figure.legends(), vec![legend.unwrap()]);
+        let (w, h) = legend_size(&entries);
+        assert_eq!(
+            (legend.unwrap().width(), legend.unwrap().height()),
+            (w as f64, h as f64)
+        );
+        for text in &figure.texts {
+            assert!(text.font_px >= 12.0, "{text:?}");
+            assert!(
+                legend.unwrap().contains((text.bbox().x1, text.y), 0.0),
+                "{text:?} inside"
+            );
+        }
+    }
+
+    #[test]
+    fn count_axes_start_at_zero_with_integer_ticks() {
+        let axis = CountAxis::fit([40.0, 80.0, 2040.0, f64::NAN]);
+        assert_eq!(axis.range, 0.0..2040.0);
+        assert_eq!(
+            axis.ticks.iter().map(|t| t.decimal()).collect::<Vec<_>>(),
+            ["0", "500", "1000", "1500", "2000"]
+        );
+        assert_eq!(CountAxis::fit([0.0]).range, 0.0..1.0);
+    }
+}

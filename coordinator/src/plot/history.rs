@@ -67,10 +67,11 @@ pub fn cost_history_svg(title: &str, series: &[Series]) -> Result<String, RunErr
         let mut chart = cost_chart(&left, &generations, "generation", &cost, &cost.title(COST_QUANTITY))?;
         for s in series {
             let style = s.colour.stroke_width(2);
-            let points: Vec<(f64, f64)> = finite(s)
-                .filter_map(|(g, c)| Some((g, cost.coord(c)?)))
-                .collect();
-            if s.dashed {
+            let points: Vec<(f64, f64)> = finite(s).filter_map(|(g, c)| Some((g, cost.coord(c)?))).collect();
+            if points.len() == 1 {
+                // One generation: a line of one point draws nothing.
+                chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, s.colour.filled())))?;
+            } else if s.dashed {
                 chart.draw_series(DashedLineSeries::new(points, 8, 5, style))?;
             } else {
                 chart.draw_series(LineSeries::new(points, style))?;
@@ -88,6 +89,11 @@ pub fn cost_history_svg(title: &str, series: &[Series]) -> Result<String, RunErr
 /// ten; the legend stands right of the plot.
 pub fn cost_history(path: &Path, title: &str, series: &[Series]) -> Result<(), RunError> {
     write_svg(path, &cost_history_svg(title, series)?)
+}
+
+/// The title of a run's history: task, optimizer and seed.
+pub fn run_title(task: &str, optimizer: &str, seed: u64) -> String {
+    format!("{task} — {}, seed {seed}", optimizer.to_uppercase())
 }
 
 /// The two series of one run: best cost so far and population mean.

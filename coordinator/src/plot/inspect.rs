@@ -317,10 +317,7 @@ error (m) &amp; more
         assert!(figure.texts[1].rotated);
         let frames = figure.frames();
         assert_eq!(frames, vec![Rect::new(100.0, 42.0, 883.0, 499.0)]);
-        assert_eq!(
-            figure.y_tick_labels(&frames[0]),
-            vec![(426.0, "1e-3".to_string())]
-        );
+        assert_eq!(figure.y_tick_labels(&frames[0]), vec![(426.0, "1e-3".to_string())]);
         assert_eq!(figure.paths.len(), 2);
         assert_eq!(figure.paths[0].points, vec![(757.0, 263.0), (777.0, 263.0)]);
         assert_eq!(figure.dots[0].radius, 3.0);
