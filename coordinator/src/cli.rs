@@ -116,10 +116,18 @@ pub struct RunArgs {
     /// Overwrite a finished result in the output folder.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub pool: PoolArgs,
+}
+
+/// Who costs the designs: workers started for the command, workers started by
+/// hand on a named pool, remote workers, or this process.
+#[derive(Debug, Clone, Args)]
+pub struct PoolArgs {
     /// Worker processes to start (default: one per available core); 0 costs in this process.
     #[arg(long)]
     pub workers: Option<usize>,
-    /// Name of the worker pool (default: a fresh one for this run).
+    /// Name of the worker pool (default: a fresh one for this command).
     #[arg(long, value_name = "NAME")]
     pub pool: Option<String>,
     /// Start no workers: use those started separately with `robopt-worker --pool NAME`
@@ -129,6 +137,9 @@ pub struct RunArgs {
     /// Seconds to wait for workers to join (and, with none left, to come back).
     #[arg(long, default_value_t = 60.0)]
     pub join_timeout_s: f64,
+    /// Say on stderr also what is harmless (late duplicate results of hedged items).
+    #[arg(long)]
+    pub verbose: bool,
     #[command(flatten)]
     pub listen: ListenArgs,
 }
@@ -166,25 +177,34 @@ pub struct BenchArgs {
 
 #[derive(Debug, Clone, Args)]
 pub struct StudyArgs {
-    /// The study: "paper".
-    pub name: String,
+    /// "paper": the source study's 13 cases. Leave it out and give --problem or --task to
+    /// run the same comparison on your own problem.
+    pub name: Option<String>,
+    #[command(flatten)]
+    pub problem: ProblemArgs,
     /// Seeds per case and optimizer.
     #[arg(long, default_value_t = 5)]
     pub seeds: usize,
-    /// Monte Carlo samples per robust optimum.
+    /// The optimizers to compare, comma-separated; the first is the one the others are tested against.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [OptimizerKind::De, OptimizerKind::Ga])]
+    pub optimizers: Vec<OptimizerKind>,
+    /// Population size NP of every run.
+    #[arg(long, default_value_t = 40)]
+    pub population: usize,
+    /// Generations after the initial population of every run.
+    #[arg(long, default_value_t = 50)]
+    pub generations: usize,
+    /// Monte Carlo samples per optimum (every seed's, robust cases).
     #[arg(long, default_value_t = 10_000)]
     pub mc: usize,
-    /// Worker processes (default: one per available core); 0 costs in this process.
-    #[arg(long)]
-    pub workers: Option<usize>,
-    /// Output folder (default runs/study-paper).
+    /// Output folder (default runs/study-paper, or runs/study-<problem>).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Overwrite a finished study in the output folder.
     #[arg(long)]
     pub force: bool,
     #[command(flatten)]
-    pub listen: ListenArgs,
+    pub pool: PoolArgs,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -203,6 +223,75 @@ pub struct VerifyArgs {
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Who costs a command's designs, checked: the number of workers it
+/// reports, and the pool to start (None: in this process).
+#[derive(Debug, Clone)]
+pub struct PoolPlan {
+    pub workers: usize,
+    pub options: Option<crate::pool::PoolOptions>,
+}
+
+impl PoolArgs {
+    /// Workers this command starts on this machine (for memory estimates).
+    pub fn spawned(&self) -> usize {
+        match (self.no_spawn, self.workers) {
+            (true, _) => 0,
+            (false, Some(n)) => n,
+            (false, None) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+
+    /// The checked pool of a command; `pool_from_checkpoint` is the pool a
+    /// resumed run used when it named one.
+    pub fn resolve(&self, pool_from_checkpoint: Option<String>) -> Result<PoolPlan, crate::RunError> {
+        use crate::RunError;
+        // With --no-spawn, --workers is how many external workers to wait
+        // for before the first generation (default 1; more may join).
+        let workers = match (self.workers, self.no_spawn) {
+            (Some(0), true) => {
+                return Err(RunError::bad_input(
+                    "--workers 0 with --no-spawn: an external pool needs at least one worker to wait for",
+                ));
+            }
+            (Some(n), _) => n,
+            (None, true) => 1,
+            (None, false) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        };
+        if workers > robopt_protocol::services::MAX_WORKERS {
+            return Err(RunError::bad_input(format!(
+                "--workers {workers}: a pool takes at most {}",
+                robopt_protocol::services::MAX_WORKERS
+            )));
+        }
+        let pool = self
+            .pool
+            .clone()
+            .or(pool_from_checkpoint)
+            .as_deref()
+            .map(robopt_protocol::services::PoolName::parse)
+            .transpose()?;
+        if !(self.join_timeout_s.is_finite() && self.join_timeout_s > 0.0) {
+            return Err(RunError::bad_input(format!(
+                "--join-timeout-s {}: must be a positive number of seconds",
+                self.join_timeout_s
+            )));
+        }
+        let listen = self.listen.resolve(if self.no_spawn { 1 } else { workers })?;
+        let use_pool = workers > 0 || self.no_spawn || listen.is_some();
+        Ok(PoolPlan {
+            workers,
+            options: use_pool.then(|| crate::pool::PoolOptions {
+                pool,
+                workers,
+                spawn: !self.no_spawn,
+                join_timeout: std::time::Duration::from_secs_f64(self.join_timeout_s),
+                listen,
+                verbose: self.verbose,
+            }),
+        })
+    }
 }
 
 impl ListenArgs {

@@ -38,6 +38,8 @@ pub struct RunReport {
     pub worker_peak_rss_kb: u64,
     pub evaluations_per_s: f64,
     pub problem: Problem,
+    /// Variables of the best design at (within 1 % of the range of) a bound.
+    pub at_bounds: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<&'static str>,
     /// Whether this result came from a run continued with --resume.
@@ -56,6 +58,32 @@ pub fn reconstructed_note(problem: &Problem) -> Option<&'static str> {
     rests.then_some(RECONSTRUCTED_NOTE)
 }
 
+/// How close to a bound a variable counts as at it: this fraction of its
+/// range.
+pub const AT_BOUND_FRACTION: f64 = 0.01;
+
+/// The variables of `design` at (within [`AT_BOUND_FRACTION`] of the range
+/// of) a bound of `problem`, e.g. "l2 = 0.5991 m at its upper bound 0.6": an
+/// optimum there may lie beyond the box the user set.
+pub fn at_bounds(problem: &Problem, design: &robopt_protocol::Design) -> Vec<String> {
+    let (lower, upper) = problem.bounds.as_box();
+    robopt_protocol::design::PARAMETERS
+        .iter()
+        .zip(design.to_array())
+        .enumerate()
+        .filter_map(|(i, (&(name, unit), value))| {
+            let near = AT_BOUND_FRACTION * (upper[i] - lower[i]);
+            if value - lower[i] <= near {
+                Some(format!("{name} = {value:.4} {unit} at its lower bound {}", lower[i]))
+            } else if upper[i] - value <= near {
+                Some(format!("{name} = {value:.4} {unit} at its upper bound {}", upper[i]))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
 impl RunReport {
     #[allow(clippy::too_many_arguments)]
     pub fn new(
@@ -69,6 +97,7 @@ impl RunReport {
         cpu_s: f64,
     ) -> RunReport {
         let (peak_rss_kb, worker_peak_rss_kb) = peak_rss_kb();
+        let flags = at_bounds(problem, &outcome.best_design);
         RunReport {
             version: env!("CARGO_PKG_VERSION"),
             task: label.to_string(),
@@ -83,6 +112,7 @@ impl RunReport {
             peak_rss_kb,
             worker_peak_rss_kb,
             problem: problem.clone(),
+            at_bounds: flags,
             note: reconstructed_note(problem),
             resumed: false,
             pool: None,

@@ -4,15 +4,14 @@
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use robopt_protocol::services::PoolName;
 
 use super::common::problem_of;
 use crate::checkpoint::{has_checkpoint, remove_checkpoints, Checkpoint, Checkpointer};
-use crate::cli::RunArgs;
+use crate::cli::{PoolPlan, RunArgs};
 use crate::evaluator::InProcess;
-use crate::pool::{PoolEvaluator, PoolOptions};
+use crate::pool::PoolEvaluator;
 use crate::progress::Progress;
 use crate::report::{self, RunReport};
 use crate::run::{run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
@@ -56,12 +55,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
                 seed: args.seed,
             };
             let given = crate::optimizer::parse_settings(&args.settings).map_err(RunError::bad_input)?;
-            let spawned = match (args.no_spawn, args.workers) {
-                (true, _) => 0,
-                (false, Some(n)) => n,
-                (false, None) => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            };
-            crate::run::check_memory(settings.population, loaded.problem.steps(), spawned)?;
+            crate::run::check_memory(settings.population, loaded.problem.steps(), args.pool.spawned())?;
             let state = RunState::with_settings(&loaded.problem, &settings, &given)?;
             let out_dir = args.out.clone().unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{}-{}-s{}", loaded.label, settings.optimizer, settings.seed))
@@ -71,43 +65,13 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     };
     let problem = &problem;
     let settings = state.settings;
-    // With --no-spawn, --workers is how many external workers to wait for
-    // before the first generation (default 1; more may join at any time).
-    let workers = match (args.workers, args.no_spawn) {
-        (Some(0), true) => {
-            return Err(RunError::bad_input(
-                "--workers 0 with --no-spawn: an external pool needs at least one worker to wait for",
-            ));
-        }
-        (Some(n), _) => n,
-        (None, true) => 1,
-        (None, false) => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    if workers > robopt_protocol::services::MAX_WORKERS {
-        return Err(RunError::bad_input(format!(
-            "--workers {workers}: a pool takes at most {}",
-            robopt_protocol::services::MAX_WORKERS
-        )));
-    }
-    let pool_text = args.pool.clone().or(pool_from_checkpoint);
-    let pool_name = pool_text
-        .as_deref()
-        .map(PoolName::parse)
-        .transpose()
-        .map_err(RunError::bad_input)?;
-    if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
-        return Err(RunError::bad_input(format!(
-            "--join-timeout-s {}: must be a positive number of seconds",
-            args.join_timeout_s
-        )));
-    }
-    let listen = args.listen.resolve(if args.no_spawn { 1 } else { workers })?;
-    let use_pool = workers > 0 || args.no_spawn || listen.is_some();
+    let pool_text = args.pool.pool.clone().or(pool_from_checkpoint.clone());
+    let PoolPlan { workers, options } = args.pool.resolve(pool_from_checkpoint)?;
     let created_folder = !out_dir.exists();
     if args.resume.is_none() {
         report::prepare_output(&out_dir, args.force)?;
     }
-    let execute = || -> Result<String, RunError> {
+    let mut execute = || -> Result<String, RunError> {
         let started = Instant::now();
         let cpu_start = report::cpu_seconds();
         let mut hooks = Hooks {
@@ -117,15 +81,8 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
                 Checkpoint::new(&label, &source, problem, pool_text.clone(), state.clone()),
             ),
         };
-        let (outcome, pool_report) = if use_pool {
-            let options = PoolOptions {
-                pool: pool_name,
-                workers,
-                spawn: !args.no_spawn,
-                join_timeout: Duration::from_secs_f64(args.join_timeout_s),
-                listen,
-            };
-            let mut evaluator = PoolEvaluator::start(problem, settings.seed, &options)?;
+        let (outcome, pool_report) = if let Some(options) = &options {
+            let mut evaluator = PoolEvaluator::start(problem, settings.seed, options)?;
             let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
             // The workers say goodbye and exit while the history is written.
             evaluator.stop_workers();
@@ -167,6 +124,9 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             report.outcome.corner_simulations
         );
         let _ = writeln!(out, "best design  {}", report.outcome.best_design);
+        for flag in &report.at_bounds {
+            let _ = writeln!(out, "at a bound   {flag}: the optimum may lie outside the box");
+        }
         let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
         if let Some(note) = report.note {
             let _ = writeln!(out, "note         {note}");

@@ -193,7 +193,7 @@ pub const MIN_DEADLINE: Duration = Duration::from_secs(2);
 #[derive(Debug, Default)]
 pub struct Dispatcher {
     /// Say on stderr also what is harmless (late duplicates).
-    pub verbose: bool,
+    verbose: bool,
     workers: BTreeMap<WorkerId, WorkerSlot>,
     next_item_id: u64,
     /// Seconds of worker time per item, smoothed over results (sizes the
@@ -203,8 +203,10 @@ pub struct Dispatcher {
 }
 
 impl Dispatcher {
-    pub fn new() -> Dispatcher {
+    /// `verbose`: say also what is harmless (late duplicates).
+    pub fn new(verbose: bool) -> Dispatcher {
         Dispatcher {
+            verbose,
             next_item_id: 1,
             ..Dispatcher::default()
         }
@@ -683,7 +685,7 @@ mod tests {
     #[test]
     fn every_item_gets_exactly_its_own_result_once() {
         let mut t = transport(&[1, 2]);
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         let mut work = items(40);
         let results = d.run(&mut t, &mut work, Duration::from_secs(1)).unwrap();
         for (i, r) in results.iter().enumerate() {
@@ -708,7 +710,7 @@ mod tests {
     fn the_items_of_a_dead_worker_go_to_another() {
         let mut t = transport(&[1, 2]);
         t.kill_after_first_batch = Some(1);
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         let results = d.run(&mut t, &mut items(20), Duration::from_secs(1)).unwrap();
         assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
         assert_eq!(d.stats.worker_failures, 1);
@@ -722,7 +724,7 @@ mod tests {
         t.silent = vec![1];
         // Without an item time no item is hedged: only the deadline helps.
         t.compute_s = f64::NAN;
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         let started = Instant::now();
         let results = d.run(&mut t, &mut items(8), Duration::from_secs(1)).unwrap();
         assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
@@ -734,7 +736,7 @@ mod tests {
     fn an_idle_worker_takes_over_what_a_slow_one_holds() {
         let mut t = transport(&[1, 2]);
         t.slow = Some((2, Duration::from_millis(600)));
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         let started = Instant::now();
         let results = d.run(&mut t, &mut items(16), Duration::from_secs(1)).unwrap();
         assert!(results.iter().enumerate().all(|(i, r)| r.errors_m[0] == i as f64 * 2.0));
@@ -751,7 +753,7 @@ mod tests {
     fn a_worker_silent_through_a_call_gets_no_work_in_the_next() {
         let mut t = transport(&[1, 2]);
         t.silent = vec![1];
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         // The first call teaches the item time; in the second the silent
         // worker's items are hedged, and it turns suspect.
         for _ in 0..2 {
@@ -766,7 +768,7 @@ mod tests {
 
     #[test]
     fn a_worker_behind_a_slow_link_gets_larger_batches() {
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         for id in [1, 2] {
             d.observe(&TransportEvent::Joined {
                 worker: id,
@@ -799,7 +801,7 @@ mod tests {
     fn when_every_worker_is_silent_the_dispatch_gives_up_after_the_idle_limit() {
         let mut t = transport(&[1, 2]);
         t.silent = vec![1, 2];
-        let e = Dispatcher::new()
+        let e = Dispatcher::new(false)
             .run(&mut t, &mut items(4), Duration::from_millis(100))
             .unwrap_err();
         assert!(matches!(e, DispatchError::NoWorkers { remaining: 4 }), "{e}");
@@ -808,7 +810,7 @@ mod tests {
     #[test]
     fn with_no_worker_the_run_fails_after_the_idle_limit() {
         let mut t = transport(&[]);
-        let e = Dispatcher::new()
+        let e = Dispatcher::new(false)
             .run(&mut t, &mut items(2), Duration::from_millis(10))
             .unwrap_err();
         assert!(e.to_string().contains("no worker"), "{e}");
@@ -816,7 +818,7 @@ mod tests {
 
     #[test]
     fn stray_and_non_finite_results_are_not_trusted() {
-        let mut d = Dispatcher::new();
+        let mut d = Dispatcher::new(false);
         let mut done = vec![None; 2];
         let mut remaining = 2;
         let mut bad = ResultItem {

@@ -33,6 +33,8 @@ pub struct PoolOptions {
     pub join_timeout: Duration,
     /// Also accept workers on other hosts at a zenoh endpoint.
     pub listen: Option<Listen>,
+    /// Say on stderr also what is harmless.
+    pub verbose: bool,
 }
 
 /// Where and how remote workers join.

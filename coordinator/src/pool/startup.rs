@@ -75,7 +75,7 @@ impl PoolEvaluator {
         let mut evaluator = PoolEvaluator {
             transport: Some(transport),
             remote,
-            dispatcher: Dispatcher::new(),
+            dispatcher: Dispatcher::new(options.verbose),
             children,
             target_workers: if options.spawn { options.workers } else { 0 },
             replacements: spawn::Replacements {

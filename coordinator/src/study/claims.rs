@@ -17,12 +17,13 @@ pub(crate) fn claims(study: &StudyReport) -> String {
         .iter()
         .filter_map(|c| Some((entry(study, c, "de")?, entry(study, c, "ga")?)))
         .collect();
-    let de_best = pairs.iter().filter(|(d, g)| d.best_cost_m < g.best_cost_m).count();
+    let truth = |e: &StudyEntry| e.mc.map_or(f64::NAN, |m| m.mean_m);
+    let de_truth = pairs.iter().filter(|(d, g)| truth(d) < truth(g)).count();
     let de_median = pairs.iter().filter(|(d, g)| d.median_cost_m < g.median_cost_m).count();
     let nof = pairs.first().map(|(d, g)| (d.nof, g.nof)).unwrap_or_default();
     let _ = writeln!(
         md,
-        "- **DE below GA**: DE's best cost is below GA's in {de_best} of {} robust cases, its median over seeds in {de_median} of {}. Both ran the same budget here ({} and {} evaluations), so the study's \"with fewer NOF\" is not what is tested; the study reports 3030 for its GA.",
+        "- **DE below GA**: DE's reported design has the lower Monte Carlo mean error in {de_truth} of {} robust cases; DE's median cost over seeds is the lower in {de_median} of {}. Both ran the same budget here ({} and {} evaluations), so the study's \"with fewer NOF\" is not what is tested; the study reports 3030 for its GA.",
         pairs.len(), pairs.len(), nof.0, nof.1
     );
     let designs: Vec<[f64; 4]> = study
@@ -55,6 +56,12 @@ pub(crate) fn claims(study: &StudyReport) -> String {
         }
     }
     let _ = writeln!(md, "- **Quintic below cubic**: for tasks i–v the quintic optimum costs less than the cubic one in {quintic_below} of {compared} (DE).");
+    let at_bound = study.entries.iter().filter(|e| !e.at_bounds.is_empty()).count();
+    let _ = writeln!(
+        md,
+        "- **Optima at the bounds** (not a claim of the study, but what it rests on): {at_bound} of {} reported designs have a variable within 1 % of a bound (↓/↑ above), so the box, a reconstruction, decides them as much as the method does.",
+        study.entries.len()
+    );
     let monotone = study.entries.iter().filter(|e| e.history_monotone).count();
     let _ = writeln!(
         md,

@@ -1,94 +1,102 @@
-//! The study's figures: cost histories per trajectory law and optimizer,
-//! the deterministic cases, DE against GA per case, and the optimal arm
-//! moving.
+//! The study's figures: the optimizers compared per case (median and
+//! interquartile band over seeds), for the source study's cases also the
+//! median cost histories per trajectory law and optimizer and the
+//! deterministic cases, and the reported arm moving with its error at the
+//! destination.
 
 use std::path::Path;
 
-use robopt_protocol::paper::{self};
+use robopt_protocol::Problem;
 
 use crate::plot::{self, Abscissa, Series, PALETTE};
 use crate::RunError;
 
 use super::report::{entry, StudyEntry, StudyReport};
 
-/// Writes every figure of `study` into `out`.
-pub(crate) fn write_figures(out: &Path, study: &StudyReport) -> Result<(), RunError> {
-    for (name, law) in [("cubic", "cubic"), ("quintic", "quintic")] {
-        for optimizer in ["de", "ga"] {
+/// The median best cost over seeds per generation.
+fn median_history(e: &StudyEntry) -> Vec<(f64, f64)> {
+    let seeds: Vec<Vec<(f64, f64)>> = e
+        .seed_runs
+        .iter()
+        .map(|r| r.history.iter().map(|g| (g.generation as f64, g.best_cost_m)).collect())
+        .collect();
+    plot::seed_quartiles(&seeds).into_iter().map(|(x, [_, median, _])| (x, median)).collect()
+}
+
+/// Writes every figure of `study` (whose cases are `cases`) into `out`.
+pub(crate) fn write_figures(out: &Path, study: &StudyReport, cases: &[(String, Problem)]) -> Result<(), RunError> {
+    for (case, problem) in cases {
+        let optimizers: Vec<plot::OptimizerRuns> = study
+            .optimizers
+            .iter()
+            .filter_map(|o| entry(study, case, o).map(|e| (o.to_uppercase(), e.seed_histories())))
+            .collect();
+        if optimizers.is_empty() {
+            continue;
+        }
+        let names: Vec<&str> = optimizers.iter().map(|(name, _)| name.as_str()).collect();
+        let title = format!("{case}: {}, best cost per function evaluation", names.join(" and "));
+        let name = if study.is_paper() {
+            format!("compare-{case}.svg")
+        } else {
+            "compare.svg".to_string()
+        };
+        plot::optimizer_comparison(&out.join(name), &title, Abscissa::Evaluations, &optimizers)?;
+        // The reported design of every optimizer of one's own problem; of
+        // the first for each of the study's robust cases.
+        for (i, optimizer) in study.optimizers.iter().enumerate() {
+            let Some(e) = entry(study, case, optimizer) else { continue };
+            let wanted = !study.is_paper() || (i == 0 && !problem.is_deterministic());
+            if wanted {
+                let name = if study.is_paper() {
+                    format!("arm-{case}-{optimizer}.svg")
+                } else {
+                    format!("arm-{optimizer}.svg")
+                };
+                plot::arm_motion(&out.join(name), problem, e.best_design, e.seed)?;
+            }
+        }
+    }
+    if !study.is_paper() {
+        return Ok(());
+    }
+    for law in ["cubic", "quintic"] {
+        for optimizer in &study.optimizers {
             let series: Vec<Series> = study
                 .entries
                 .iter()
-                .filter(|e| e.optimizer == optimizer && e.case.starts_with(&format!("{law}-")))
+                .filter(|e| &e.optimizer == optimizer && e.case.starts_with(&format!("{law}-")))
                 .enumerate()
                 .map(|(i, e)| {
-                    let points = e
-                        .best_history
-                        .iter()
-                        .map(|r| (r.generation as f64, r.best_cost_m))
-                        .collect();
                     Series::new(
                         format!("task {}", e.case.trim_start_matches(&format!("{law}-"))),
-                        points,
-                        PALETTE[i % 8],
+                        median_history(e),
+                        PALETTE[i % PALETTE.len()],
                         false,
                     )
                 })
                 .collect();
             let title = format!(
-                "{} trajectories, {} (best seed): best cost per generation",
-                name,
-                optimizer.to_uppercase()
+                "{law} trajectories, {}: median best cost over {} seeds per generation",
+                optimizer.to_uppercase(),
+                study.seeds
             );
-            plot::cost_history(&out.join(format!("history-{name}-{optimizer}.svg")), &title, &series)?;
+            plot::cost_history(&out.join(format!("history-{law}-{optimizer}.svg")), &title, &series)?;
         }
-        let det: Vec<Series> = ["de", "ga"]
+        let det: Vec<Series> = study
+            .optimizers
             .iter()
             .enumerate()
             .filter_map(|(i, o)| {
-                entry(study, &format!("det-{law}"), o).map(|e| {
-                    let points = e
-                        .best_history
-                        .iter()
-                        .map(|r| (r.generation as f64, r.best_cost_m))
-                        .collect();
-                    Series::new(o.to_uppercase(), points, PALETTE[i], i == 1)
-                })
+                entry(study, &format!("det-{law}"), o)
+                    .map(|e| Series::new(o.to_uppercase(), median_history(e), PALETTE[i % PALETTE.len()], i % 2 == 1))
             })
             .collect();
-        let title = format!("deterministic case, {name} trajectory: computational error per generation");
-        plot::cost_history(&out.join(format!("history-det-{name}.svg")), &title, &det)?;
-    }
-    for case in paper::case_names() {
-        let optimizers: Vec<plot::OptimizerRuns> = ["de", "ga"]
-            .iter()
-            .filter_map(|o| entry(study, &case, o).map(|e| (o.to_uppercase(), seed_histories(e))))
-            .collect();
-        if optimizers.is_empty() {
-            continue;
-        }
-        let shown = optimizers.iter().map(|(_, seeds)| seeds.len()).max().unwrap_or(0);
-        let which = if shown < study.seeds {
-            format!(" (best of {} seeds only)", study.seeds)
-        } else {
-            String::new()
-        };
-        let title = format!("{case}: DE and GA, best cost per function evaluation{which}");
-        plot::optimizer_comparison(
-            &out.join(format!("compare-{case}.svg")),
-            &title,
-            Abscissa::Evaluations,
-            &optimizers,
-        )?;
-    }
-    if let (Some(e), Ok(problem)) = (entry(study, "cubic-i", "de"), paper::case("paper:cubic-i")) {
-        plot::arm_motion(&out.join("arm-cubic-i-de.svg"), &problem, e.best_design, e.seed)?;
+        let title = format!(
+            "deterministic case, {law} trajectory: median computational error over {} seeds",
+            study.seeds
+        );
+        plot::cost_history(&out.join(format!("history-det-{law}.svg")), &title, &det)?;
     }
     Ok(())
-}
-
-/// The (NOF, best cost) histories of `e`'s seeds. A StudyEntry keeps only
-/// its best seed's history (study/runs.rs drops the others), so until it
-/// keeps them all the band over seeds has that one seed.
-fn seed_histories(e: &StudyEntry) -> Vec<Vec<(f64, f64)>> {
-    vec![e.best_history.iter().map(|r| (r.nof as f64, r.best_cost_m)).collect()]
 }

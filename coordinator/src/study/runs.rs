@@ -1,23 +1,25 @@
 //! Running a study: every case with every optimizer over the seeds, on one
-//! worker pool, then its outputs.
+//! worker pool, the Monte Carlo check of every seed's optimum, then its
+//! outputs. `robopt study paper` runs the source study's 13 cases;
+//! `robopt study --problem my.toml` runs the same comparison on one's own.
 
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::time::Instant;
 
 use robopt_protocol::paper::{self, RECONSTRUCTED_NOTE};
-use robopt_protocol::Design;
+use robopt_protocol::{Design, Problem};
 
-use crate::cli::StudyArgs;
+use crate::cli::{PoolPlan, StudyArgs};
 use crate::evaluator::{Evaluator, InProcess};
-use crate::input::write_atomically;
+use crate::input::{load_problem, write_atomically};
 use crate::optimizer::OptimizerKind;
-use crate::pool::{PoolEvaluator, PoolOptions};
+use crate::pool::PoolEvaluator;
 use crate::report;
 use crate::run::{optimise, GenerationRecord, RunObserver, RunSettings, RunState};
 use crate::stats::quantile;
 use crate::RunError;
 
-use super::report::{SeedRun, StudyEntry, StudyReport};
+use super::report::{SeedRun, StudyEntry, StudyReport, CHOSEN_BY_COST, CHOSEN_BY_MONTE_CARLO};
 use super::{figures, tables::tables};
 
 struct Bar(indicatif::ProgressBar);
@@ -33,14 +35,37 @@ fn median_iqr(values: &[f64]) -> (f64, f64) {
     (quantile(values, 0.5), quantile(values, 0.75) - quantile(values, 0.25))
 }
 
-/// `robopt study paper`.
-pub fn study(args: &StudyArgs) -> Result<String, RunError> {
-    if args.name != "paper" {
-        return Err(RunError::bad_input(format!(
-            "study {:?}: the one study built in is \"paper\"",
-            args.name
-        )));
+/// The cases of a study: its name, a label for each case and its problem.
+fn cases_of(args: &StudyArgs) -> Result<(String, Vec<(String, Problem)>), RunError> {
+    let own = args.problem.problem.is_some() || args.problem.task.is_some();
+    match (args.name.as_deref(), own) {
+        (Some("paper"), false) => {
+            let cases = paper::case_names()
+                .into_iter()
+                .map(|name| paper::case(&name).map(|p| (name, p)))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(RunError::failed)?;
+            Ok(("paper".to_string(), cases))
+        }
+        (Some("paper"), true) => Err(RunError::bad_input(
+            "study paper runs the study's own 13 cases: leave out --problem/--task, or the name paper to study your problem",
+        )),
+        (Some(other), _) => Err(RunError::bad_input(format!(
+            "study {other:?}: the one study built in is \"paper\"; for your own problem give --problem FILE (or --task NAME) without a name"
+        ))),
+        (None, true) => {
+            let loaded = load_problem(args.problem.problem.as_deref(), args.problem.task.as_deref())?;
+            Ok((loaded.source, vec![(loaded.label, loaded.problem)]))
+        }
+        (None, false) => Err(RunError::bad_input(
+            "robopt study needs what to study: `paper` (the source study's 13 cases) or --problem FILE / --task NAME",
+        )),
     }
+}
+
+/// `robopt study`.
+pub fn study(args: &StudyArgs) -> Result<String, RunError> {
+    let (name, cases) = cases_of(args)?;
     if args.seeds == 0 {
         return Err(RunError::bad_input(
             "--seeds 0: a study needs at least one seed per case",
@@ -51,63 +76,66 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
     }
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs/study-paper"));
+    let mut optimizers: Vec<OptimizerKind> = Vec::new();
+    for &kind in &args.optimizers {
+        if optimizers.contains(&kind) {
+            return Err(RunError::bad_input(format!("--optimizers: {kind} is named twice")));
+        }
+        optimizers.push(kind);
+    }
+    let (population, generations) = (args.population, args.generations);
+    for &optimizer in &optimizers {
+        crate::run::check_settings(
+            &RunSettings {
+                optimizer,
+                population,
+                generations,
+                seed: 1,
+            },
+            &Default::default(),
+        )?;
+    }
+    let steps = cases.iter().map(|(_, p)| p.steps()).max().unwrap_or(0);
+    crate::run::check_memory(population, steps, args.pool.spawned())?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(if name == "paper" {
+            "study-paper".to_string()
+        } else {
+            format!("study-{}", cases[0].0)
+        })
+    });
     if out.join("study.json").exists() && !args.force {
         return Err(RunError::bad_input(format!(
             "--out {}: it already holds a finished study; pass --force to overwrite it",
             out.display()
         )));
     }
+    let PoolPlan { workers, options } = args.pool.resolve(None)?;
     report::prepare_output(&out, true)?;
-    let workers = args
-        .workers
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let cases = paper::case_names();
-    let (population, generations) = (40usize, 50usize);
 
     let started = Instant::now();
-    let total_generations = (cases.len() * 2 * args.seeds * (generations + 1)) as u64;
+    let total_generations = (cases.len() * optimizers.len() * args.seeds * (generations + 1)) as u64;
     let bar = indicatif::ProgressBar::new(total_generations);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} generations  {msg}  {eta} left")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut progress = Bar(bar);
-    let first = paper::case("paper:det-cubic").map_err(RunError::failed)?;
-    let listen = args.listen.resolve(workers)?;
-    let mut pool = if workers > 0 || listen.is_some() {
-        Some(PoolEvaluator::start(
-            &first,
-            1,
-            &PoolOptions {
-                pool: None,
-                workers,
-                spawn: true,
-                join_timeout: Duration::from_secs(60),
-                listen,
-            },
-        )?)
-    } else {
-        None
+    let mut pool = match &options {
+        Some(options) => Some(PoolEvaluator::start(&cases[0].1, 1, options)?),
+        None => None,
     };
 
     let mut entries = Vec::new();
-    for case in &cases {
-        let problem = paper::case(case).map_err(RunError::failed)?;
+    for (case, problem) in &cases {
         let robust = !problem.is_deterministic();
         let centre = Design::from_array(problem.bounds.centre());
         let mc_centre = if robust {
-            Some(crate::interrupt::monte_carlo(
-                &problem,
-                centre,
-                args.mc,
-                1,
-                RunError::failed,
-            )?)
+            Some(crate::interrupt::monte_carlo(problem, centre, args.mc, 1, RunError::failed)?)
         } else {
             None
         };
-        for optimizer in [OptimizerKind::De, OptimizerKind::Ga] {
+        for &optimizer in &optimizers {
             progress.0.set_message(format!("{case} {optimizer}"));
             let mut runs: Vec<SeedRun> = Vec::with_capacity(args.seeds);
             let mut last = None;
@@ -121,23 +149,37 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 let (wall0, cpu0) = (Instant::now(), report::cpu_seconds());
                 let (outcome, worker_cpu) = match pool.as_mut() {
                     Some(pool) => {
-                        pool.retarget(&problem, seed);
+                        pool.retarget(problem, seed);
                         let before = pool.worker_compute_s();
-                        let outcome = optimise(&problem, &settings, pool, &mut progress)?;
+                        let outcome = optimise(problem, &settings, pool, &mut progress)?;
                         (outcome, pool.worker_compute_s() - before)
                     }
                     None => {
-                        let mut evaluator = InProcess::new(&problem, seed);
+                        let mut evaluator = InProcess::new(problem, seed);
                         (
-                            optimise(&problem, &settings, &mut evaluator as &mut dyn Evaluator, &mut progress)?,
+                            optimise(problem, &settings, &mut evaluator as &mut dyn Evaluator, &mut progress)?,
                             0.0,
                         )
                     }
+                };
+                // The truth of each seed's optimum: its errors over random
+                // builds and fresh disturbances, not its 8 common draws.
+                let mc = if robust {
+                    Some(crate::interrupt::monte_carlo(
+                        problem,
+                        outcome.best_design,
+                        args.mc,
+                        seed,
+                        RunError::failed,
+                    )?)
+                } else {
+                    None
                 };
                 runs.push(SeedRun {
                     seed,
                     best_design: outcome.best_design,
                     best_cost_m: outcome.best_cost_m,
+                    mc,
                     wall_s: wall0.elapsed().as_secs_f64(),
                     cpu_s: report::cpu_seconds() - cpu0 + worker_cpu,
                     history: outcome.history.clone(),
@@ -145,44 +187,7 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 last = Some(outcome);
             }
             let outcome = last.ok_or_else(|| RunError::failed("no seed ran"))?;
-            let best = runs
-                .iter()
-                .min_by(|a, b| a.best_cost_m.total_cmp(&b.best_cost_m))
-                .cloned()
-                .ok_or_else(|| RunError::failed("no seed ran"))?;
-            let costs: Vec<f64> = runs.iter().map(|r| r.best_cost_m).collect();
-            let (median, iqr) = median_iqr(&costs);
-            let mc = if robust {
-                Some(crate::interrupt::monte_carlo(
-                    &problem,
-                    best.best_design,
-                    args.mc,
-                    best.seed,
-                    RunError::failed,
-                )?)
-            } else {
-                None
-            };
-            entries.push(StudyEntry {
-                case: case.clone(),
-                optimizer: optimizer.name().to_string(),
-                seed: best.seed,
-                best_design: best.best_design,
-                best_cost_m: best.best_cost_m,
-                nof: outcome.nof,
-                corner_simulations: outcome.corner_simulations,
-                wall_s: best.wall_s,
-                cpu_s: best.cpu_s,
-                seed_best_costs_m: costs,
-                median_cost_m: median,
-                iqr_cost_m: iqr,
-                mc,
-                mc_centre,
-                history_monotone: runs
-                    .iter()
-                    .all(|r| r.history.windows(2).all(|w| w[1].best_cost_m <= w[0].best_cost_m)),
-                best_history: best.history,
-            });
+            entries.push(entry_of(case, problem, optimizer, runs, &outcome, mc_centre));
         }
     }
     if let Some(mut pool) = pool.take() {
@@ -192,28 +197,81 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     let wall_s = started.elapsed().as_secs_f64();
     let study = StudyReport {
         version: env!("CARGO_PKG_VERSION"),
-        note: RECONSTRUCTED_NOTE,
+        note: (name == "paper" || cases.iter().any(|(_, p)| report::reconstructed_note(p).is_some()))
+            .then_some(RECONSTRUCTED_NOTE),
+        study: name,
         seeds: args.seeds,
+        optimizers: optimizers.iter().map(|o| o.name().to_string()).collect(),
+        population,
+        generations,
         mc_samples: args.mc,
         workers,
         wall_s,
         entries,
     };
-    write_outputs(&out, &study)?;
+    let json = serde_json::to_string_pretty(&study).map_err(RunError::because("cannot encode the study"))?;
+    figures::write_figures(&out, &study, &cases)?;
+    write_atomically(&out.join("tables.md"), tables(&study).as_bytes())
+        .map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
+    write_atomically(&out.join("study.json"), json.as_bytes())
+        .map_err(RunError::io(format!("cannot write study.json in {}", out.display())))?;
     Ok(format!(
-        "study of {} cases × DE, GA × {} seeds (Monte Carlo {} samples) in {wall_s:.1} s\nwrote {}/study.json, tables.md and figures\n",
+        "study of {} case{} × {} × {} seeds (Monte Carlo {} samples) in {wall_s:.1} s\nwrote {}/study.json, tables.md and figures\n",
         cases.len(),
+        if cases.len() == 1 { "" } else { "s" },
+        study.optimizers.join(", "),
         args.seeds,
         args.mc,
         out.display()
     ))
 }
 
-fn write_outputs(out: &Path, study: &StudyReport) -> Result<(), RunError> {
-    let json = serde_json::to_string_pretty(study).map_err(RunError::because("cannot encode the study"))?;
-    figures::write_figures(out, study)?;
-    write_atomically(&out.join("tables.md"), tables(study).as_bytes())
-        .map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
-    write_atomically(&out.join("study.json"), json.as_bytes())
-        .map_err(RunError::io(format!("cannot write study.json in {}", out.display())))
+/// One case × optimizer from its seeds' runs: the reported design is the
+/// seed whose optimum is truly best (Monte Carlo mean; in a deterministic
+/// case the exact cost), not the one whose noise draw was luckiest.
+fn entry_of(
+    case: &str,
+    problem: &Problem,
+    optimizer: OptimizerKind,
+    runs: Vec<SeedRun>,
+    outcome: &crate::run::RunOutcome,
+    mc_centre: Option<robopt_worker::montecarlo::McStats>,
+) -> StudyEntry {
+    let truth = |r: &SeedRun| r.mc.map_or(r.best_cost_m, |m| m.mean_m);
+    let chosen = (0..runs.len())
+        .min_by(|&a, &b| truth(&runs[a]).total_cmp(&truth(&runs[b])))
+        .unwrap_or(0);
+    let costs: Vec<f64> = runs.iter().map(|r| r.best_cost_m).collect();
+    let (median, iqr) = median_iqr(&costs);
+    let mut by_cost: Vec<usize> = (0..runs.len()).collect();
+    by_cost.sort_by(|&a, &b| runs[a].best_cost_m.total_cmp(&runs[b].best_cost_m));
+    let median_seed = by_cost.get(runs.len().saturating_sub(1) / 2).map_or(1, |&i| runs[i].seed);
+    let best = &runs[chosen];
+    StudyEntry {
+        case: case.to_string(),
+        optimizer: optimizer.name().to_string(),
+        seed: best.seed,
+        chosen_by: if best.mc.is_some() {
+            CHOSEN_BY_MONTE_CARLO
+        } else {
+            CHOSEN_BY_COST
+        },
+        median_seed,
+        best_design: best.best_design,
+        best_cost_m: best.best_cost_m,
+        at_bounds: report::at_bounds(problem, &best.best_design),
+        nof: outcome.nof,
+        corner_simulations: outcome.corner_simulations,
+        wall_s: runs.iter().map(|r| r.wall_s).sum(),
+        cpu_s: runs.iter().map(|r| r.cpu_s).sum(),
+        mc: best.mc,
+        seed_best_costs_m: costs,
+        median_cost_m: median,
+        iqr_cost_m: iqr,
+        mc_centre,
+        history_monotone: runs
+            .iter()
+            .all(|r| r.history.windows(2).all(|w| w[1].best_cost_m <= w[0].best_cost_m)),
+        seed_runs: runs,
+    }
 }
