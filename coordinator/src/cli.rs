@@ -19,13 +19,16 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Write a commented problem file to start from (every key at its default).
+    Init(crate::commands::InitArgs),
     /// Optimise a design (DE or GA) and write result.json, history.csv, history.svg.
     Run(RunArgs),
     /// Simulate one experiment: the commanded design driving the arm as built.
     Simulate(SimulateArgs),
     /// The robust cost of one design: its 8 L8 corners, their errors and the mean.
     Cost(CostArgs),
-    /// Run every case of the study with DE and GA, several seeds, Monte Carlo checks; tables and figures.
+    /// Compare optimizers over seeds with Monte Carlo checks, tables and figures: on the source
+    /// study's 13 cases (`study paper`) or on your problem (`study --problem FILE`).
     Study(StudyArgs),
     /// Monte Carlo check of one design: l, m ~ N(nominal, (tol/3)²) and a fresh disturbance per sample.
     Verify(VerifyArgs),
@@ -33,7 +36,7 @@ pub enum Command {
     Plot(crate::commands::PlotArgs),
     /// Measure the kernel's throughput and the study's DE case end to end (medians).
     Bench(BenchArgs),
-    /// Serve as a pool worker (what robopt-worker does; used when that binary is absent).
+    /// Serve as a pool worker (what robopt-worker does; how robopt starts its workers).
     #[command(hide = true)]
     Worker(robopt_worker::serve::WorkerArgs),
 }
@@ -48,22 +51,34 @@ pub struct ProblemArgs {
     pub task: Option<String>,
 }
 
+/// The design a command looks at: given, or the best of a finished run.
+#[derive(Debug, Clone, Args)]
+#[group(required = true, multiple = false)]
+pub struct DesignArgs {
+    /// The design l1,l2,m1,m2 in m, m, kg, kg.
+    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    pub design: Option<String>,
+    /// The best design of a finished run: its result.json or its folder; the run's problem
+    /// and seed then apply unless --problem/--task or --seed are given.
+    #[arg(long, value_name = "RUN")]
+    pub design_from: Option<PathBuf>,
+}
+
 #[derive(Debug, Clone, Args)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// The commanded (nominal) design l1,l2,m1,m2 in m, m, kg, kg.
-    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
-    pub design: String,
+    #[command(flatten)]
+    pub design: DesignArgs,
     /// The arm as actually built (default: the design).
     #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
     pub actual: Option<String>,
     /// CSV of the torque disturbance, one row τ1,τ2 (N·m) per step; replaces the problem's.
     #[arg(long, value_name = "CSV")]
     pub torque_noise_file: Option<PathBuf>,
-    /// Seed of the disturbance stream (seed, corner 0, replicate 0).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the disturbance stream (seed, corner 0, replicate 0); default 1, or the run's with --design-from.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -76,12 +91,11 @@ pub struct SimulateArgs {
 pub struct CostArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// The design l1,l2,m1,m2 in m, m, kg, kg.
-    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
-    pub design: String,
-    /// Seed of the disturbance streams.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Seed of the disturbance streams; default 1, or the run's with --design-from.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -211,15 +225,14 @@ pub struct StudyArgs {
 pub struct VerifyArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// The design l1,l2,m1,m2 in m, m, kg, kg.
-    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
-    pub design: String,
+    #[command(flatten)]
+    pub design: DesignArgs,
     /// Samples.
     #[arg(long, default_value_t = 10_000)]
     pub mc: usize,
-    /// Seed of the sampling streams.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the sampling streams; default 1, or the run's with --design-from.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,

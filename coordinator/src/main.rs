@@ -19,6 +19,7 @@ fn main() -> ExitCode {
         }
     }
     let result = match &cli.command {
+        Command::Init(args) => commands::init(args),
         Command::Run(args) => commands::run(args),
         Command::Simulate(args) => commands::simulate(args),
         Command::Cost(args) => commands::cost(args),

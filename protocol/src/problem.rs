@@ -200,6 +200,10 @@ pub struct Problem {
     pub simulation: SimulationSettings,
 }
 
+/// Fewest steps one simulation may take: `dt = 1.0` on a 1 s task is no
+/// simulation of anything.
+pub const MIN_STEPS: usize = 50;
+
 /// Most steps one simulation may take (1000 s of motion at 1 ms; the common random numbers take 128 MB then), so that a
 /// typo in `dt` cannot ask for gigabytes of commanded torque.
 pub const MAX_STEPS: usize = 1_000_000;
@@ -365,13 +369,16 @@ impl Problem {
             ));
         }
         let steps = self.steps();
-        if steps == 0 {
+        if steps < MIN_STEPS {
             return Err(ProblemError::invalid(
                 "simulation.dt",
                 sim.dt,
                 format!(
-                    "the task duration {} s is less than half a step: round(Tg/dt) = 0",
-                    task.duration
+                    "round(Tg/dt) = {steps} step{} for a {} s task: fewer than the {MIN_STEPS} a simulated motion needs \
+                     (explicit Euler follows nothing in fewer); choose dt <= {} s",
+                    if steps == 1 { "" } else { "s" },
+                    task.duration,
+                    task.duration / MIN_STEPS as f64
                 ),
             ));
         }
@@ -502,6 +509,11 @@ mod tests {
             ("[task]\nduration = -1.0\n", "task.duration = -1"),
             ("[task]\nduration = nan\n", "task.duration = NaN"),
             ("[simulation]\ndt = 0.0\n", "simulation.dt = 0"),
+            (
+                "[simulation]\ndt = 1.0\n",
+                "simulation.dt = 1: round(Tg/dt) = 1 step for a 1 s task",
+            ),
+            ("[simulation]\ndt = 0.05\n[task]\nduration = 0.8\n", "16 steps"),
             ("[simulation]\ndt = -0.001\n", "simulation.dt = -0.001"),
             ("[task]\nelbow_sign = 0\n", "task.elbow_sign = 0"),
             ("[disturbance]\nphi = 1.0\n", "disturbance.phi = 1"),

@@ -353,7 +353,10 @@ fn the_next_coordinator_clears_what_killed_processes_left() {
 fn a_worker_started_by_hand_serves_one_run_after_another_until_stopped() {
     let dir = scratch("many");
     let pool = unique_pool("many");
-    let worker = Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60", "--verbose"]);
+    let worker = Proc::start(
+        "robopt-worker",
+        &["--pool", &pool, "--join-timeout-s", "60", "--verbose"],
+    );
     let mut results = Vec::new();
     for run in ["a", "b", "c"] {
         let out = dir.join(run);
@@ -386,7 +389,10 @@ fn a_worker_started_by_hand_serves_one_run_after_another_until_stopped() {
         );
         results.push(result["best_cost_m"].clone());
     }
-    assert!(results.windows(2).all(|w| w[0] == w[1]), "the same run three times: {results:?}");
+    assert!(
+        results.windows(2).all(|w| w[0] == w[1]),
+        "the same run three times: {results:?}"
+    );
     assert!(!pool_files(&pool).is_empty(), "the pool stays while its worker waits");
     assert!(worker.signal(libc::SIGTERM));
     let (code, _, stderr) = worker.finish(Duration::from_secs(10));

@@ -146,7 +146,15 @@ fn remote_workers_give_the_numbers_of_an_in_process_run_and_wrong_credentials_ar
     let worker = Proc::start_in(
         hosts.worker_ns(),
         "robopt-worker",
-        &["--connect", &endpoint, "--once", "--credentials", &credentials, "--threads", "2"],
+        &[
+            "--connect",
+            &endpoint,
+            "--once",
+            "--credentials",
+            &credentials,
+            "--threads",
+            "2",
+        ],
         None,
     );
     let (code, _, stderr) = coordinator.finish(RUN_TIMEOUT);

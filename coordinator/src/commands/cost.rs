@@ -4,17 +4,15 @@
 use robopt_worker::CostModel;
 use serde_json::json;
 
-use super::common::{design_json, json_report, problem_of, TextReport};
+use super::common::{design_json, json_report, subject, Subject, TextReport};
 use crate::cli::CostArgs;
-use crate::input::parse_design;
 use crate::RunError;
 
 /// `robopt cost`: the robust (or deterministic) cost of one design.
 pub fn cost(args: &CostArgs) -> Result<String, RunError> {
-    let loaded = problem_of(&args.problem)?;
+    let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
     let problem = &loaded.problem;
-    let design = parse_design(&args.design, "--design")?;
-    let evaluation = CostModel::new(problem, args.seed).evaluate(design, 0);
+    let evaluation = CostModel::new(problem, seed).evaluate(design, 0);
     let feasible = evaluation.feasibility.is_feasible();
     if args.json {
         let fields = json!({
@@ -27,7 +25,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             "mean_error_m": evaluation.mean_error_m,
             "deterministic": problem.is_deterministic(),
         });
-        return Ok(json_report(fields, &loaded, args.seed));
+        return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
     text.line("design", design);
@@ -63,7 +61,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
         ));
     }
     match evaluation.mean_error_m {
-        Some(mean) => text.line("cost", format_args!("{mean:.6e} m (mean error, seed {})", args.seed)),
+        Some(mean) => text.line("cost", format_args!("{mean:.6e} m (mean error, seed {})", seed)),
         None => text.line("cost", "none: the design cannot reach the task"),
     }
     Ok(text.finish())

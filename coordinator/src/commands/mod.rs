@@ -4,12 +4,14 @@
 
 mod common;
 mod cost;
+mod init;
 mod plot;
 mod run;
 mod simulate;
 mod verify;
 
 pub use cost::cost;
+pub use init::{init, InitArgs, TEMPLATE};
 pub use plot::{plot, PlotArgs};
 pub use run::run;
 pub use simulate::simulate;

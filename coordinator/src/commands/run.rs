@@ -6,7 +6,6 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
-
 use super::common::problem_of;
 use crate::checkpoint::{has_checkpoint, remove_checkpoints, Checkpoint, Checkpointer};
 use crate::cli::{PoolPlan, RunArgs};

@@ -6,16 +6,15 @@ use std::fmt::Write as _;
 use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan};
 use serde_json::json;
 
-use super::common::{design_json, json_report, problem_of, TextReport};
+use super::common::{design_json, json_report, subject, Subject, TextReport};
 use crate::cli::SimulateArgs;
 use crate::input::{parse_design, read_torque_noise, write_atomically};
 use crate::RunError;
 
 /// `robopt simulate`: one experiment.
 pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
-    let loaded = problem_of(&args.problem)?;
+    let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
     let problem = &loaded.problem;
-    let design = parse_design(&args.design, "--design")?;
     let actual = match &args.actual {
         Some(text) => parse_design(text, "--actual")?,
         None => design,
@@ -30,10 +29,10 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
         None => {
             let d = &problem.disturbance;
             (
-                Some(disturbance::realisation(args.seed, 0, 0, d.torque_sigma, d.phi, steps)),
+                Some(disturbance::realisation(seed, 0, 0, d.torque_sigma, d.phi, steps)),
                 format!(
                     "AR(1), στ = {:?} N·m, φ = {}, stream (seed {}, corner 0, replicate 0)",
-                    d.torque_sigma, d.phi, args.seed
+                    d.torque_sigma, d.phi, seed
                 ),
             )
         }
@@ -95,7 +94,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             "steps": steps,
             "disturbance": noise_source,
         });
-        return Ok(json_report(fields, &loaded, args.seed));
+        return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
     text.line("commanded", design);

@@ -496,7 +496,10 @@ impl Dispatcher {
             if self.verbose {
                 log_dropped(
                     self.stats.late_duplicates,
-                    &format!("a late duplicate result for item {} from worker {worker:016x}", result.item_id),
+                    &format!(
+                        "a late duplicate result for item {} from worker {worker:016x}",
+                        result.item_id
+                    ),
                 );
             }
             return Ok(());

@@ -20,7 +20,10 @@ fn median_history(e: &StudyEntry) -> Vec<(f64, f64)> {
         .iter()
         .map(|r| r.history.iter().map(|g| (g.generation as f64, g.best_cost_m)).collect())
         .collect();
-    plot::seed_quartiles(&seeds).into_iter().map(|(x, [_, median, _])| (x, median)).collect()
+    plot::seed_quartiles(&seeds)
+        .into_iter()
+        .map(|(x, [_, median, _])| (x, median))
+        .collect()
 }
 
 /// Writes every figure of `study` (whose cases are `cases`) into `out`.
@@ -45,7 +48,9 @@ pub(crate) fn write_figures(out: &Path, study: &StudyReport, cases: &[(String, P
         // The reported design of every optimizer of one's own problem; of
         // the first for each of the study's robust cases.
         for (i, optimizer) in study.optimizers.iter().enumerate() {
-            let Some(e) = entry(study, case, optimizer) else { continue };
+            let Some(e) = entry(study, case, optimizer) else {
+                continue;
+            };
             let wanted = !study.is_paper() || (i == 0 && !problem.is_deterministic());
             if wanted {
                 let name = if study.is_paper() {
@@ -88,8 +93,14 @@ pub(crate) fn write_figures(out: &Path, study: &StudyReport, cases: &[(String, P
             .iter()
             .enumerate()
             .filter_map(|(i, o)| {
-                entry(study, &format!("det-{law}"), o)
-                    .map(|e| Series::new(o.to_uppercase(), median_history(e), PALETTE[i % PALETTE.len()], i % 2 == 1))
+                entry(study, &format!("det-{law}"), o).map(|e| {
+                    Series::new(
+                        o.to_uppercase(),
+                        median_history(e),
+                        PALETTE[i % PALETTE.len()],
+                        i % 2 == 1,
+                    )
+                })
             })
             .collect();
         let title = format!(

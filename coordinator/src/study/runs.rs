@@ -131,7 +131,13 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
         let robust = !problem.is_deterministic();
         let centre = Design::from_array(problem.bounds.centre());
         let mc_centre = if robust {
-            Some(crate::interrupt::monte_carlo(problem, centre, args.mc, 1, RunError::failed)?)
+            Some(crate::interrupt::monte_carlo(
+                problem,
+                centre,
+                args.mc,
+                1,
+                RunError::failed,
+            )?)
         } else {
             None
         };
@@ -245,7 +251,9 @@ fn entry_of(
     let (median, iqr) = median_iqr(&costs);
     let mut by_cost: Vec<usize> = (0..runs.len()).collect();
     by_cost.sort_by(|&a, &b| runs[a].best_cost_m.total_cmp(&runs[b].best_cost_m));
-    let median_seed = by_cost.get(runs.len().saturating_sub(1) / 2).map_or(1, |&i| runs[i].seed);
+    let median_seed = by_cost
+        .get(runs.len().saturating_sub(1) / 2)
+        .map_or(1, |&i| runs[i].seed);
     let best = &runs[chosen];
     StudyEntry {
         case: case.to_string(),

@@ -25,7 +25,12 @@ pub(crate) fn tables(study: &StudyReport) -> String {
     if study.is_paper() {
         let _ = writeln!(md, "# robopt: the study \"Optimal manipulator parameter selection using evolutionary optimization technique\" (2009), reproduced\n");
     } else {
-        let _ = writeln!(md, "# robopt: {} compared on {}\n", study.optimizers.join(", "), study.study);
+        let _ = writeln!(
+            md,
+            "# robopt: {} compared on {}\n",
+            study.optimizers.join(", "),
+            study.study
+        );
     }
     let _ = writeln!(
         md,

@@ -314,18 +314,28 @@ mod tests {
     fn after_a_run_a_worker_greets_the_next_coordinator_and_may_then_idle_out() {
         let mut s = session(30);
         s.on_control(&control(ControlKind::Welcome, 7, 33));
-        assert_eq!(s.on_control(&control(ControlKind::Stop, 0, 33)), Some(ServeEnd::Stopped));
+        assert_eq!(
+            s.on_control(&control(ControlKind::Stop, 0, 33)),
+            Some(ServeEnd::Stopped)
+        );
         s.next_run();
         assert!(!s.serves(33), "the old run is over");
         s.on_control(&control(ControlKind::Welcome, 7, 33));
         assert!(!s.serves(33), "a stopping coordinator's welcome is not taken");
-        assert!(s.due_hello().unwrap().is_some(), "a hello at once for the next coordinator");
+        assert!(
+            s.due_hello().unwrap().is_some(),
+            "a hello at once for the next coordinator"
+        );
         s.on_control(&control(ControlKind::Welcome, 7, 34));
         assert!(s.serves(34));
         s.on_control(&control(ControlKind::Stop, 0, 34));
         s.next_run();
         std::thread::sleep(Duration::from_millis(40));
-        assert_eq!(s.due_hello(), Err(ServeEnd::Idle), "served, then nobody came: an orderly end");
+        assert_eq!(
+            s.due_hello(),
+            Err(ServeEnd::Idle),
+            "served, then nobody came: an orderly end"
+        );
     }
 
     #[test]
