@@ -37,7 +37,7 @@ for round in $(seq "$rounds"); do
     port=$((port + 1))
     ip netns exec "$c" "$bin/robopt" run --task paper:cubic-i --generations "$gens" --workers 0 \
       --listen "tcp/$net.1:$port" --credentials "$dir/credentials" --out "$dir/remote-$gens-$round" > /dev/null 2>&1 &
-    ip netns exec "$w" "$bin/robopt-worker" --connect "tcp/$net.1:$port" --credentials "$dir/credentials" \
+    ip netns exec "$w" "$bin/robopt-worker" --connect "tcp/$net.1:$port" --once --credentials "$dir/credentials" \
       --threads 1 2> /dev/null
     wait
   done
