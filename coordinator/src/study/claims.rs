@@ -50,12 +50,22 @@ pub(crate) fn claims(study: &StudyReport) -> String {
             entry(study, &format!("quintic-{numeral}"), "de"),
         ) {
             compared += 1;
-            if q.best_cost_m < c.best_cost_m {
+            if truth(q) < truth(c) {
                 quintic_below += 1;
             }
         }
     }
-    let _ = writeln!(md, "- **Quintic below cubic**: for tasks i–v the quintic optimum costs less than the cubic one in {quintic_below} of {compared} (DE).");
+    let _ = writeln!(md, "- **Quintic below cubic**: for tasks i–v the quintic optimum's Monte Carlo mean error is below the cubic one's in {quintic_below} of {compared} (DE).");
+    let optimistic = pairs
+        .iter()
+        .flat_map(|(d, g)| [d, g])
+        .filter(|e| e.mc.is_some_and(|m| m.mean_m < e.best_cost_m))
+        .count();
+    let _ = writeln!(
+        md,
+        "- **The 8-run cost as an estimate** (not tested by the study): it lies above the Monte Carlo mean of the same design in {optimistic} of {} robust entries; the Monte Carlo means of the seeds' optima spread by the factor in the Monte Carlo table's last column, so which seed is \"best\" by its own 8 draws is largely luck.",
+        2 * pairs.len()
+    );
     let at_bound = study.entries.iter().filter(|e| !e.at_bounds.is_empty()).count();
     let _ = writeln!(
         md,
