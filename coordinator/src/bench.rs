@@ -55,7 +55,8 @@ fn median(values: &mut [f64]) -> f64 {
 /// Throughput of `CostModel::corner_errors` over `designs` random feasible
 /// designs of paper:cubic-i, `rounds` times.
 pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> {
-    let problem = paper::case("paper:cubic-i").map_err(RunError::failed)?;
+    let planar = paper::planar_case("paper:cubic-i").map_err(RunError::failed)?;
+    let problem = robopt_protocol::Problem::Planar(planar.clone());
     let mut rng = optimizer_rng(2024);
     let points = initial_population(&problem, &search_box(&problem), designs, &mut rng)?;
     let designs_list: Vec<_> = points
@@ -70,9 +71,9 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
     let mut checksum = 0.0;
     for _ in 0..rounds {
         let started = Instant::now();
-        for &design in &designs_list {
+        for point in &points {
             model
-                .corner_errors(design, 0, &corners, &mut errors)
+                .corner_errors(point, 0, &corners, &mut errors)
                 .map_err(RunError::failed)?;
             checksum += errors[3];
         }
@@ -87,12 +88,12 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
     for _ in 0..rounds.div_ceil(3) {
         let started = Instant::now();
         for &design in &designs_list {
-            let plan = CommandPlan::new(&problem, design).map_err(RunError::failed)?;
-            for (corner, d) in robopt_worker::corners::corner_designs(design, problem.tolerance.as_array())
+            let plan = CommandPlan::new(&planar, design).map_err(RunError::failed)?;
+            for (corner, d) in robopt_worker::corners::corner_designs(design, planar.tolerance.as_array())
                 .iter()
                 .enumerate()
             {
-                checksum += simulate(&plan, &Arm::new(*d, &problem.simulation), Some(&noise[corner])).final_error_m;
+                checksum += simulate(&plan, &Arm::new(*d, &planar.simulation), Some(&noise[corner])).final_error_m;
             }
         }
         scalar_rates.push(steps_per_design * designs_list.len() as f64 / started.elapsed().as_secs_f64());

@@ -57,7 +57,7 @@ pub fn remove_checkpoints(dir: &Path) {
 }
 
 /// Bumped when the checkpoint layout changes.
-const FORMAT: u32 = 1;
+const FORMAT: u32 = 2;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Checkpoint {
@@ -66,20 +66,27 @@ pub struct Checkpoint {
     /// The task label and where the problem came from.
     pub label: String,
     pub source: String,
-    pub problem: Problem,
+    /// The problem as the TOML of its file (read back and validated on
+    /// resume, as a file would be).
+    pub problem_toml: String,
     /// The pool the run used, when the user named one.
     pub pool: Option<String>,
     pub state: RunState,
 }
 
 impl Checkpoint {
+    /// The run's problem, validated.
+    pub fn problem(&self) -> Result<Problem, robopt_protocol::ProblemError> {
+        Problem::from_toml(&self.problem_toml)
+    }
+
     pub fn new(label: &str, source: &str, problem: &Problem, pool: Option<String>, state: RunState) -> Checkpoint {
         Checkpoint {
             format: FORMAT,
             version: env!("CARGO_PKG_VERSION").to_string(),
             label: label.to_string(),
             source: source.to_string(),
-            problem: problem.clone(),
+            problem_toml: problem.to_toml(),
             pool,
             state,
         }
@@ -124,8 +131,7 @@ impl Checkpoint {
             )));
         }
         checkpoint
-            .problem
-            .validate()
+            .problem()
             .map_err(|e| RunError::bad_input(format!("--resume {}: {e}", dir.display())))?;
         if checkpoint.state.is_finished() {
             return Err(RunError::bad_input(format!(

@@ -2,15 +2,16 @@
 //! run loop hands over the feasible candidates of a generation and gets
 //! their costs back in the same order; it does not know where they ran.
 
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::Problem;
 use robopt_worker::{mean_error, CostModel};
 
 use crate::RunError;
 
 /// One candidate to cost.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Job {
-    pub design: Design,
+    /// The problem's variables in order.
+    pub design: Vec<f64>,
     /// Which disturbance realisation, when each evaluation draws its own.
     pub replicate: u32,
 }
@@ -18,8 +19,9 @@ pub struct Job {
 pub trait Evaluator {
     /// Mean corner errors (m) of `jobs`, in order. Every job is feasible.
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError>;
-    /// Simulations per job: 8, or 1 in the deterministic case.
-    fn corner_count(&self) -> usize;
+    /// Simulations per job: the runs of the problem's orthogonal array, or
+    /// 1 in the deterministic case.
+    fn runs(&self) -> usize;
 }
 
 /// Costs in this process, through the same library the workers use.
@@ -32,7 +34,7 @@ pub struct InProcess {
 impl InProcess {
     pub fn new(problem: &Problem, seed: u64) -> InProcess {
         let model = CostModel::new(problem, seed);
-        let corners: Vec<usize> = (0..model.corner_count()).collect();
+        let corners: Vec<usize> = (0..model.runs()).collect();
         let errors = vec![0.0; corners.len()];
         InProcess { model, corners, errors }
     }
@@ -44,14 +46,14 @@ impl Evaluator for InProcess {
             .map(|job| {
                 crate::interrupt::check()?;
                 self.model
-                    .corner_errors(job.design, job.replicate, &self.corners, &mut self.errors)
+                    .corner_errors(&job.design, job.replicate, &self.corners, &mut self.errors)
                     .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
                 Ok(mean_error(&self.errors))
             })
             .collect()
     }
 
-    fn corner_count(&self) -> usize {
+    fn runs(&self) -> usize {
         self.corners.len()
     }
 }

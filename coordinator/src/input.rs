@@ -29,6 +29,12 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
                 }
                 other => RunError::bad_input(other),
             })?;
+            if let Problem::Dh(_) = problem {
+                return Err(RunError::bad_input(format!(
+                    "{}: arm.kind = \"dh\": the chain model is not in this build yet",
+                    path.display()
+                )));
+            }
             let label = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -53,17 +59,147 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
     }
 }
 
-pub fn parse_design(text: &str, flag: &str) -> Result<Design, RunError> {
-    Design::parse(text, flag).map_err(RunError::bad_input)
+/// A design of `problem` from the command line: its variables' values in
+/// order (`0.4,0.3,2,1.5`) or by name (`l1=0.4,l2=0.3,m1=2,m2=1.5`; for a
+/// DH chain `a2=0.4,m3=1.2,…`), every variable once.
+pub fn parse_design(text: &str, flag: &str, problem: &Problem) -> Result<Vec<f64>, RunError> {
+    let names = problem.variable_names();
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let listing = || names.join(",");
+    if !text.contains('=') {
+        if let Problem::Planar(_) = problem {
+            return Design::parse(text, flag)
+                .map(|d| d.to_array().to_vec())
+                .map_err(RunError::bad_input);
+        }
+        if parts.len() != names.len() {
+            return Err(RunError::bad_input(format!(
+                "{flag} {text:?}: {} values; the problem has {} variables ({}), given in that order or as name=value",
+                parts.len(),
+                names.len(),
+                listing()
+            )));
+        }
+        let mut design = Vec::with_capacity(names.len());
+        for (part, name) in parts.iter().zip(&names) {
+            design.push(number(part, name, flag)?);
+        }
+        check_design(problem, &design, flag)?;
+        return Ok(design);
+    }
+    let mut values: Vec<Option<f64>> = vec![None; names.len()];
+    for part in &parts {
+        let Some((name, value)) = part.split_once('=') else {
+            return Err(RunError::bad_input(format!(
+                "{flag}: {part:?} is not name=value (give every variable by name, or all values in order: {})",
+                listing()
+            )));
+        };
+        let name = name.trim();
+        let Some(index) = names.iter().position(|n| n == name) else {
+            return Err(RunError::bad_input(format!(
+                "{flag}: {name:?} is not a design variable of the problem; its variables are {}",
+                listing()
+            )));
+        };
+        if values[index].is_some() {
+            return Err(RunError::bad_input(format!("{flag}: {name} is given twice")));
+        }
+        values[index] = Some(number(value.trim(), name, flag)?);
+    }
+    let missing: Vec<&str> = names
+        .iter()
+        .zip(&values)
+        .filter(|(_, v)| v.is_none())
+        .map(|(n, _)| n.as_str())
+        .collect();
+    if !missing.is_empty() {
+        return Err(RunError::bad_input(format!(
+            "{flag}: no value for {} (every design variable needs one)",
+            missing.join(", ")
+        )));
+    }
+    let design: Vec<f64> = values.into_iter().flatten().collect();
+    check_design(problem, &design, flag)?;
+    Ok(design)
 }
 
-/// A torque-disturbance file: CSV, one row per step (`steps` rows), two
-/// columns τ1, τ2 in N·m, after an optional header line.
-pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, RunError> {
+fn number(text: &str, name: &str, flag: &str) -> Result<f64, RunError> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| RunError::bad_input(format!("{flag}: {name} = {text:?} is not a finite number")))
+}
+
+/// Values the model cannot mean anything with, whatever the bounds: a
+/// mass (and a planar link length) must be positive. A design outside its
+/// bounds is still costed, and reported infeasible.
+pub fn check_design(problem: &Problem, design: &[f64], source: &str) -> Result<(), RunError> {
+    let variables = problem.variables();
+    if design.len() != variables.len() {
+        return Err(RunError::bad_input(format!(
+            "{source}: {} values; the problem has {} variables ({})",
+            design.len(),
+            variables.len(),
+            problem.variable_names().join(",")
+        )));
+    }
+    if let Problem::Planar(_) = problem {
+        let d = Design::new(design[0], design[1], design[2], design[3]);
+        return d.check_physical(source).map_err(RunError::bad_input);
+    }
+    for ((name, unit, _), &value) in variables.iter().zip(design) {
+        if !value.is_finite() || (*unit == "kg" && value <= 0.0) {
+            return Err(RunError::bad_input(format!(
+                "{source}: {name} = {value} {unit}: a mass must be positive and finite"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A design as JSON: an object of the variables' values by name.
+pub fn design_object(problem: &Problem, design: &[f64]) -> serde_json::Value {
+    let map: serde_json::Map<String, serde_json::Value> = problem
+        .variable_names()
+        .into_iter()
+        .zip(design)
+        .map(|(name, &value)| (name, serde_json::json!(value)))
+        .collect();
+    serde_json::Value::Object(map)
+}
+
+/// A design of `problem` from its JSON object (as [`design_object`] writes
+/// it), checked like one from the command line.
+pub fn design_from_object(problem: &Problem, value: &serde_json::Value, source: &str) -> Result<Vec<f64>, RunError> {
+    let object = value
+        .as_object()
+        .ok_or_else(|| RunError::bad_input(format!("{source}: not an object of design variables by name")))?;
+    let mut design = Vec::new();
+    for name in problem.variable_names() {
+        let v = object.get(&name).ok_or_else(|| {
+            RunError::bad_input(format!("{source}: missing field `{name}` (the problem's variables are {})", problem.variable_names().join(", ")))
+        })?;
+        design.push(v.as_f64().ok_or_else(|| RunError::bad_input(format!("{source}: {name} = {v} is not a number")))?);
+    }
+    if let Some(extra) = object.keys().find(|k| !problem.variable_names().contains(k)) {
+        return Err(RunError::bad_input(format!(
+            "{source}: {extra:?} is not a design variable of the problem"
+        )));
+    }
+    check_design(problem, &design, source)?;
+    Ok(design)
+}
+
+/// A torque-disturbance file: CSV, one row per step (`steps` rows), one
+/// column per joint (τ1, τ2, … in N·m), after an optional header line.
+/// Returned step-major: `joints` values a step.
+pub fn read_torque_noise(path: &Path, steps: usize, joints: usize) -> Result<Vec<f64>, RunError> {
     let where_ = |line: usize| format!("torque noise file {}, line {line}", path.display());
     let text = std::fs::read_to_string(path)
         .map_err(|e| RunError::bad_input(format!("cannot read torque noise file {}: {e}", path.display())))?;
-    let mut rows = Vec::with_capacity(steps);
+    let mut rows: Vec<f64> = Vec::with_capacity(steps * joints);
+    let mut count = 0;
     for (index, line) in text.lines().enumerate() {
         let line_no = index + 1;
         let line = line.trim();
@@ -73,7 +209,7 @@ pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, Run
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         let parsed: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
         match parsed {
-            Err(_) if rows.is_empty() && index == 0 => continue, // the header line
+            Err(_) if count == 0 && index == 0 => continue, // the header line
             Err(_) => {
                 let bad = fields.iter().find(|f| f.parse::<f64>().is_err()).unwrap_or(&"");
                 return Err(RunError::bad_input(format!(
@@ -81,11 +217,13 @@ pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, Run
                     where_(line_no)
                 )));
             }
-            Ok(values) if values.len() != 2 => {
+            Ok(values) if values.len() != joints => {
+                let names: Vec<String> = (1..=joints).map(|j| format!("τ{j}")).collect();
                 return Err(RunError::bad_input(format!(
-                    "{}: {} columns, a row holds two (τ1, τ2 in N·m)",
+                    "{}: {} columns, a row holds {joints}, one per joint ({} in N·m)",
                     where_(line_no),
-                    values.len()
+                    values.len(),
+                    names.join(", ")
                 )));
             }
             Ok(values) => {
@@ -95,15 +233,15 @@ pub fn read_torque_noise(path: &Path, steps: usize) -> Result<Vec<[f64; 2]>, Run
                         where_(line_no)
                     )));
                 }
-                rows.push([values[0], values[1]]);
+                rows.extend_from_slice(&values);
+                count += 1;
             }
         }
     }
-    if rows.len() != steps {
+    if count != steps {
         return Err(RunError::bad_input(format!(
-            "torque noise file {} has {} rows: the task needs one per step, round(Tg/dt) = {steps}",
+            "torque noise file {} has {count} rows: the task needs one per step, round(Tg/dt) = {steps}",
             path.display(),
-            rows.len()
         )));
     }
     Ok(rows)
@@ -139,26 +277,51 @@ mod tests {
     #[test]
     fn reads_rows_after_an_optional_header() {
         let p = file_with("tau1,tau2\n0.1,-0.2\n0.3,0.4\n");
-        assert_eq!(read_torque_noise(&p, 2).unwrap(), vec![[0.1, -0.2], [0.3, 0.4]]);
+        assert_eq!(read_torque_noise(&p, 2, 2).unwrap(), vec![0.1, -0.2, 0.3, 0.4]);
         let p = file_with("0.1,-0.2\n0.3,0.4\n");
-        assert_eq!(read_torque_noise(&p, 2).unwrap().len(), 2);
+        assert_eq!(read_torque_noise(&p, 2, 2).unwrap().len(), 4);
+        let p = file_with("t1,t2,t3\n0.1,-0.2,0.5\n");
+        assert_eq!(read_torque_noise(&p, 1, 3).unwrap(), vec![0.1, -0.2, 0.5]);
     }
 
     #[test]
     fn refuses_wrong_length_non_numbers_and_wrong_columns() {
-        let e = read_torque_noise(&file_with("0.1,0.2\n"), 1000)
+        let e = read_torque_noise(&file_with("0.1,0.2\n"), 1000, 2)
             .unwrap_err()
             .to_string();
         assert!(e.contains("1 rows") && e.contains("1000"), "{e}");
-        let e = read_torque_noise(&file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2)
+        let e = read_torque_noise(&file_with("tau1,tau2\n0.1,0.2\n0.1,abc\n"), 2, 2)
             .unwrap_err()
             .to_string();
         assert!(e.contains("line 3") && e.contains("abc"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,0.2,0.3\n"), 1)
+        let e = read_torque_noise(&file_with("0.1,0.2,0.3\n"), 1, 2)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("3 columns"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1).unwrap_err().to_string();
+        assert!(e.contains("3 columns") && e.contains("τ1, τ2"), "{e}");
+        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1, 2).unwrap_err().to_string();
         assert!(e.contains("NaN"), "{e}");
+    }
+
+    #[test]
+    fn a_design_is_given_in_order_or_by_name_and_checked() {
+        let planar = Problem::default();
+        assert_eq!(parse_design("0.4,0.3,2,1.5", "--design", &planar).unwrap(), vec![0.4, 0.3, 2.0, 1.5]);
+        assert_eq!(
+            parse_design("m2=1.5, l1=0.4,l2=0.3,m1=2", "--design", &planar).unwrap(),
+            vec![0.4, 0.3, 2.0, 1.5]
+        );
+        let e = parse_design("l1=0.4,l2=0.3,m1=2", "--design", &planar).unwrap_err().to_string();
+        assert!(e.contains("no value for m2"), "{e}");
+        let e = parse_design("l1=0.4,l2=0.3,m1=2,m2=1,x9=3", "--design", &planar).unwrap_err().to_string();
+        assert!(e.contains("\"x9\"") && e.contains("l1,l2,m1,m2"), "{e}");
+        let e = parse_design("l1=0.4,l1=0.3,m1=2,m2=1", "--design", &planar).unwrap_err().to_string();
+        assert!(e.contains("l1 is given twice"), "{e}");
+        let e = parse_design("l1=0.4,l2=0.3,m1=-2,m2=1", "--design", &planar).unwrap_err().to_string();
+        assert!(e.contains("m1") && e.contains("-2"), "{e}");
+        let e = parse_design("l1=0.4,l2=zz,m1=2,m2=1", "--design", &planar).unwrap_err().to_string();
+        assert!(e.contains("l2") && e.contains("zz"), "{e}");
+        let object = design_object(&planar, &[0.4, 0.3, 2.0, 1.5]);
+        assert_eq!(object["m1"], 2.0);
+        assert_eq!(design_from_object(&planar, &object, "x").unwrap(), vec![0.4, 0.3, 2.0, 1.5]);
     }
 }

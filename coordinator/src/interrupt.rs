@@ -57,10 +57,10 @@ pub fn signal_name(signal: i32) -> &'static str {
 /// other long loop; an unreachable design is `bad_input`'s to word.
 pub fn monte_carlo(
     problem: &robopt_protocol::Problem,
-    design: robopt_protocol::Design,
+    design: &[f64],
     samples: usize,
     seed: u64,
-    bad_input: impl FnOnce(robopt_worker::Unreachable) -> RunError,
+    bad_input: impl FnOnce(String) -> RunError,
 ) -> Result<robopt_worker::montecarlo::McStats, RunError> {
     use robopt_worker::montecarlo::{monte_carlo_until, McError};
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());

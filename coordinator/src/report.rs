@@ -15,6 +15,39 @@ use crate::RunError;
 
 pub const RESULT_FILE: &str = "result.json";
 
+/// A design with its variables' names: an object by name in JSON.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedDesign {
+    pub names: Vec<String>,
+    /// In the problem's order.
+    pub values: Vec<f64>,
+}
+
+impl NamedDesign {
+    pub fn new(problem: &Problem, values: &[f64]) -> NamedDesign {
+        NamedDesign {
+            names: problem.variable_names(),
+            values: values.to_vec(),
+        }
+    }
+
+    /// The value of variable `name`.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.names.iter().position(|n| n == name).map(|i| self.values[i])
+    }
+}
+
+impl Serialize for NamedDesign {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.names.len()))?;
+        for (name, value) in self.names.iter().zip(&self.values) {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct RunReport {
     pub version: &'static str,
@@ -26,7 +59,9 @@ pub struct RunReport {
     /// The optimizer's own settings, defaults filled in.
     pub optimizer_settings: serde_json::Value,
     pub workers: usize,
-    /// best_design, best_cost_m, best_replicate, nof, corner_simulations,
+    /// The variables of the best design by name.
+    pub best_design: NamedDesign,
+    /// best_cost_m, best_replicate, nof, corner_simulations,
     /// infeasible_candidates, history.
     #[serde(flatten)]
     pub outcome: RunOutcome,
@@ -37,7 +72,8 @@ pub struct RunReport {
     /// Peak resident memory of the largest worker process it started, kB.
     pub worker_peak_rss_kb: u64,
     pub evaluations_per_s: f64,
-    pub problem: Problem,
+    /// The problem in the schema of its file, defaults filled in.
+    pub problem: serde_json::Value,
     /// Variables of the best design at (within 1 % of the range of) a bound.
     pub at_bounds: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -50,8 +86,11 @@ pub struct RunReport {
 }
 
 /// Whether an output rests on the reconstructed defaults of SPEC §3.
+/// (The planar arm's reconstructed bounds, tolerances or disturbance; a
+/// DH problem is the user's own throughout.)
 pub fn reconstructed_note(problem: &Problem) -> Option<&'static str> {
-    let defaults = Problem::default();
+    let problem = problem.planar()?;
+    let defaults = robopt_protocol::PlanarProblem::default();
     let rests = problem.bounds == defaults.bounds
         || problem.tolerance == defaults.tolerance
         || problem.disturbance.torque_sigma == defaults.disturbance.torque_sigma;
@@ -65,18 +104,17 @@ pub const AT_BOUND_FRACTION: f64 = 0.01;
 /// The variables of `design` at (within [`AT_BOUND_FRACTION`] of the range
 /// of) a bound of `problem`, e.g. "l2 = 0.5991 m at its upper bound 0.6": an
 /// optimum there may lie beyond the box the user set.
-pub fn at_bounds(problem: &Problem, design: &robopt_protocol::Design) -> Vec<String> {
-    let (lower, upper) = problem.bounds.as_box();
-    robopt_protocol::design::PARAMETERS
-        .iter()
-        .zip(design.to_array())
-        .enumerate()
-        .filter_map(|(i, (&(name, unit), value))| {
-            let near = AT_BOUND_FRACTION * (upper[i] - lower[i]);
-            if value - lower[i] <= near {
-                Some(format!("{name} = {value:.4} {unit} at its lower bound {}", lower[i]))
-            } else if upper[i] - value <= near {
-                Some(format!("{name} = {value:.4} {unit} at its upper bound {}", upper[i]))
+pub fn at_bounds(problem: &Problem, design: &[f64]) -> Vec<String> {
+    problem
+        .variables()
+        .into_iter()
+        .zip(design)
+        .filter_map(|((name, unit, [lower, upper]), &value)| {
+            let near = AT_BOUND_FRACTION * (upper - lower);
+            if value - lower <= near {
+                Some(format!("{name} = {value:.4} {unit} at its lower bound {lower}"))
+            } else if upper - value <= near {
+                Some(format!("{name} = {value:.4} {unit} at its upper bound {upper}"))
             } else {
                 None
             }
@@ -105,13 +143,14 @@ impl RunReport {
             settings: *settings,
             optimizer_settings: serde_json::Value::Null,
             workers,
+            best_design: NamedDesign::new(problem, &outcome.best_design),
             evaluations_per_s: if wall_s > 0.0 { outcome.nof as f64 / wall_s } else { 0.0 },
             outcome,
             wall_s,
             cpu_s,
             peak_rss_kb,
             worker_peak_rss_kb,
-            problem: problem.clone(),
+            problem: problem.to_json(),
             at_bounds: flags,
             note: reconstructed_note(problem),
             resumed: false,

@@ -2,8 +2,8 @@
 //! no algorithm (that is the [`Optimizer`]'s) and no transport (that is the
 //! [`Evaluator`]'s); progress and history hook in through [`RunObserver`].
 
-use robopt_protocol::{Design, Problem};
-use robopt_worker::constraints;
+use robopt_protocol::Problem;
+use robopt_worker::cost::feasibility;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluator::{Evaluator, Job};
@@ -44,7 +44,10 @@ pub struct GenerationRecord {
 /// What a finished optimisation found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunOutcome {
-    pub best_design: Design,
+    /// The problem's variables in order (result.json names them: the report
+    /// writes it).
+    #[serde(skip)]
+    pub best_design: Vec<f64>,
     pub best_cost_m: f64,
     /// The realisation the best cost was measured with (0 under common
     /// random numbers).
@@ -78,15 +81,11 @@ impl RunObserver for Silent {}
 
 /// The search box of a problem, in design-vector order.
 pub fn search_box(problem: &Problem) -> SearchBox {
-    let (lower, upper) = problem.bounds.as_box();
+    let variables = problem.variables();
     SearchBox {
-        lower: lower.to_vec(),
-        upper: upper.to_vec(),
+        lower: variables.iter().map(|(_, _, b)| b[0]).collect(),
+        upper: variables.iter().map(|(_, _, b)| b[1]).collect(),
     }
-}
-
-fn design_of(point: &[f64]) -> Design {
-    Design::new(point[0], point[1], point[2], point[3])
 }
 
 /// Uniform in the box, each member re-drawn until feasible; refused if a
@@ -102,12 +101,17 @@ pub fn initial_population(
             crate::interrupt::check()?;
             (0..INITIAL_DRAWS_PER_MEMBER)
                 .map(|_| bounds.sample(rng))
-                .find(|p| constraints::check(problem, design_of(p)).is_feasible())
+                .find(|p| feasibility(problem, p).is_feasible())
                 .ok_or_else(|| {
                     RunError::bad_input(format!(
                         "no design within the bounds can reach the task: {INITIAL_DRAWS_PER_MEMBER} uniform draws in \
-                         l1 {:?}, l2 {:?} found none that reaches both task points within the joint limits",
-                        problem.bounds.l1, problem.bounds.l2
+                         {} found none that reaches both task points within the joint limits",
+                        problem
+                            .variables()
+                            .iter()
+                            .map(|(name, unit, b)| format!("{name} [{}, {}] {unit}", b[0], b[1]))
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ))
                 })
         })
@@ -199,9 +203,9 @@ pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(
 }
 
 /// The best design costed so far.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BestSoFar {
-    pub design: Design,
+    pub design: Vec<f64>,
     pub cost_m: f64,
     pub replicate: u32,
 }
@@ -262,7 +266,7 @@ impl RunState {
     pub fn step(&mut self, problem: &Problem, evaluator: &mut dyn Evaluator) -> Result<GenerationRecord, RunError> {
         let optimizer = self.optimizer.as_optimizer();
         let points = optimizer.ask();
-        let fresh_noise = !problem.disturbance.common_random_numbers;
+        let fresh_noise = !problem.common_random_numbers();
         let mut fitness: Vec<Fitness> = Vec::with_capacity(points.len());
         let mut jobs = Vec::new();
         let mut job_slots = Vec::new();
@@ -270,8 +274,8 @@ impl RunState {
             if i % 1024 == 0 {
                 crate::interrupt::check()?;
             }
-            let design = design_of(point);
-            let check = constraints::check(problem, design);
+            let design = point.clone();
+            let check = feasibility(problem, &design);
             if check.is_feasible() {
                 // Each evaluation's own realisation is numbered by its place
                 // in the run (1, 2, …), never by where or when it ran.
@@ -304,9 +308,9 @@ impl RunState {
                 continue;
             }
             fitness[slot] = Fitness::feasible(cost);
-            if self.best.is_none_or(|b| cost < b.cost_m) {
+            if self.best.as_ref().is_none_or(|b| cost < b.cost_m) {
                 self.best = Some(BestSoFar {
-                    design: job.design,
+                    design: job.design.clone(),
                     cost_m: cost,
                     replicate: job.replicate,
                 });
@@ -324,7 +328,7 @@ impl RunState {
             .collect();
         let record = GenerationRecord {
             generation: self.next_generation,
-            best_cost_m: self.best.map_or(f64::NAN, |b| b.cost_m),
+            best_cost_m: self.best.as_ref().map_or(f64::NAN, |b| b.cost_m),
             mean_cost_m: feasible.iter().sum::<f64>() / feasible.len() as f64,
             worst_cost_m: feasible.iter().copied().fold(f64::NAN, f64::max),
             feasible: feasible.len(),
@@ -336,8 +340,8 @@ impl RunState {
                  explicit Euler is unstable at dt = {} s for these arms; try a smaller simulation.dt (e.g. {})",
                 self.diverged_candidates,
                 points.len(),
-                problem.simulation.dt,
-                problem.simulation.dt / 10.0
+                problem.dt(),
+                problem.dt() / 10.0
             )));
         }
         self.history.push(record);
@@ -349,6 +353,7 @@ impl RunState {
     pub fn outcome(&self, corners_per_job: u64) -> Result<RunOutcome, RunError> {
         let best = self
             .best
+            .clone()
             .ok_or_else(|| RunError::failed("no feasible design was costed"))?;
         let costed = self.nof - self.infeasible_candidates;
         Ok(RunOutcome {
@@ -376,7 +381,7 @@ pub fn run_to_end(
         let record = state.step(problem, evaluator)?;
         observer.generation_done(&record, state)?;
     }
-    state.outcome(evaluator.corner_count() as u64)
+    state.outcome(evaluator.runs() as u64)
 }
 
 /// Runs one optimisation from its initial population to the end.
@@ -410,9 +415,16 @@ mod tests {
     }
 
     fn short_task() -> Problem {
-        let mut problem = Problem::default();
+        let mut problem = robopt_protocol::PlanarProblem::default();
         problem.task.duration = 0.3;
-        problem
+        Problem::Planar(problem)
+    }
+
+    /// A built-in case with a shorter task.
+    fn shortened(name: &str, duration: f64) -> Problem {
+        let mut problem = robopt_protocol::paper::planar_case(name).unwrap();
+        problem.task.duration = duration;
+        Problem::Planar(problem)
     }
 
     #[test]
@@ -446,8 +458,7 @@ mod tests {
 
     #[test]
     fn de_with_np_40_over_50_generations_reports_2040_evaluations() {
-        let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
-        problem.task.duration = 0.05; // the count, not the physics, is under test
+        let problem = shortened("det-cubic", 0.05); // the count, not the physics, is under test
         let settings = run_settings(OptimizerKind::De, 40, 50, 1);
         let outcome = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap();
         assert_eq!(outcome.nof, 2040);
@@ -458,7 +469,7 @@ mod tests {
     fn the_best_cost_is_what_costing_the_best_design_gives() {
         let problem = short_task();
         let outcome = quick(&problem, OptimizerKind::De, 2);
-        let again = robopt_worker::CostModel::new(&problem, 2).evaluate(outcome.best_design, 0);
+        let again = robopt_worker::CostModel::new(&problem, 2).evaluate(&outcome.best_design, 0);
         assert_eq!(again.mean_error_m, Some(outcome.best_cost_m));
     }
 
@@ -466,8 +477,7 @@ mod tests {
     /// of as many uniformly random feasible designs.
     #[test]
     fn de_and_ga_beat_random_search_at_the_same_budget() {
-        let mut problem = robopt_protocol::paper::case("det-cubic").unwrap();
-        problem.task.duration = 0.5;
+        let problem = shortened("det-cubic", 0.5);
         let settings = |optimizer| run_settings(optimizer, 20, 20, 5);
         let budget = 20 * 21;
         let bounds = search_box(&problem);
@@ -476,7 +486,7 @@ mod tests {
         let random_best = initial_population(&problem, &bounds, budget, &mut rng)
             .unwrap()
             .iter()
-            .map(|p| model.evaluate(design_of(p), 0).mean_error_m.unwrap())
+            .map(|p| model.evaluate(p, 0).mean_error_m.unwrap())
             .fold(f64::INFINITY, f64::min);
         for kind in [OptimizerKind::De, OptimizerKind::Ga] {
             let outcome = optimise(&problem, &settings(kind), &mut InProcess::new(&problem, 5), &mut Silent).unwrap();
@@ -524,8 +534,10 @@ mod tests {
 
     #[test]
     fn a_box_with_no_feasible_design_is_refused() {
-        let mut problem = short_task();
-        problem.bounds.joint_limits[1] = [3.0, 3.1]; // no elbow angle reaches the task
+        let mut planar = robopt_protocol::PlanarProblem::default();
+        planar.task.duration = 0.3;
+        planar.bounds.joint_limits[1] = [3.0, 3.1]; // no elbow angle reaches the task
+        let problem = Problem::Planar(planar);
         let settings = run_settings(OptimizerKind::De, 4, 1, 1);
         let e = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap_err();
         assert!(

@@ -766,7 +766,7 @@ fn axis_map(labels: &[(f64, String)]) -> (f64, f64, f64) {
 }
 
 #[track_caller]
-fn assert_arm_figure(problem: &robopt_protocol::Problem, design: Design, seed: u64, svg: &Path, name: &str) {
+fn assert_arm_figure(problem: &robopt_protocol::PlanarProblem, design: Design, seed: u64, svg: &Path, name: &str) {
     let figure = read_figure(svg);
     assert_readable(&figure, name);
     let frames = figure.frames();
@@ -875,9 +875,10 @@ fn the_arm_figure_is_framed_to_the_motion_with_the_corner_ends_in_a_mm_inset() {
     let dir = scratch("arm");
     let design = Design::new(0.45, 0.40, 2.5, 1.5);
     for (case, seed) in [("paper:cubic-i", 1), ("paper:quintic-i", 5), ("paper:det-cubic", 1)] {
-        let problem = paper::case(case).unwrap();
+        let problem = paper::planar_case(case).unwrap();
         let svg = dir.path().join(format!("{}.svg", case.trim_start_matches("paper:")));
-        plot::arm_motion(&svg, &problem, design, seed).unwrap();
+        let whole = robopt_protocol::Problem::Planar(problem.clone());
+        plot::arm_motion(&svg, &whole, &design.to_array(), seed).unwrap();
         assert_arm_figure(&problem, design, seed, &svg, case);
     }
 }
@@ -913,7 +914,7 @@ fn robopt_plot_redraws_a_run_s_history_and_arm_from_its_result() {
         "titled by task, optimizer and seed"
     );
     assert_renders(&out.join("history.svg"), &history);
-    let problem: robopt_protocol::Problem = serde_json::from_value(result["problem"].clone()).unwrap();
+    let problem: robopt_protocol::PlanarProblem = serde_json::from_value(result["problem"].clone()).unwrap();
     let design: Design = serde_json::from_value(result["best_design"].clone()).unwrap();
     assert_arm_figure(&problem, design, 2, &out.join("arm.svg"), "plot arm.svg");
 

@@ -4,10 +4,12 @@
 //! one function that opens them.
 
 pub mod design;
+pub mod dh;
 pub mod error;
 #[cfg(feature = "transport")]
 pub mod messages;
 pub mod paper;
+pub mod planar;
 pub mod problem;
 #[cfg(feature = "transport")]
 pub mod remote;
@@ -16,6 +18,8 @@ pub mod services;
 
 pub use design::{Design, DesignError};
 pub use error::ProblemError;
-pub use problem::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};
+pub use dh::DhProblem;
+pub use planar::{Bounds, Disturbance, PlanarProblem, SimulationSettings, Task, Tolerance, Trajectory};
+pub use problem::Problem;
 #[cfg(feature = "transport")]
 pub use services::PROTOCOL_VERSION;

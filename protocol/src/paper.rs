@@ -3,7 +3,8 @@
 //! `paper:quintic-i` … `paper:quintic-vi`. Their bounds, tolerances and
 //! disturbance are reconstructions (the study's tables are lost).
 
-use crate::problem::{Disturbance, Problem, Task, Tolerance, Trajectory};
+use crate::planar::{Disturbance, PlanarProblem, Task, Tolerance, Trajectory};
+use crate::Problem;
 use crate::ProblemError;
 
 /// Stated by every output that rests on the §3 defaults.
@@ -31,6 +32,11 @@ pub fn case_names() -> Vec<String> {
 
 /// The problem of a built-in case, by its name with or without `paper:`.
 pub fn case(name: &str) -> Result<Problem, ProblemError> {
+    planar_case(name).map(Problem::Planar)
+}
+
+/// [`case`], as the planar problem it is.
+pub fn planar_case(name: &str) -> Result<PlanarProblem, ProblemError> {
     let short = name.strip_prefix("paper:").unwrap_or(name);
     let unknown = || ProblemError::UnknownTask {
         name: name.to_string(),
@@ -41,7 +47,7 @@ pub fn case(name: &str) -> Result<Problem, ProblemError> {
             .join(", "),
     };
     let (kind, numeral) = short.split_once('-').ok_or_else(unknown)?;
-    let mut problem = Problem::default();
+    let mut problem = PlanarProblem::default();
     match (kind, numeral) {
         ("det", law) => {
             problem.task = Task {
@@ -94,7 +100,7 @@ mod tests {
         let names = case_names();
         assert_eq!(names.len(), 13);
         for name in names {
-            let p = case(&format!("paper:{name}")).unwrap();
+            let p = planar_case(&format!("paper:{name}")).unwrap();
             p.validate().unwrap();
             assert_eq!(p.is_deterministic(), name.starts_with("det-"), "{name}");
         }
@@ -102,11 +108,11 @@ mod tests {
 
     #[test]
     fn cases_carry_the_study_tasks() {
-        let p = case("paper:quintic-vi").unwrap();
+        let p = planar_case("paper:quintic-vi").unwrap();
         assert_eq!(p.task.trajectory, Trajectory::Quintic);
         assert_eq!(p.task.destination, [-0.20, 0.50]);
         assert_eq!(p.task.duration, 2.0);
-        assert_eq!(case("det-quintic").unwrap().task.start, [0.45, 0.15]);
+        assert_eq!(planar_case("det-quintic").unwrap().task.start, [0.45, 0.15]);
     }
 
     #[test]

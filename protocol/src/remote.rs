@@ -219,6 +219,11 @@ pub mod keys {
         format!("robopt/v{PROTOCOL_VERSION}/work/{id:016x}")
     }
 
+    /// The problem of each run, for one worker.
+    pub fn problem(id: u64) -> String {
+        format!("robopt/v{PROTOCOL_VERSION}/problem/{id:016x}")
+    }
+
     pub fn results(id: u64) -> String {
         format!("robopt/v{PROTOCOL_VERSION}/results/{id:016x}")
     }
@@ -386,8 +391,6 @@ pub fn control_from_bytes(bytes: &[u8]) -> Option<PoolControl> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::messages::WireProblem;
-    use crate::Problem;
 
     #[test]
     fn endpoints_parse_and_say_what_is_wrong() {
@@ -450,15 +453,15 @@ mod tests {
         let mut work = WorkMessage {
             run_id: 7,
             seed: 9,
-            problem: WireProblem::from(&Problem::default()),
+            problem_digest: 5,
             count: 3,
             _reserved: 0,
             items: [WorkItem::EMPTY; MAX_BATCH_ITEMS],
         };
         for (i, item) in work.items.iter_mut().take(3).enumerate() {
             item.item_id = 100 + i as u64;
-            item.design = [0.3, 0.2 + i as f64, 1.5, 0.75];
-            item.corner_mask = 0xff;
+            *item = WorkItem::new(&[0.3, 0.2 + i as f64, 1.5, 0.75], 0, 0, 0xff);
+            item.item_id = 100 + i as u64;
         }
         let bytes = batch_bytes(&work);
         assert_eq!(

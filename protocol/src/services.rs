@@ -10,10 +10,10 @@ use iceoryx2::port::event_id::EventId;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use crate::messages::{PoolControl, ResultMessage, WorkMessage, WorkerHello};
+use crate::messages::{PoolControl, ProblemMessage, ResultMessage, WorkMessage, WorkerHello};
 
 /// Bumped whenever a message layout or meaning changes.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Messages each of a pool's topics queues per subscriber and publisher:
 /// beyond them the oldest is overwritten, so the dispatcher keeps fewer in
@@ -133,6 +133,9 @@ pub struct PoolServices {
 pub struct WorkerChannel {
     /// Coordinator → this worker: [`WorkMessage`].
     pub work: PubSub<WorkMessage>,
+    /// Coordinator → this worker: the [`ProblemMessage`] of each run, before
+    /// its work.
+    pub problem: PubSub<ProblemMessage>,
     /// Wakes this worker.
     pub events: event::PortFactory<ipc::Service>,
 }
@@ -248,6 +251,14 @@ pub fn open_worker_channel(node: &Node<ipc::Service>, worker_id: u64) -> Result<
             &format!("robopt/v{PROTOCOL_VERSION}/work/{worker_id:016x}"),
             (COORDINATOR_PORTS, COORDINATOR_PORTS),
             QUEUE_MESSAGES,
+        )?,
+        // A problem per run: a few in flight at most (a study retargets
+        // between runs, never mid-generation).
+        problem: pubsub(
+            node,
+            &format!("robopt/v{PROTOCOL_VERSION}/problem/{worker_id:016x}"),
+            (COORDINATOR_PORTS, COORDINATOR_PORTS),
+            4,
         )?,
         events: events(node, &format!("robopt/worker-events/{worker_id:016x}"))?,
     })

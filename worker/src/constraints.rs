@@ -3,7 +3,7 @@
 //! within the joint limits. The total violation orders infeasible designs
 //! (Deb's rules); it is never turned into a made-up cost.
 
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::{Design, PlanarProblem};
 
 use crate::kinematics::{inverse_kinematics, reach_violation};
 
@@ -16,6 +16,9 @@ pub struct Feasibility {
     pub violation: f64,
     /// One line per broken constraint, for people.
     pub reasons: Vec<String>,
+    /// Why the design cannot be simulated at all (a task point it does not
+    /// reach), when it cannot: the first such reason.
+    pub unreachable: Option<String>,
 }
 
 impl Feasibility {
@@ -24,9 +27,10 @@ impl Feasibility {
     }
 }
 
-pub fn check(problem: &Problem, design: Design) -> Feasibility {
+pub fn check(problem: &PlanarProblem, design: Design) -> Feasibility {
     let mut violation = 0.0;
     let mut reasons = Vec::new();
+    let mut unreachable = None;
     let (lower, upper) = problem.bounds.as_box();
     for (i, value) in design.to_array().into_iter().enumerate() {
         let (name, unit) = robopt_protocol::design::PARAMETERS[i];
@@ -45,10 +49,12 @@ pub fn check(problem: &Problem, design: Design) -> Feasibility {
         let reach = reach_violation(design.l1, design.l2, point);
         if reach > 0.0 {
             violation += reach;
-            reasons.push(format!(
+            let why = format!(
                 "the {label} ({}, {}) is {reach:.6} m outside the reach of l1 = {}, l2 = {}",
                 point[0], point[1], design.l1, design.l2
-            ));
+            );
+            unreachable.get_or_insert_with(|| why.clone());
+            reasons.push(why);
             continue;
         }
         let Some(q) = inverse_kinematics(design.l1, design.l2, point, task.elbow_sign) else {
@@ -68,7 +74,11 @@ pub fn check(problem: &Problem, design: Design) -> Feasibility {
             }
         }
     }
-    Feasibility { violation, reasons }
+    Feasibility {
+        violation,
+        reasons,
+        unreachable,
+    }
 }
 
 #[cfg(test)]
@@ -77,13 +87,13 @@ mod tests {
 
     #[test]
     fn a_design_inside_the_box_that_reaches_both_points_is_feasible() {
-        let f = check(&Problem::default(), Design::new(0.4, 0.4, 2.0, 2.0));
+        let f = check(&PlanarProblem::default(), Design::new(0.4, 0.4, 2.0, 2.0));
         assert!(f.is_feasible(), "{:?}", f.reasons);
     }
 
     #[test]
     fn violations_add_up_and_grow_with_distance() {
-        let p = Problem::default();
+        let p = PlanarProblem::default();
         let near = check(&p, Design::new(0.61, 0.4, 2.0, 2.0));
         let far = check(&p, Design::new(0.65, 0.4, 2.0, 5.5));
         assert!(!near.is_feasible() && !far.is_feasible());
@@ -100,7 +110,7 @@ mod tests {
 
     #[test]
     fn joint_limits_at_the_end_points_are_enforced() {
-        let mut p = Problem::default();
+        let mut p = PlanarProblem::default();
         p.bounds.joint_limits[1] = [-0.5, 0.5];
         let f = check(&p, Design::new(0.4, 0.4, 2.0, 2.0));
         assert!(!f.is_feasible());

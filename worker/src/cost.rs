@@ -1,277 +1,190 @@
-//! The cost of one design (SPEC §2 "Robust cost"): the mean final error over
-//! the 8 L8 tolerance corners, each with its own torque-disturbance
-//! realisation; or, in the deterministic case, the error of one simulation
-//! of the nominal arm without disturbance.
+//! The cost of one design of either kind of arm, as the optimizers, the
+//! pool and `robopt cost` see it: a design vector (the problem's variables
+//! in order), the runs of the orthogonal array its tolerances pick, each
+//! with its own torque-disturbance realisation, and the mean of their final
+//! errors. The planar arm's closed-form model is [`PlanarCost`]; a DH chain
+//! is costed by the general chain's kernel.
 
 use robopt_protocol::{Design, Problem};
 
-use crate::constraints::{self, Feasibility};
-use crate::corners::{corner_designs, CORNERS};
-use crate::disturbance;
-use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
-use crate::simulation::{CommandPlan, Unreachable};
+use crate::constraints::Feasibility;
+use crate::planar_cost::PlanarCost;
+
+/// The mean of run errors, summed in run order: the one reduction used
+/// in-process and by the pool, so both give the same bits.
+pub fn mean_error(run_errors_m: &[f64]) -> f64 {
+    run_errors_m.iter().sum::<f64>() / run_errors_m.len() as f64
+}
+
+/// Why a design could not be simulated at all (a task point out of its
+/// reach): it is infeasible, never given a cost.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct CannotSimulate(pub String);
 
 /// The costed design, as `robopt cost` reports it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
     pub feasibility: Feasibility,
-    /// The designs simulated, in L8 row order (one in the deterministic case).
-    pub corner_designs: Vec<Design>,
-    /// Their final errors, m (+∞ for a corner whose simulation diverged);
-    /// empty when a task point is out of reach.
-    pub corner_errors_m: Vec<f64>,
-    /// Mean of `corner_errors_m`, m; None when nothing could be simulated
-    /// or a corner diverged.
+    /// The orthogonal array that picked the runs ("L8", "L16" …), or
+    /// "nominal" for the one run of a deterministic case.
+    pub array: String,
+    /// The array's columns the noise factors take (1-based).
+    pub columns: Vec<usize>,
+    /// The parameters set per run, and per run their values (the planar
+    /// arm: l1, l2, m1, m2 of every corner).
+    pub parameter_names: Vec<String>,
+    pub run_parameters: Vec<Vec<f64>>,
+    /// Each run's final error, m (+∞ where its simulation diverged); empty
+    /// when the design cannot be simulated.
+    pub run_errors_m: Vec<f64>,
+    /// Mean of `run_errors_m`, m; None when nothing could be simulated or a
+    /// run diverged.
     pub mean_error_m: Option<f64>,
-    /// The corners whose simulation diverged ([`crate::simulation::diverged`]).
-    pub diverged_corners: Vec<usize>,
+    /// The runs whose simulation diverged ([`crate::simulation::diverged`]).
+    pub diverged_runs: Vec<usize>,
 }
 
-/// The simulations one cost of `problem` takes: its 8 corners, or 1 in the
-/// deterministic case.
-pub fn corner_count(problem: &Problem) -> usize {
-    if problem.is_deterministic() {
-        1
-    } else {
-        CORNERS
+/// Whether `design` (the problem's variables in order) may be simulated:
+/// its bounds, the reach of both task points, the joint limits at them.
+pub fn feasibility(problem: &Problem, design: &[f64]) -> Feasibility {
+    match problem {
+        Problem::Planar(p) => match planar_design(design) {
+            Some(d) => crate::constraints::check(p, d),
+            None => wrong_length(design, 4),
+        },
+        Problem::Dh(_) => unimplemented_chain(),
     }
 }
 
-/// The mean of corner errors, summed in corner order: the one reduction used
-/// in-process and by the pool, so both give the same bits.
-pub fn mean_error(corner_errors_m: &[f64]) -> f64 {
-    corner_errors_m.iter().sum::<f64>() / corner_errors_m.len() as f64
+/// The runs one cost of `problem` takes.
+pub fn runs(problem: &Problem) -> usize {
+    match problem {
+        Problem::Planar(p) => crate::planar_cost::corner_count(p),
+        Problem::Dh(_) => unimplemented_chain(),
+    }
 }
 
-/// Costs designs of one problem under one seed. Holds the common random
-/// numbers and reusable buffers, so costing allocates nothing per time step,
-/// and simulates all corners of a candidate at once in the lane kernel.
+fn unimplemented_chain() -> ! {
+    unreachable!("a dh problem reaches the cost model only once the chain model is in")
+}
+
+/// Costs designs of one problem under one seed, reusing its buffers and its
+/// common random numbers.
 #[derive(Debug, Clone)]
-pub struct CostModel {
-    problem: Problem,
-    seed: u64,
-    /// The common realisations of all corners, laid out for the kernel;
-    /// None when the disturbance is off or each evaluation draws its own.
-    common_noise: Option<LaneNoise>,
-    /// Scratch for a fresh realisation: one corner's, then all lanes'.
-    fresh_corner: Vec<[f64; 2]>,
-    fresh_noise: LaneNoise,
-    plan: CommandPlan,
+pub enum CostModel {
+    Planar(PlanarCost),
 }
 
 impl CostModel {
-    /// `problem` must have passed `Problem::validate`.
+    /// `problem` must have passed its validation.
     pub fn new(problem: &Problem, seed: u64) -> CostModel {
-        let mut model = CostModel {
-            problem: problem.clone(),
-            seed,
-            common_noise: None,
-            fresh_corner: Vec::new(),
-            fresh_noise: LaneNoise::default(),
-            plan: CommandPlan::default(),
-        };
-        let d = &problem.disturbance;
-        if !d.is_off() && d.common_random_numbers {
-            let mut noise = LaneNoise::default();
-            model.draw_noise(0, &mut noise);
-            model.common_noise = Some(noise);
-        }
-        model
-    }
-
-    /// Draws every corner's realisation of `replicate` into `out`.
-    fn draw_noise(&mut self, replicate: u32, out: &mut LaneNoise) {
-        let d = &self.problem.disturbance;
-        let (steps, lanes) = (self.problem.steps(), self.corner_count());
-        self.fresh_corner.resize(steps, [0.0; 2]);
-        out.resize(steps, lanes);
-        for corner in 0..lanes {
-            let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
-            disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_corner);
-            out.set_lane(lanes, corner, &self.fresh_corner);
+        match problem {
+            Problem::Planar(p) => CostModel::Planar(PlanarCost::new(p, seed)),
+            Problem::Dh(_) => unimplemented_chain(),
         }
     }
 
-    /// 8 corners, or 1 in the deterministic case.
-    pub fn corner_count(&self) -> usize {
-        corner_count(&self.problem)
-    }
-
-    /// The designs the corners simulate, in L8 row order.
-    pub fn corner_designs(&self, nominal: Design) -> Vec<Design> {
-        if self.problem.is_deterministic() {
-            vec![nominal]
-        } else {
-            corner_designs(nominal, self.problem.tolerance.as_array()).to_vec()
+    /// Values a design vector has.
+    pub fn variables(&self) -> usize {
+        match self {
+            CostModel::Planar(_) => 4,
         }
     }
 
-    pub fn feasibility(&self, design: Design) -> Feasibility {
-        constraints::check(&self.problem, design)
+    /// The runs of one cost.
+    pub fn runs(&self) -> usize {
+        match self {
+            CostModel::Planar(m) => m.corner_count(),
+        }
     }
 
-    /// Every corner's error, one lane per corner; +∞ where the simulation
-    /// diverged.
-    fn lane_errors<const N: usize>(&mut self, designs: &[Design; N], replicate: u32) -> [f64; N] {
-        let arms = LaneArms::new(designs, &self.problem.simulation);
-        let d = &self.problem.disturbance;
-        let noise = if d.is_off() {
-            None
-        } else if d.common_random_numbers {
-            self.common_noise.as_ref()
-        } else {
-            let mut fresh = std::mem::take(&mut self.fresh_noise);
-            self.draw_noise(replicate, &mut fresh);
-            self.fresh_noise = fresh;
-            Some(&self.fresh_noise)
-        };
-        simulate_lanes(&self.plan, &arms, noise).errors(&self.plan)
+    /// Bounds, reach and joint limits of `design` (the problem's variables
+    /// in order).
+    pub fn feasibility(&self, design: &[f64]) -> Feasibility {
+        match self {
+            CostModel::Planar(m) => match planar_design(design) {
+                Some(d) => m.feasibility(d),
+                None => wrong_length(design, 4),
+            },
+        }
     }
 
-    /// The final errors of corners `corners` of `nominal`, written to `out`
-    /// in the same order (+∞ for a corner whose simulation diverged). The command plan is built once and all corners
-    /// run together in the kernel; a corner's error does not depend on which
-    /// others were asked for. `replicate` picks the disturbance realisation
-    /// when each evaluation draws its own; with common random numbers it is
-    /// ignored.
+    /// The final errors of runs `runs` of `design`, written to `out` in the
+    /// same order (+∞ where a simulation diverged). `replicate` picks the
+    /// disturbance realisation when each evaluation draws its own.
     ///
     /// # Panics
-    /// If a corner index is not below [`Self::corner_count`].
+    /// If a run index is not below [`Self::runs`] (a caller's bug).
     pub fn corner_errors(
         &mut self,
-        nominal: Design,
+        design: &[f64],
         replicate: u32,
-        corners: &[usize],
+        runs: &[usize],
         out: &mut [f64],
-    ) -> Result<(), Unreachable> {
-        self.plan.prepare(&self.problem, nominal)?;
-        let all: [f64; CORNERS] = if self.problem.is_deterministic() {
-            let [error] = self.lane_errors(&[nominal], replicate);
-            [error; CORNERS]
-        } else {
-            let designs = corner_designs(nominal, self.problem.tolerance.as_array());
-            self.lane_errors(&designs, replicate)
-        };
-        for (&corner, slot) in corners.iter().zip(out.iter_mut()) {
-            assert!(
-                corner < self.corner_count(),
-                "corner {corner} of {}",
-                self.corner_count()
-            );
-            *slot = all[corner];
+    ) -> Result<(), CannotSimulate> {
+        match self {
+            CostModel::Planar(m) => {
+                let d = planar_design(design).ok_or_else(|| CannotSimulate(format!("{} values for l1, l2, m1, m2", design.len())))?;
+                m.corner_errors(d, replicate, runs, out)
+                    .map_err(|e| CannotSimulate(e.to_string()))
+            }
         }
-        Ok(())
     }
 
-    /// Checks feasibility, then simulates every corner that can be
-    /// simulated. An out-of-bounds design whose task is reachable is still
-    /// simulated here (so a user can see its cost) but reported infeasible.
-    pub fn evaluate(&mut self, nominal: Design, replicate: u32) -> Evaluation {
-        let feasibility = self.feasibility(nominal);
-        let corner_designs = self.corner_designs(nominal);
-        let corners: Vec<usize> = (0..corner_designs.len()).collect();
-        let mut errors = vec![0.0; corners.len()];
-        match self.corner_errors(nominal, replicate, &corners, &mut errors) {
-            Ok(()) => {
-                let diverged_corners: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
-                Evaluation {
-                    feasibility,
-                    corner_designs,
-                    mean_error_m: diverged_corners.is_empty().then(|| mean_error(&errors)),
-                    corner_errors_m: errors,
-                    diverged_corners,
-                }
+    /// Checks feasibility, then simulates every run that can be simulated.
+    /// An out-of-bounds design whose task is reachable is still simulated
+    /// here (so a user can see its cost) but reported infeasible.
+    pub fn evaluate(&mut self, design: &[f64], replicate: u32) -> Evaluation {
+        let feasibility = self.feasibility(design);
+        let (array, columns, parameter_names, run_parameters) = match &*self {
+            CostModel::Planar(m) => {
+                let nominal = planar_design(design).unwrap_or(Design::new(0.0, 0.0, 0.0, 0.0));
+                let corners = m.corner_designs(nominal);
+                let (array, columns) = if corners.len() == 1 {
+                    ("nominal".to_string(), Vec::new())
+                } else {
+                    ("L8".to_string(), crate::corners::FACTOR_COLUMNS.to_vec())
+                };
+                let names = robopt_protocol::design::PARAMETERS.iter().map(|(n, _)| n.to_string()).collect();
+                let values = corners.iter().map(|d| d.to_array().to_vec()).collect();
+                (array, columns, names, values)
             }
-            Err(_) => Evaluation {
-                feasibility,
-                corner_designs,
-                corner_errors_m: Vec::new(),
-                mean_error_m: None,
-                diverged_corners: Vec::new(),
-            },
+        };
+        let all: Vec<usize> = (0..self.runs()).collect();
+        let mut errors = vec![0.0; all.len()];
+        let (run_errors_m, mean_error_m, diverged_runs) = match self.corner_errors(design, replicate, &all, &mut errors) {
+            Ok(()) => {
+                let diverged: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
+                let mean = diverged.is_empty().then(|| mean_error(&errors));
+                (errors, mean, diverged)
+            }
+            Err(_) => (Vec::new(), None, Vec::new()),
+        };
+        Evaluation {
+            feasibility,
+            array,
+            columns,
+            parameter_names,
+            run_parameters,
+            run_errors_m,
+            mean_error_m,
+            diverged_runs,
         }
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// The planar design of a vector of four values.
+fn planar_design(design: &[f64]) -> Option<Design> {
+    let [l1, l2, m1, m2]: [f64; 4] = design.try_into().ok()?;
+    Some(Design::new(l1, l2, m1, m2))
+}
 
-    use crate::dynamics::Arm;
-    use crate::simulation::simulate;
-
-    #[test]
-    fn the_robust_cost_is_the_mean_of_the_scalar_corner_simulations() {
-        let problem = Problem::default();
-        let design = Design::new(0.44, 0.39, 2.5, 1.5);
-        let evaluation = CostModel::new(&problem, 12).evaluate(design, 0);
-        let plan = CommandPlan::new(&problem, design).unwrap();
-        let d = &problem.disturbance;
-        for (corner, corner_design) in evaluation.corner_designs.iter().enumerate() {
-            let noise = disturbance::realisation(12, corner as u32, 0, d.torque_sigma, d.phi, problem.steps());
-            let single = simulate(&plan, &Arm::new(*corner_design, &problem.simulation), Some(&noise));
-            assert_eq!(
-                evaluation.corner_errors_m[corner], single.final_error_m,
-                "corner {corner}"
-            );
-        }
-    }
-
-    #[test]
-    fn the_deterministic_cost_is_one_noise_free_nominal_simulation() {
-        let problem = robopt_protocol::paper::case("paper:det-cubic").unwrap();
-        let design = Design::new(0.4, 0.4, 2.0, 2.0);
-        let mut model = CostModel::new(&problem, 1);
-        let evaluation = model.evaluate(design, 0);
-        assert_eq!(evaluation.corner_designs, vec![design]);
-        let plan = CommandPlan::new(&problem, design).unwrap();
-        let single = simulate(&plan, &Arm::new(design, &problem.simulation), None).final_error_m;
-        assert_eq!(evaluation.mean_error_m, Some(single));
-    }
-
-    #[test]
-    fn corners_computed_in_any_order_or_split_give_the_same_errors() {
-        let problem = Problem::default();
-        let design = Design::new(0.42, 0.37, 2.5, 1.5);
-        let mut model = CostModel::new(&problem, 9);
-        let whole = model.evaluate(design, 0).corner_errors_m;
-        let reversed: Vec<usize> = (0..8).rev().collect();
-        let mut out = vec![0.0; 8];
-        CostModel::new(&problem, 9)
-            .corner_errors(design, 0, &reversed, &mut out)
-            .unwrap();
-        out.reverse();
-        assert_eq!(out, whole);
-        let mut single = [0.0];
-        model.corner_errors(design, 0, &[5], &mut single).unwrap();
-        assert_eq!(single[0], whole[5]);
-    }
-
-    #[test]
-    fn common_random_numbers_make_the_cost_a_function_of_design_and_seed() {
-        let problem = Problem::default();
-        let design = Design::new(0.42, 0.37, 2.5, 1.5);
-        let a = CostModel::new(&problem, 3).evaluate(design, 0).mean_error_m;
-        let b = CostModel::new(&problem, 3).evaluate(design, 17).mean_error_m;
-        let c = CostModel::new(&problem, 4).evaluate(design, 0).mean_error_m;
-        assert_eq!(a, b);
-        assert_ne!(a, c);
-        let mut fresh = problem.clone();
-        fresh.disturbance.common_random_numbers = false;
-        let mut model = CostModel::new(&fresh, 3);
-        assert_eq!(
-            model.evaluate(design, 0).mean_error_m,
-            a,
-            "replicate 0 is the common realisation"
-        );
-        assert_ne!(model.evaluate(design, 1).mean_error_m, a);
-    }
-
-    #[test]
-    fn an_unreachable_design_is_infeasible_and_not_simulated() {
-        let mut model = CostModel::new(&Problem::default(), 1);
-        let evaluation = model.evaluate(Design::new(0.2, 0.2, 2.0, 2.0), 0);
-        assert!(!evaluation.feasibility.is_feasible());
-        assert!(evaluation.corner_errors_m.is_empty() && evaluation.mean_error_m.is_none());
+fn wrong_length(design: &[f64], wanted: usize) -> Feasibility {
+    let why = format!("the design has {} values; the problem has {wanted} variables", design.len());
+    Feasibility {
+        violation: f64::MAX,
+        reasons: vec![why.clone()],
+        unreachable: Some(why),
     }
 }

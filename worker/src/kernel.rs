@@ -319,10 +319,10 @@ mod tests {
     use crate::corners::corner_designs;
     use crate::disturbance::realisation;
     use crate::simulation::simulate;
-    use robopt_protocol::Problem;
+    use robopt_protocol::PlanarProblem;
 
-    fn setup(duration: f64) -> (Problem, CommandPlan, [Design; 8], Vec<Vec<[f64; 2]>>) {
-        let mut problem = Problem::default();
+    fn setup(duration: f64) -> (PlanarProblem, CommandPlan, [Design; 8], Vec<Vec<[f64; 2]>>) {
+        let mut problem = PlanarProblem::default();
         problem.task.duration = duration;
         let nominal = Design::new(0.43, 0.37, 2.2, 1.6);
         let plan = CommandPlan::new(&problem, nominal).unwrap();

@@ -11,6 +11,7 @@ pub mod dynamics;
 pub mod kernel;
 pub mod kinematics;
 pub mod montecarlo;
+pub mod planar_cost;
 #[cfg(feature = "serve")]
 pub mod serve;
 pub mod simulation;

@@ -8,12 +8,12 @@
 //! not depend on the number of threads or their order.
 
 use rand_distr::{Distribution, StandardNormal};
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::{Design, PlanarProblem, Problem};
 use serde::Serialize;
 
 use crate::disturbance;
 use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
-use crate::simulation::{CommandPlan, Unreachable};
+use crate::simulation::CommandPlan;
 use crate::stats::quantile_of_sorted;
 
 /// The "corner" numbers of the Monte Carlo streams (L8 uses 0–7).
@@ -41,7 +41,7 @@ const LANES: usize = 8;
 /// The errors of samples `first .. first + LANES` (some lanes may be past the
 /// end; their results are dropped by the caller).
 fn batch(
-    problem: &Problem,
+    problem: &PlanarProblem,
     plan: &CommandPlan,
     nominal: Design,
     seed: u64,
@@ -77,35 +77,57 @@ fn batch(
 /// Why a Monte Carlo check gave no statistics.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum McError {
-    #[error(transparent)]
-    Unreachable(#[from] Unreachable),
+    /// The design cannot be simulated (a task point out of its reach).
+    #[error("{0}")]
+    Unreachable(String),
     /// The caller asked it to stop.
     #[error("the Monte Carlo check was stopped")]
     Stopped,
 }
 
-/// `samples` Monte Carlo experiments of `nominal` on `threads` threads.
+/// `samples` Monte Carlo experiments of `design` (the problem's variables
+/// in order) on `threads` threads.
 pub fn monte_carlo(
     problem: &Problem,
-    nominal: Design,
+    design: &[f64],
     samples: usize,
     seed: u64,
     threads: usize,
 ) -> Result<McStats, McError> {
-    monte_carlo_until(problem, nominal, samples, seed, threads, &|| false)
+    monte_carlo_until(problem, design, samples, seed, threads, &|| false)
 }
 
 /// [`monte_carlo`], giving up with [`McError::Stopped`] as soon as `stop`
 /// says so (it is asked before every batch of 8 samples).
 pub fn monte_carlo_until(
     problem: &Problem,
+    design: &[f64],
+    samples: usize,
+    seed: u64,
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<McStats, McError> {
+    match problem {
+        Problem::Planar(p) => {
+            let [l1, l2, m1, m2]: [f64; 4] = design
+                .try_into()
+                .map_err(|_| McError::Unreachable(format!("{} values for l1, l2, m1, m2", design.len())))?;
+            planar(p, Design::new(l1, l2, m1, m2), samples, seed, threads, stop)
+        }
+        Problem::Dh(_) => unreachable!("the chain's Monte Carlo comes with the chain model"),
+    }
+}
+
+/// The Monte Carlo check of the planar arm.
+fn planar(
+    problem: &PlanarProblem,
     nominal: Design,
     samples: usize,
     seed: u64,
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<McStats, McError> {
-    let plan = CommandPlan::new(problem, nominal)?;
+    let plan = CommandPlan::new(problem, nominal).map_err(|e| McError::Unreachable(e.to_string()))?;
     let batches = samples.div_ceil(LANES);
     let threads = threads.clamp(1, batches.max(1));
     let mut errors = vec![0.0; batches * LANES];
@@ -160,23 +182,23 @@ mod tests {
     #[test]
     fn the_result_does_not_depend_on_the_thread_count() {
         let problem = Problem::default();
-        let design = Design::new(0.45, 0.4, 2.0, 1.5);
-        let one = monte_carlo(&problem, design, 203, 5, 1).unwrap();
-        let three = monte_carlo(&problem, design, 203, 5, 3).unwrap();
+        let design = [0.45, 0.4, 2.0, 1.5];
+        let one = monte_carlo(&problem, &design, 203, 5, 1).unwrap();
+        let three = monte_carlo(&problem, &design, 203, 5, 3).unwrap();
         assert_eq!(one, three);
         assert_eq!(one.samples, 203);
         // The samples are drawn from the seed: another seed, other numbers.
-        let other = monte_carlo(&problem, design, 203, 6, 3).unwrap();
+        let other = monte_carlo(&problem, &design, 203, 6, 3).unwrap();
         assert_ne!(one.mean_m, other.mean_m);
     }
 
     #[test]
     fn without_tolerance_or_noise_every_sample_is_the_nominal_simulation() {
         let problem = robopt_protocol::paper::case("paper:det-cubic").unwrap();
-        let design = Design::new(0.45, 0.4, 2.0, 1.5);
-        let stats = monte_carlo(&problem, design, 16, 1, 2).unwrap();
+        let design = [0.45, 0.4, 2.0, 1.5];
+        let stats = monte_carlo(&problem, &design, 16, 1, 2).unwrap();
         let single = crate::CostModel::new(&problem, 1)
-            .evaluate(design, 0)
+            .evaluate(&design, 0)
             .mean_error_m
             .unwrap();
         assert!(stats.std_m < 1e-18, "{}", stats.std_m);

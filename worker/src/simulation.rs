@@ -3,7 +3,7 @@
 //! the arm as actually built; explicit Euler with step dt.
 
 use nalgebra::Vector2;
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::{Design, PlanarProblem};
 
 use crate::dynamics::Arm;
 use crate::kinematics::{distance, forward_kinematics, inverse_kinematics};
@@ -35,7 +35,7 @@ pub struct Unreachable {
 }
 
 impl CommandPlan {
-    pub fn new(problem: &Problem, nominal: Design) -> Result<CommandPlan, Unreachable> {
+    pub fn new(problem: &PlanarProblem, nominal: Design) -> Result<CommandPlan, Unreachable> {
         let mut plan = CommandPlan::default();
         plan.prepare(problem, nominal)?;
         Ok(plan)
@@ -44,7 +44,7 @@ impl CommandPlan {
     /// Refills this plan for another nominal design, reusing its buffer.
     /// `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))`, `t = k·dt`, along
     /// `q(t) = qs + (qf − qs) r(t/Tg)`, qs and qf by IK with nominal lengths.
-    pub fn prepare(&mut self, problem: &Problem, nominal: Design) -> Result<(), Unreachable> {
+    pub fn prepare(&mut self, problem: &PlanarProblem, nominal: Design) -> Result<(), Unreachable> {
         let task = &problem.task;
         let ik = |label, point: [f64; 2]| {
             inverse_kinematics(nominal.l1, nominal.l2, point, task.elbow_sign).ok_or(Unreachable {
@@ -195,7 +195,7 @@ mod tests {
 
     #[test]
     fn the_nominal_arm_without_noise_lands_within_the_integration_error() {
-        let problem = Problem::default();
+        let problem = PlanarProblem::default();
         let design = Design::new(0.4, 0.4, 2.0, 2.0);
         let plan = CommandPlan::new(&problem, design).unwrap();
         assert_eq!(plan.steps(), 1000);
@@ -212,7 +212,7 @@ mod tests {
     fn a_finer_step_shrinks_the_integration_error_like_euler() {
         let design = Design::new(0.4, 0.4, 2.0, 2.0);
         let error = |dt: f64| {
-            let mut problem = Problem::default();
+            let mut problem = PlanarProblem::default();
             problem.simulation.dt = dt;
             let plan = CommandPlan::new(&problem, design).unwrap();
             simulate(&plan, &Arm::new(design, &problem.simulation), None).final_error_m
@@ -224,7 +224,7 @@ mod tests {
 
     #[test]
     fn an_unreachable_task_has_no_plan() {
-        let e = CommandPlan::new(&Problem::default(), Design::new(0.2, 0.2, 2.0, 2.0)).unwrap_err();
+        let e = CommandPlan::new(&PlanarProblem::default(), Design::new(0.2, 0.2, 2.0, 2.0)).unwrap_err();
         assert_eq!(e.label, "start");
     }
 }

@@ -4,7 +4,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::{Design, PlanarProblem, Problem};
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 
 struct Counting;
@@ -33,7 +33,7 @@ fn allocations_during(f: impl FnOnce()) -> usize {
 // One test function, so no other test allocates while this one counts.
 #[test]
 fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
-    let problem = Problem::default();
+    let problem = PlanarProblem::default();
     let design = Design::new(0.4, 0.4, 2.0, 2.0);
     let plan = CommandPlan::new(&problem, design).unwrap();
     let arm = Arm::new(design, &problem.simulation);
@@ -54,10 +54,10 @@ fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
     let per_evaluation = |duration: f64| {
         let mut p = problem.clone();
         p.task.duration = duration;
-        let mut model = CostModel::new(&p, 1);
-        model.evaluate(design, 0); // warm the plan buffer
+        let mut model = CostModel::new(&Problem::Planar(p), 1);
+        model.evaluate(&design.to_array(), 0); // warm the plan buffer
         allocations_during(|| {
-            model.evaluate(design, 0);
+            model.evaluate(&design.to_array(), 0);
         })
     };
     let short = per_evaluation(0.5);

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector2;
-use robopt_protocol::{Design, Problem, Task, Tolerance, Trajectory};
+use robopt_protocol::{Design, PlanarProblem, Problem, Task, Tolerance, Trajectory};
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 use serde_json::Value;
 
@@ -94,9 +94,9 @@ fn whole_simulations_agree_with_the_reference_to_1e9_m() {
     assert!(cases.len() >= 12);
     let mut with_noise = 0;
     for (i, case) in cases.iter().enumerate() {
-        let problem = Problem {
+        let problem = PlanarProblem {
             task: task(&case["task"]),
-            ..Problem::default()
+            ..PlanarProblem::default()
         };
         let plan = CommandPlan::new(&problem, design(&case["nominal"])).unwrap();
         let arm = Arm::new(design(&case["actual"]), &problem.simulation);
@@ -154,7 +154,7 @@ fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
     for (i, case) in cases.iter().enumerate() {
         assert_eq!(numbers(&case["l8_columns"]), vec![1.0, 2.0, 4.0, 7.0]);
         let tol = numbers(&case["tolerance"]);
-        let mut problem = Problem {
+        let mut problem = PlanarProblem {
             task: task(&case["task"]),
             tolerance: Tolerance {
                 l1: tol[0],
@@ -162,20 +162,20 @@ fn l8_robust_costs_agree_with_the_reference_to_1e9_m() {
                 m1: tol[2],
                 m2: tol[3],
             },
-            ..Problem::default()
+            ..PlanarProblem::default()
         };
         problem.disturbance.torque_sigma = [0.0, 0.0];
-        let evaluation = CostModel::new(&problem, 0).evaluate(design(&case["design"]), 0);
+        let evaluation = CostModel::new(&Problem::Planar(problem), 0).evaluate(&design(&case["design"]).to_array(), 0);
         let want_designs = case["corner_designs"].as_array().unwrap();
         let want_errors = numbers(&case["corner_errors_m"]);
-        assert_eq!(evaluation.corner_designs.len(), 8);
-        for (r, (got, want)) in evaluation.corner_designs.iter().zip(want_designs).enumerate() {
-            for (p, (g, w)) in got.to_array().iter().zip(numbers(want)).enumerate() {
+        assert_eq!((evaluation.array.as_str(), evaluation.run_parameters.len()), ("L8", 8));
+        for (r, (got, want)) in evaluation.run_parameters.iter().zip(want_designs).enumerate() {
+            for (p, (g, w)) in got.iter().zip(numbers(want)).enumerate() {
                 assert_close(&format!("case {i} corner {r} parameter {p}"), *g, w, 1e-15);
             }
             assert_close(
                 &format!("case {i} corner {r} error"),
-                evaluation.corner_errors_m[r],
+                evaluation.run_errors_m[r],
                 want_errors[r],
                 1e-9,
             );

@@ -3,11 +3,12 @@
 
 use std::fmt::Write as _;
 
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::dh::TaskPoints;
+use robopt_protocol::Problem;
 use serde_json::json;
 
 use crate::cli::{DesignArgs, ProblemArgs};
-use crate::input::{load_problem, parse_design, LoadedProblem};
+use crate::input::{design_from_object, load_problem, parse_design, LoadedProblem};
 use crate::report::reconstructed_note;
 use crate::RunError;
 
@@ -19,7 +20,8 @@ pub(crate) fn problem_of(args: &ProblemArgs) -> Result<LoadedProblem, RunError> 
 /// the seed.
 pub(crate) struct Subject {
     pub loaded: LoadedProblem,
-    pub design: Design,
+    /// The problem's variables in order.
+    pub design: Vec<f64>,
     pub seed: u64,
 }
 
@@ -29,27 +31,36 @@ pub(crate) struct Subject {
 pub(crate) fn subject(problem: &ProblemArgs, design: &DesignArgs, seed: Option<u64>) -> Result<Subject, RunError> {
     let named = problem.problem.is_some() || problem.task.is_some();
     match (&design.design, &design.design_from) {
-        (Some(text), _) => Ok(Subject {
-            loaded: problem_of(problem)?,
-            design: parse_design(text, "--design")?,
-            seed: seed.unwrap_or(1),
-        }),
+        (Some(text), _) => {
+            let loaded = problem_of(problem)?;
+            let design = parse_design(text, "--design", &loaded.problem)?;
+            Ok(Subject {
+                loaded,
+                design,
+                seed: seed.unwrap_or(1),
+            })
+        }
         (None, Some(run)) => {
             let finished = FinishedRun::read(run)?;
+            let loaded = if named { problem_of(problem)? } else { finished.loaded };
+            crate::input::check_design(&loaded.problem, &finished.design, &format!("--design-from {}", run.display()))
+                .map_err(|e| RunError::bad_input(format!("{e} (the run's design does not fit the problem named)")))?;
             Ok(Subject {
-                loaded: if named { problem_of(problem)? } else { finished.loaded },
+                loaded,
                 design: finished.design,
                 seed: seed.unwrap_or(finished.seed),
             })
         }
-        (None, None) => Err(RunError::bad_input("give --design L1,L2,M1,M2 or --design-from RUN")),
+        (None, None) => Err(RunError::bad_input(
+            "give --design (the variables' values in order, or name=value: L1,L2,M1,M2 for the planar arm) or --design-from RUN",
+        )),
     }
 }
 
 /// The best design of a finished run, read from its result.json.
 struct FinishedRun {
     loaded: LoadedProblem,
-    design: Design,
+    design: Vec<f64>,
     seed: u64,
 }
 
@@ -73,19 +84,20 @@ impl FinishedRun {
                 ))
             })
         };
-        let design: Design = serde_json::from_value(key("best_design")?.clone())
-            .map_err(|e| RunError::bad_input(format!("--design-from {shown}: key \"best_design\": {e}")))?;
-        design
-            .check_physical(&format!("--design-from {shown}"))
-            .map_err(RunError::bad_input)?;
         let seed = key("seed")?
             .as_u64()
             .ok_or_else(|| RunError::bad_input(format!("--design-from {shown}: key \"seed\": not a whole number")))?;
-        let problem: Problem = serde_json::from_value(key("problem")?.clone())
-            .map_err(|e| RunError::bad_input(format!("--design-from {shown}: key \"problem\": {e}")))?;
-        problem
-            .validate()
-            .map_err(|e| RunError::bad_input(format!("{e} (in the problem of --design-from {shown})")))?;
+        let problem = Problem::from_json(key("problem")?).map_err(|e| match e {
+            robopt_protocol::ProblemError::Invalid { .. } => {
+                RunError::bad_input(format!("{e} (in the problem of --design-from {shown})"))
+            }
+            other => RunError::bad_input(format!("--design-from {shown}: key \"problem\": {other}")),
+        })?;
+        let design = design_from_object(
+            &problem,
+            key("best_design")?,
+            &format!("--design-from {shown}: key \"best_design\""),
+        )?;
         let label = result.get("task").and_then(|t| t.as_str()).unwrap_or("run").to_string();
         Ok(FinishedRun {
             loaded: LoadedProblem {
@@ -99,24 +111,56 @@ impl FinishedRun {
     }
 }
 
-pub(crate) fn design_json(d: &Design) -> serde_json::Value {
-    json!([d.l1, d.l2, d.m1, d.m2])
+/// A design for people: `l1 = 0.400000 m, …, m2 = 1.500000 kg`.
+pub(crate) fn show_design(problem: &Problem, design: &[f64]) -> String {
+    problem
+        .variables()
+        .iter()
+        .zip(design)
+        .map(|((name, unit, _), value)| format!("{name} = {value:.6} {unit}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
+/// The task in one line: the kind of arm, the motion, the steps.
 pub(crate) fn describe_task(problem: &Problem) -> String {
-    let t = &problem.task;
-    format!(
-        "{} from ({}, {}) to ({}, {}) m in {} s, elbow {:+}, {} steps of {} s",
-        t.trajectory,
-        t.start[0],
-        t.start[1],
-        t.destination[0],
-        t.destination[1],
-        t.duration,
-        t.elbow_sign,
-        problem.steps(),
-        problem.simulation.dt
-    )
+    match problem {
+        Problem::Planar(p) => {
+            let t = &p.task;
+            format!(
+                "{} from ({}, {}) to ({}, {}) m in {} s, elbow {:+}, {} steps of {} s",
+                t.trajectory,
+                t.start[0],
+                t.start[1],
+                t.destination[0],
+                t.destination[1],
+                t.duration,
+                t.elbow_sign,
+                problem.steps(),
+                problem.dt()
+            )
+        }
+        Problem::Dh(p) => {
+            let points = match &p.task.points {
+                TaskPoints::Cartesian { start, destination, .. } => format!(
+                    "from ({}, {}, {}) to ({}, {}, {}) m",
+                    start[0], start[1], start[2], destination[0], destination[1], destination[2]
+                ),
+                TaskPoints::Joints { start_q, destination_q } => {
+                    let q = |v: &[f64]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ");
+                    format!("from q = ({}) to ({}) rad", q(start_q), q(destination_q))
+                }
+            };
+            format!(
+                "{}-joint DH arm, {} {points} in {} s, {} steps of {} s",
+                p.joints(),
+                p.task.trajectory,
+                p.task.duration,
+                problem.steps(),
+                problem.dt()
+            )
+        }
+    }
 }
 
 /// A command's JSON: its own `fields`, then what every command states: the
@@ -126,7 +170,7 @@ pub(crate) fn json_report(mut fields: serde_json::Value, loaded: &LoadedProblem,
     if let Some(map) = fields.as_object_mut() {
         map.insert("seed".into(), json!(seed));
         map.insert("problem_source".into(), json!(loaded.source));
-        map.insert("problem".into(), json!(loaded.problem));
+        map.insert("problem".into(), loaded.problem.to_json());
         map.insert("note".into(), json!(reconstructed_note(&loaded.problem)));
     }
     serde_json::to_string_pretty(&fields).unwrap_or_default()

@@ -4,7 +4,8 @@
 use robopt_worker::CostModel;
 use serde_json::json;
 
-use super::common::{design_json, json_report, subject, Subject, TextReport};
+use super::common::{json_report, show_design, subject, Subject, TextReport};
+use crate::input::design_object;
 use crate::cli::CostArgs;
 use crate::RunError;
 
@@ -12,23 +13,27 @@ use crate::RunError;
 pub fn cost(args: &CostArgs) -> Result<String, RunError> {
     let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
     let problem = &loaded.problem;
-    let evaluation = CostModel::new(problem, seed).evaluate(design, 0);
+    let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
     let feasible = evaluation.feasibility.is_feasible();
     if args.json {
         let fields = json!({
             "feasible": feasible,
             "violation": evaluation.feasibility.violation,
             "reasons": evaluation.feasibility.reasons,
-            "design": design_json(&design),
-            "corner_designs": evaluation.corner_designs.iter().map(design_json).collect::<Vec<_>>(),
-            "corner_errors_m": evaluation.corner_errors_m,
+            "design": design_object(problem, &design),
+            "array": evaluation.array,
+            "columns": evaluation.columns,
+            "corner_parameters": evaluation.parameter_names,
+            "corner_designs": evaluation.run_parameters,
+            "corner_errors_m": evaluation.run_errors_m.iter().map(|e| e.is_finite().then_some(*e)).collect::<Vec<_>>(),
+            "diverged_corners": evaluation.diverged_runs,
             "mean_error_m": evaluation.mean_error_m,
             "deterministic": problem.is_deterministic(),
         });
         return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
-    text.line("design", design);
+    text.line("design", show_design(problem, &design));
     text.line(
         "feasible",
         if feasible {
@@ -41,27 +46,45 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
         text.more(reason);
     }
     let kind = if problem.is_deterministic() {
-        "deterministic: one nominal simulation, no disturbance"
+        "deterministic: one nominal simulation, no disturbance".to_string()
     } else {
-        "L8 corners, ±tolerance, each with its own disturbance"
+        let columns: Vec<String> = evaluation
+            .parameter_names
+            .iter()
+            .zip(&evaluation.columns)
+            .map(|(name, column)| format!("{name}→{column}"))
+            .collect();
+        format!(
+            "{} corners of {} ({}), ±tolerance, each with its own disturbance",
+            evaluation.run_parameters.len(),
+            evaluation.array,
+            columns.join(" ")
+        )
     };
     text.line("corners", kind);
-    for (i, d) in evaluation.corner_designs.iter().enumerate() {
-        let error = evaluation
-            .corner_errors_m
-            .get(i)
-            .map_or("-".to_string(), |e| format!("{e:.6e} m"));
-        text.more(format_args!(
-            "{:>2}  l1 {:.6}  l2 {:.6}  m1 {:.6}  m2 {:.6}  error {error}",
-            i + 1,
-            d.l1,
-            d.l2,
-            d.m1,
-            d.m2
-        ));
+    for (i, values) in evaluation.run_parameters.iter().enumerate() {
+        let error = match evaluation.run_errors_m.get(i) {
+            None => "-".to_string(),
+            Some(e) if !e.is_finite() => "diverged".to_string(),
+            Some(e) => format!("{e:.6e} m"),
+        };
+        let parameters: Vec<String> = evaluation
+            .parameter_names
+            .iter()
+            .zip(values)
+            .map(|(name, v)| format!("{name} {v:.6}"))
+            .collect();
+        text.more(format_args!("{:>2}  {}  error {error}", i + 1, parameters.join("  ")));
     }
     match evaluation.mean_error_m {
         Some(mean) => text.line("cost", format_args!("{mean:.6e} m (mean error, seed {})", seed)),
+        None if !evaluation.diverged_runs.is_empty() => text.line(
+            "cost",
+            format_args!(
+                "none: the simulation of corner(s) {} diverged (try a smaller dt)",
+                evaluation.diverged_runs.iter().map(|r| (r + 1).to_string()).collect::<Vec<_>>().join(", ")
+            ),
+        ),
         None => text.line("cost", "none: the design cannot reach the task"),
     }
     Ok(text.finish())

@@ -8,6 +8,7 @@ mod init;
 mod plot;
 mod run;
 mod simulate;
+mod simulate_chain;
 mod verify;
 
 pub use cost::cost;

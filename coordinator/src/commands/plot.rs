@@ -5,8 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use robopt_protocol::{Design, Problem};
-use robopt_worker::CommandPlan;
+use robopt_protocol::Problem;
 use serde_json::Value;
 
 use crate::plot;
@@ -27,7 +26,7 @@ pub struct PlotArgs {
 /// What the figures need of a result.json.
 struct RunResult {
     title: String,
-    design: Design,
+    design: Vec<f64>,
     seed: u64,
     history: Vec<GenerationRecord>,
     problem: Problem,
@@ -73,20 +72,22 @@ fn read_result(file: &Path) -> Result<RunResult, RunError> {
             file.display()
         )));
     }
-    let design: Design =
-        serde_json::from_value(key(file, &result, "best_design", "the design {l1, l2, m1, m2}")?.clone())
-            .map_err(|e| refused(file, "best_design", e))?;
-    design
-        .check_physical("best_design")
-        .map_err(|e| refused(file, "best_design", e))?;
+    let design_value = key(file, &result, "best_design", "the design's variables by name")?;
     let seed = key(file, &result, "seed", "the run's seed")?;
     let seed = seed
         .as_u64()
         .ok_or_else(|| refused(file, "seed", format!("{seed} is not a whole number ≥ 0")))?;
-    let problem: Problem = serde_json::from_value(key(file, &result, "problem", "the problem as run")?.clone())
+    let problem = Problem::from_json(key(file, &result, "problem", "the problem as run")?)
         .map_err(|e| refused(file, "problem", e))?;
-    problem.validate().map_err(|e| refused(file, "problem", e))?;
-    CommandPlan::new(&problem, design).map_err(|e| refused(file, "best_design", e))?;
+    let design = crate::input::design_from_object(
+        &problem,
+        design_value,
+        &format!("{}: key \"best_design\"", file.display()),
+    )?;
+    let reach = robopt_worker::cost::feasibility(&problem, &design);
+    if let Some(why) = reach.unreachable {
+        return Err(refused(file, "best_design", why));
+    }
     let records = key(file, &result, "history", "one record per generation")?
         .as_array()
         .ok_or_else(|| refused(file, "history", "not a list of generations"))?;
@@ -145,7 +146,7 @@ pub fn plot(args: &PlotArgs) -> Result<String, RunError> {
     let file = args.dir.join(RESULT_FILE);
     let run = read_result(&file)?;
     let history = plot::cost_history_svg(&run.title, &plot::run_series(&run.history))?;
-    let arm = plot::arm_motion_svg(&run.problem, run.design, run.seed)?;
+    let arm = plot::arm_motion_svg(&run.problem, &run.design, run.seed)?;
     let out = args.out.clone().unwrap_or_else(|| args.dir.clone());
     std::fs::create_dir_all(&out)
         .map_err(|e| RunError::bad_input(format!("--out {}: cannot create the folder: {e}", out.display())))?;

@@ -36,10 +36,13 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
     let (label, source, problem, mut state, out_dir, pool_from_checkpoint) = match &args.resume {
         Some(dir) => {
             let checkpoint = Checkpoint::load(dir)?;
+            let problem = checkpoint
+                .problem()
+                .map_err(|e| RunError::bad_input(format!("--resume {}: {e}", dir.display())))?;
             (
                 checkpoint.label,
                 checkpoint.source,
-                checkpoint.problem,
+                problem,
                 checkpoint.state,
                 dir.clone(),
                 checkpoint.pool,
@@ -122,7 +125,11 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
             report.outcome.nof,
             report.outcome.corner_simulations
         );
-        let _ = writeln!(out, "best design  {}", report.outcome.best_design);
+        let _ = writeln!(
+            out,
+            "best design  {}",
+            super::common::show_design(problem, &report.outcome.best_design)
+        );
         for flag in &report.at_bounds {
             let _ = writeln!(out, "at a bound   {flag}: the optimum may lie outside the box");
         }

@@ -6,23 +6,40 @@ use std::fmt::Write as _;
 use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan};
 use serde_json::json;
 
-use super::common::{design_json, json_report, subject, Subject, TextReport};
+use robopt_protocol::{Design, PlanarProblem, Problem};
+
+use super::common::{json_report, subject, Subject, TextReport};
 use crate::cli::SimulateArgs;
-use crate::input::{parse_design, read_torque_noise, write_atomically};
+use crate::input::{design_object, parse_design, read_torque_noise, write_atomically};
 use crate::RunError;
 
 /// `robopt simulate`: one experiment.
 pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
-    let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
-    let problem = &loaded.problem;
-    let actual = match &args.actual {
-        Some(text) => parse_design(text, "--actual")?,
-        None => design,
+    let subject = subject(&args.problem, &args.design, args.seed)?;
+    match &subject.loaded.problem {
+        Problem::Planar(p) => {
+            let p = p.clone();
+            simulate_planar(args, &p, subject)
+        }
+        Problem::Dh(_) => super::simulate_chain::simulate(args, subject),
+    }
+}
+
+fn planar(design: &[f64]) -> Design {
+    Design::new(design[0], design[1], design[2], design[3])
+}
+
+fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subject) -> Result<String, RunError> {
+    let Subject { loaded, design, seed } = subject;
+    let actual_vector = match &args.actual {
+        Some(text) => parse_design(text, "--actual", &loaded.problem)?,
+        None => design.clone(),
     };
+    let (design_vector, design, actual) = (design.clone(), planar(&design), planar(&actual_vector));
     let steps = problem.steps();
     let (noise, noise_source) = match &args.torque_noise_file {
         Some(path) => (
-            Some(read_torque_noise(path, steps)?),
+            Some(read_torque_noise(path, steps, 2)?.chunks_exact(2).map(|r| [r[0], r[1]]).collect::<Vec<_>>()),
             format!("file {}", path.display()),
         ),
         None if problem.disturbance.is_off() => (None, "none".to_string()),
@@ -89,8 +106,8 @@ pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
             "final_q": [outcome.final_q[0], outcome.final_q[1]],
             "final_qd": [outcome.final_qd[0], outcome.final_qd[1]],
             "final_position": outcome.final_position,
-            "design": design_json(&design),
-            "actual": design_json(&actual),
+            "design": design_object(&loaded.problem, &design_vector),
+            "actual": design_object(&loaded.problem, &actual_vector),
             "steps": steps,
             "disturbance": noise_source,
         });

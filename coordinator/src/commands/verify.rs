@@ -3,7 +3,8 @@
 use robopt_worker::CostModel;
 use serde_json::json;
 
-use super::common::{design_json, json_report, subject, Subject, TextReport};
+use super::common::{json_report, show_design, subject, Subject, TextReport};
+use crate::input::design_object;
 use crate::RunError;
 
 /// `robopt verify`: the Monte Carlo check of one design.
@@ -15,24 +16,30 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
     }
-    let stats = crate::interrupt::monte_carlo(problem, design, args.mc, seed, |e| {
+    let stats = crate::interrupt::monte_carlo(problem, &design, args.mc, seed, |e| {
         RunError::bad_input(format!("{e} (in --design)"))
     })?;
-    let corners = CostModel::new(problem, seed).evaluate(design, 0).mean_error_m;
+    let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
+    let corners = evaluation.mean_error_m;
     if args.json {
         let fields = json!({
-            "design": design_json(&design),
+            "design": design_object(problem, &design),
             "mc": stats,
             "corner_cost_m": corners,
         });
         return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
-    text.line("design", design);
+    text.line("design", show_design(problem, &design));
+    let parameters = if evaluation.parameter_names.is_empty() {
+        "no toleranced parameter".to_string()
+    } else {
+        format!("{} ~ N(nominal, (tol/3)²)", evaluation.parameter_names.join(", "))
+    };
     text.line(
         "Monte Carlo",
         format_args!(
-            "{} samples, l, m ~ N(nominal, (tol/3)²), fresh disturbance each (seed {})",
+            "{} samples, {parameters}, fresh disturbance each (seed {})",
             stats.samples, seed
         ),
     );
@@ -45,8 +52,13 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
     );
     if let Some(c) = corners {
         text.line(
-            "8-corner cost",
-            format_args!("{c:.4e} m (L8, common random numbers, seed {})", seed),
+            "corner cost",
+            format_args!(
+                "{c:.4e} m ({} runs of {}, common random numbers, seed {})",
+                evaluation.run_errors_m.len(),
+                evaluation.array,
+                seed
+            ),
         );
     }
     Ok(text.finish())

@@ -9,10 +9,11 @@ use std::path::Path;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::{Design, PlanarProblem, Problem};
 use robopt_worker::kinematics::{forward_kinematics, inverse_kinematics};
 use robopt_worker::trajectory::JointTrajectory;
-use robopt_worker::{disturbance, mean_error, simulate, Arm, CommandPlan, CostModel, Unreachable};
+use robopt_worker::planar_cost::PlanarCost;
+use robopt_worker::{disturbance, mean_error, simulate, Arm, CommandPlan, Unreachable};
 
 use super::axis::{linear_ticks, Tick};
 use super::frame::{
@@ -42,10 +43,10 @@ pub struct DestinationSpread {
 /// them: the corner designs of [`CostModel::corner_designs`], corner r
 /// driven by the realisation of (seed, r, replicate 0) — the common random
 /// numbers of a run, and replicate 0 of a run that re-draws them.
-pub fn destination_spread(problem: &Problem, design: Design, seed: u64) -> Result<DestinationSpread, Unreachable> {
+pub fn destination_spread(problem: &PlanarProblem, design: Design, seed: u64) -> Result<DestinationSpread, Unreachable> {
     let plan = CommandPlan::new(problem, design)?;
     let d = &problem.disturbance;
-    let corners = CostModel::new(problem, seed).corner_designs(design);
+    let corners = PlanarCost::new(problem, seed).corner_designs(design);
     let outcomes: Vec<_> = corners
         .iter()
         .enumerate()
@@ -78,7 +79,7 @@ struct Motion {
     poses: Vec<[(f64, f64); 3]>,
 }
 
-fn nominal_motion(problem: &Problem, design: Design) -> Result<Motion, Unreachable> {
+fn nominal_motion(problem: &PlanarProblem, design: Design) -> Result<Motion, Unreachable> {
     let task = &problem.task;
     let ik = |label, point: [f64; 2]| {
         inverse_kinematics(design.l1, design.l2, point, task.elbow_sign).ok_or(Unreachable {
@@ -212,7 +213,17 @@ fn mm(p: [f64; 2], desired: [f64; 2]) -> (f64, f64) {
 }
 
 /// The SVG of [`arm_motion`].
-pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<String, RunError> {
+pub fn arm_motion_svg(problem: &Problem, design: &[f64], seed: u64) -> Result<String, RunError> {
+    match problem {
+        Problem::Planar(p) => match design {
+            &[l1, l2, m1, m2] => planar_motion_svg(p, Design::new(l1, l2, m1, m2), seed),
+            _ => Err(RunError::failed(format!("a planar design has 4 values, not {}", design.len()))),
+        },
+        Problem::Dh(p) => super::chain_arm::chain_motion_svg(p, design, seed),
+    }
+}
+
+fn planar_motion_svg(problem: &PlanarProblem, design: Design, seed: u64) -> Result<String, RunError> {
     let unreachable = RunError::because("cannot draw the arm");
     let spread = destination_spread(problem, design, seed).map_err(unreachable)?;
     let motion = nominal_motion(problem, design).map_err(RunError::because("cannot draw the arm"))?;
@@ -368,7 +379,7 @@ pub fn arm_motion_svg(problem: &Problem, design: Design, seed: u64) -> Result<St
 /// inset at the destination in mm from the desired point, with the end
 /// points of the cost's corner runs under `seed` (see
 /// [`destination_spread`]) and a circle of their mean error.
-pub fn arm_motion(path: &Path, problem: &Problem, design: Design, seed: u64) -> Result<(), RunError> {
+pub fn arm_motion(path: &Path, problem: &Problem, design: &[f64], seed: u64) -> Result<(), RunError> {
     write_svg(path, &arm_motion_svg(problem, design, seed)?)
 }
 
@@ -378,19 +389,20 @@ mod tests {
 
     #[test]
     fn the_inset_points_are_the_corner_runs_the_cost_averages() {
-        let problem = robopt_protocol::paper::case("paper:cubic-i").unwrap();
+        let problem = robopt_protocol::paper::planar_case("paper:cubic-i").unwrap();
         let design = Design::new(0.42, 0.37, 2.5, 1.5);
         for seed in [1, 7] {
             let spread = destination_spread(&problem, design, seed).unwrap();
-            let evaluation = CostModel::new(&problem, seed).evaluate(design, 0);
-            assert_eq!(spread.corner_errors_m, evaluation.corner_errors_m, "seed {seed}");
+            let evaluation = robopt_worker::CostModel::new(&Problem::Planar(problem.clone()), seed)
+                .evaluate(&design.to_array(), 0);
+            assert_eq!(spread.corner_errors_m, evaluation.run_errors_m, "seed {seed}");
             assert_eq!(Some(spread.mean_error_m), evaluation.mean_error_m);
             for (end, error) in spread.corner_ends.iter().zip(&spread.corner_errors_m) {
                 let d = ((end[0] - spread.desired[0]).powi(2) + (end[1] - spread.desired[1]).powi(2)).sqrt();
                 assert!((d - error).abs() < 1e-15, "{d} vs {error}");
             }
         }
-        let det = robopt_protocol::paper::case("paper:det-cubic").unwrap();
+        let det = robopt_protocol::paper::planar_case("paper:det-cubic").unwrap();
         let spread = destination_spread(&det, design, 1).unwrap();
         assert_eq!(spread.corner_ends, vec![spread.nominal_end]);
         assert!(destination_spread(&problem, Design::new(0.2, 0.2, 2.0, 2.0), 1).is_err());

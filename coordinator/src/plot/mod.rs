@@ -6,6 +6,7 @@
 
 mod arm;
 mod axis;
+mod chain_arm;
 mod comparison;
 mod frame;
 mod history;

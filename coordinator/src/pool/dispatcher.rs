@@ -534,6 +534,11 @@ impl Dispatcher {
                     result.item_id
                 )));
             }
+            Some(ItemStatus::BadProblem) => {
+                return Err(RunError::failed(format!(
+                    "worker {worker:016x} cannot read this run's problem (its stderr says why): is it another version of robopt?"
+                )));
+            }
             _ => {
                 return Err(RunError::failed(format!(
                     "worker {worker:016x} rejected item {}: its message was not usable",
@@ -542,7 +547,7 @@ impl Dispatcher {
             }
         }
         let corners_ok = (0..result.errors_m.len())
-            .filter(|r| result.corner_mask & (1 << r) != 0)
+            .filter(|r| result.run_mask & (1 << r) != 0)
             .all(|r| result.errors_m[r].is_finite());
         if !corners_ok {
             // A non-finite error without a failure status is not trusted.
@@ -607,8 +612,8 @@ mod tests {
         let mut r = ResultItem {
             item_id: item.item_id,
             status: 0,
-            corner_mask: item.corner_mask,
-            errors_m: [0.0; 8],
+            run_mask: item.run_mask,
+            ..ResultItem::EMPTY
         };
         r.errors_m[0] = item.design[0] * 2.0;
         r
@@ -657,11 +662,7 @@ mod tests {
 
     fn items(n: usize) -> Vec<WorkItem> {
         (0..n)
-            .map(|i| WorkItem {
-                design: [i as f64, 0.0, 0.0, 0.0],
-                corner_mask: 1,
-                ..WorkItem::EMPTY
-            })
+            .map(|i| WorkItem::new(&[i as f64, 0.0, 0.0, 0.0], 0, 0, 1))
             .collect()
     }
 
@@ -826,9 +827,8 @@ mod tests {
         let mut remaining = 2;
         let mut bad = ResultItem {
             item_id: 10,
-            status: 0,
-            corner_mask: 1,
-            errors_m: [0.0; 8],
+            run_mask: 1,
+            ..ResultItem::EMPTY
         };
         d.accept(1, 1, bad, &mut done, &mut remaining).unwrap();
         // An item of an earlier call is a late duplicate, not a stray.

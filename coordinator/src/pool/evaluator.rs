@@ -5,7 +5,7 @@
 use std::process::Child;
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{ItemStatus, WireProblem, WorkItem};
+use robopt_protocol::messages::{ItemStatus, ProblemMessage, ResultItem, WorkItem, RUNS_PER_ITEM};
 use robopt_protocol::services::PoolName;
 use robopt_protocol::Problem;
 use robopt_worker::mean_error;
@@ -104,7 +104,9 @@ pub struct PoolEvaluator {
     pub(super) fallback: Option<crate::evaluator::InProcess>,
     pub(super) problem: Problem,
     pub(super) seed: u64,
-    pub(super) corner_count: usize,
+    pub(super) run_id: u64,
+    /// Simulations one cost takes (the runs of the problem's array).
+    pub(super) runs: usize,
     pub(super) join_timeout: Duration,
     pub(super) report: PoolReport,
     /// Stop was sent to the workers.
@@ -127,18 +129,21 @@ impl PoolEvaluator {
         poll_both(shm, self.remote.as_mut(), timeout)
     }
 
-    /// Costs later jobs for `problem` under `seed` (the pool stays up).
-    pub fn retarget(&mut self, problem: &Problem, seed: u64) {
-        self.corner_count = robopt_worker::cost::corner_count(problem);
+    /// Costs later jobs for `problem` under `seed` (the pool stays up; the
+    /// workers are sent the problem now).
+    pub fn retarget(&mut self, problem: &Problem, seed: u64) -> Result<(), RunError> {
+        let message = problem_message(self.run_id, problem)?;
+        self.runs = robopt_worker::cost::runs(problem);
         self.problem = problem.clone();
         self.seed = seed;
         self.fallback = None;
         if let Some(transport) = self.transport.as_mut() {
-            transport.set_run(seed, WireProblem::from(problem));
+            transport.set_run(seed, message.clone());
         }
         if let Some(remote) = self.remote.as_mut() {
-            remote.set_run(seed, WireProblem::from(problem));
+            remote.set_run(seed, message);
         }
+        Ok(())
     }
 
     /// Seconds the workers spent costing, as they report it.
@@ -208,16 +213,7 @@ impl Drop for PoolEvaluator {
 
 impl Evaluator for PoolEvaluator {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
-        let mut items: Vec<WorkItem> = jobs
-            .iter()
-            .map(|job| WorkItem {
-                design: job.design.to_array(),
-                replicate: job.replicate,
-                // Every corner of the cost.
-                corner_mask: (1u32 << self.corner_count) - 1,
-                ..WorkItem::EMPTY
-            })
-            .collect();
+        let mut items = work_items(jobs, self.runs);
         let shm = self
             .transport
             .as_mut()
@@ -243,16 +239,7 @@ impl Evaluator for PoolEvaluator {
         };
         self.report.generations += 1;
         match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
-            Ok(results) => {
-                let n = self.corner_count;
-                Ok(results
-                    .iter()
-                    .map(|r| match r.status() {
-                        Some(ItemStatus::Diverged) => f64::INFINITY,
-                        _ => mean_error(&r.errors_m[..n]),
-                    })
-                    .collect())
-            }
+            Ok(results) => Ok(costs(&results, self.runs)),
             Err(DispatchError::NoWorkers { remaining }) => {
                 // The same library, so the same numbers: re-cost the whole
                 // generation here rather than hang.
@@ -271,7 +258,107 @@ impl Evaluator for PoolEvaluator {
         }
     }
 
-    fn corner_count(&self) -> usize {
-        self.corner_count
+    fn runs(&self) -> usize {
+        self.runs
+    }
+}
+
+/// The problem of run `run_id` as its workers are sent it.
+pub(super) fn problem_message(run_id: u64, problem: &Problem) -> Result<Box<ProblemMessage>, RunError> {
+    ProblemMessage::new(run_id, problem).map(Box::new).ok_or_else(|| {
+        RunError::bad_input(format!(
+            "the problem's text is longer than the {} bytes a worker is sent",
+            robopt_protocol::messages::MAX_PROBLEM_BYTES
+        ))
+    })
+}
+
+/// The work items of `jobs`, each job's runs in order, at most
+/// [`RUNS_PER_ITEM`] to an item: `ceil(runs / 8)` consecutive items a job.
+fn work_items(jobs: &[Job], runs: usize) -> Vec<WorkItem> {
+    let per_job = runs.div_ceil(RUNS_PER_ITEM);
+    let mut items = Vec::with_capacity(jobs.len() * per_job);
+    for job in jobs {
+        for first in (0..runs).step_by(RUNS_PER_ITEM) {
+            let count = (runs - first).min(RUNS_PER_ITEM);
+            let mask = (1u32 << count) - 1;
+            items.push(WorkItem::new(&job.design, job.replicate, first as u32, mask));
+        }
+    }
+    items
+}
+
+/// Each job's cost from its items' results (in [`work_items`]' order): the
+/// mean of its run errors in run order, the reduction `--workers 0` uses;
+/// +∞ where a run diverged.
+fn costs(results: &[ResultItem], runs: usize) -> Vec<f64> {
+    let per_job = runs.div_ceil(RUNS_PER_ITEM).max(1);
+    let mut errors = Vec::with_capacity(runs);
+    results
+        .chunks(per_job)
+        .map(|job| {
+            if job.iter().any(|r| r.status() == Some(ItemStatus::Diverged)) {
+                return f64::INFINITY;
+            }
+            errors.clear();
+            for r in job {
+                let count = (runs - r.first_run as usize).min(RUNS_PER_ITEM);
+                errors.extend_from_slice(&r.errors_m[..count]);
+            }
+            mean_error(&errors)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job(x: f64) -> Job {
+        Job {
+            design: vec![x, 0.3, 2.0, 1.5],
+            replicate: 0,
+        }
+    }
+
+    /// What a worker would answer: run r's error is design[0] + r.
+    fn answer(item: &WorkItem) -> ResultItem {
+        let mut r = ResultItem {
+            item_id: item.item_id,
+            run_mask: item.run_mask,
+            first_run: item.first_run,
+            ..ResultItem::EMPTY
+        };
+        for k in (0..RUNS_PER_ITEM).filter(|k| item.run_mask & (1 << k) != 0) {
+            r.errors_m[k] = item.design()[0] + (item.first_run as usize + k) as f64;
+        }
+        r
+    }
+
+    #[test]
+    fn a_large_array_is_split_into_items_of_eight_runs_and_reassembled_in_run_order() {
+        for runs in [1, 8, 16, 27, 64] {
+            let jobs = [job(0.5), job(1.5), job(2.5)];
+            let items = work_items(&jobs, runs);
+            assert_eq!(items.len(), 3 * runs.div_ceil(8), "{runs} runs");
+            let covered: u32 = items[..runs.div_ceil(8)].iter().map(|i| i.run_mask.count_ones()).sum();
+            assert_eq!(covered as usize, runs);
+            let results: Vec<ResultItem> = items.iter().map(answer).collect();
+            let got = costs(&results, runs);
+            for (j, job) in jobs.iter().enumerate() {
+                let errors: Vec<f64> = (0..runs).map(|r| job.design[0] + r as f64).collect();
+                assert_eq!(got[j].to_bits(), mean_error(&errors).to_bits(), "{runs} runs, job {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_job_with_a_diverged_item_costs_infinity() {
+        let items = work_items(&[job(0.5), job(1.5)], 16);
+        let mut results: Vec<ResultItem> = items.iter().map(answer).collect();
+        results[1].status = ItemStatus::Diverged as u32;
+        let got = costs(&results, 16);
+        assert!(got[0].is_infinite());
+        assert!(got[1].is_finite());
     }
 }

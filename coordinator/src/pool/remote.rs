@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
-    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
+    ControlKind, HelloKind, PoolControl, ProblemMessage, ResultMessage, WorkItem, WorkMessage, WorkerHello,
 };
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use robopt_protocol::services::MAX_WORKERS;
@@ -68,13 +68,15 @@ impl Inbox {
 
 struct RemoteWorker {
     work: Publisher<'static>,
+    problem: Publisher<'static>,
 }
 
 pub struct RemoteTransport {
     pub endpoint: Endpoint,
     run_id: u64,
     seed: u64,
-    problem: WireProblem,
+    /// The run's problem as sent to every worker before its work.
+    problem: Box<ProblemMessage>,
     session: zenoh::Session,
     inbox: Arc<Inbox>,
     /// The wait set's end of the wake-up socket.
@@ -112,7 +114,7 @@ impl RemoteTransport {
         credentials: Option<&Credentials>,
         run_id: u64,
         seed: u64,
-        problem: WireProblem,
+        problem: Box<ProblemMessage>,
     ) -> Result<RemoteTransport, RunError> {
         let config = remote::coordinator_config(&endpoint, credentials)?;
         let session = zenoh::open(config)
@@ -181,9 +183,12 @@ impl RemoteTransport {
         })
     }
 
-    pub fn set_run(&mut self, seed: u64, problem: WireProblem) {
+    pub fn set_run(&mut self, seed: u64, problem: Box<ProblemMessage>) {
         self.seed = seed;
         self.problem = problem;
+        for worker in self.workers.values() {
+            let _ = worker.problem.put(remote::bytes_of(&*self.problem)).wait();
+        }
     }
 
     /// Workers whose goodbye may still come: the admitted ones, and those
@@ -229,7 +234,14 @@ impl RemoteTransport {
             }
             let work = remote::declare_publisher(&self.session, keys::work(hello.worker_id))
                 .map_err(zenoh_error("work publisher"))?;
-            self.workers.insert(hello.worker_id, RemoteWorker { work });
+            let problem = remote::declare_publisher(&self.session, keys::problem(hello.worker_id))
+                .map_err(zenoh_error("problem publisher"))?;
+            self.workers.insert(hello.worker_id, RemoteWorker { work, problem });
+        }
+        // The problem before the welcome (the worker keeps it whatever run
+        // it names); again on a repeated hello, as the welcome.
+        if let Some(worker) = self.workers.get(&hello.worker_id) {
+            let _ = worker.problem.put(remote::bytes_of(&*self.problem)).wait();
         }
         self.publish_control(ControlKind::Welcome, hello.worker_id);
         Ok(Some(TransportEvent::Joined {
@@ -326,7 +338,7 @@ impl RemoteTransport {
         let Some(remote) = self.workers.get(&(worker & !REMOTE_ID_BIT)) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
-        for message in WorkMessage::batches(self.run_id, self.seed, self.problem, items) {
+        for message in WorkMessage::batches(self.run_id, self.seed, self.problem.digest, items) {
             remote
                 .work
                 .put(remote::batch_bytes(&message))
@@ -348,7 +360,7 @@ mod tests {
     use std::sync::mpsc;
     use std::time::{Duration, Instant};
 
-    use robopt_protocol::messages::{ResultItem, ResultMessage, WireProblem, WorkerHello, MAX_BATCH_ITEMS};
+    use robopt_protocol::messages::{ResultItem, ResultMessage, WorkerHello, MAX_BATCH_ITEMS};
     use robopt_protocol::remote::{self, keys, Endpoint};
     use robopt_protocol::{Problem, PROTOCOL_VERSION};
     use zenoh::Wait;
@@ -406,7 +418,7 @@ mod tests {
     #[test]
     fn results_from_a_peer_that_is_not_an_admitted_worker_are_never_used() {
         let endpoint = Endpoint::parse(&format!("tcp/127.0.0.1:{}", free_port()), "--listen").unwrap();
-        let problem = WireProblem::from(&Problem::default());
+        let problem = super::super::evaluator::problem_message(RUN, &Problem::default()).unwrap();
         let mut t = RemoteTransport::open(endpoint.clone(), None, RUN, 1, problem).unwrap();
         let peer = zenoh::open(remote::worker_config(&endpoint, None).unwrap())
             .wait()

@@ -14,7 +14,7 @@ use iceoryx2::prelude::*;
 use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
 use iceoryx2_bb_posix::socket_pair::StreamingSocket;
 use robopt_protocol::messages::{
-    ControlKind, HelloKind, PoolControl, ResultMessage, WireProblem, WorkItem, WorkMessage, WorkerHello,
+    ControlKind, HelloKind, PoolControl, ProblemMessage, ResultMessage, WorkItem, WorkMessage, WorkerHello,
 };
 use robopt_protocol::services::{self, PoolEvent, PoolName, PoolServices, COORDINATOR_NODE, MAX_WORKERS};
 use robopt_protocol::PROTOCOL_VERSION;
@@ -32,6 +32,7 @@ const MISSING_GRACE: Duration = Duration::from_secs(1);
 struct WorkerPorts {
     pid: u32,
     work: Publisher<Ipc, WorkMessage, ()>,
+    problem: Publisher<Ipc, ProblemMessage, ()>,
     wakeup: Notifier<Ipc>,
     // Keeps the worker's services open from this side too.
     _channel: services::WorkerChannel,
@@ -52,7 +53,8 @@ pub struct ShmTransport {
     pub pool: PoolName,
     run_id: u64,
     seed: u64,
-    problem: WireProblem,
+    /// The run's problem as sent to every worker before its work.
+    problem: Box<ProblemMessage>,
     workers: BTreeMap<WorkerId, WorkerPorts>,
     hello: Subscriber<Ipc, WorkerHello, ()>,
     control: Publisher<Ipc, PoolControl, ()>,
@@ -76,7 +78,7 @@ fn port_error<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl 
 impl ShmTransport {
     /// Joins `pool` as its coordinator; refused when the pool has a living
     /// coordinator. Clears what dead members of the pool left behind.
-    pub fn open(pool: PoolName, run_id: u64, seed: u64, problem: WireProblem) -> Result<ShmTransport, RunError> {
+    pub fn open(pool: PoolName, run_id: u64, seed: u64, problem: Box<ProblemMessage>) -> Result<ShmTransport, RunError> {
         let nodes = services::pool_nodes(&pool)?;
         if let Some(other) = nodes.iter().find(|n| n.alive && n.name == COORDINATOR_NODE) {
             return Err(RunError::bad_input(format!(
@@ -151,12 +153,14 @@ impl ShmTransport {
 
     /// Later work is for another problem or seed (a study reuses one pool
     /// for many runs; the workers rebuild their cost model when these change).
-    pub fn set_run(&mut self, seed: u64, problem: WireProblem) {
+    pub fn set_run(&mut self, seed: u64, problem: Box<ProblemMessage>) {
         self.seed = seed;
         self.problem = problem;
+        for ports in self.workers.values() {
+            publish_problem(&ports.problem, &self.problem);
+        }
     }
 
-    /// Tells every worker the run is over.
     /// Tells every worker the run is over; from now on no worker is admitted.
     pub fn stop_all(&mut self) {
         self.stopping = true;
@@ -184,6 +188,11 @@ impl ShmTransport {
             }
             let channel = services::open_worker_channel(&self.node, hello.worker_id)?;
             let work = channel.work.publisher_builder().create().map_err(port_error("work"))?;
+            let problem = channel
+                .problem
+                .publisher_builder()
+                .create()
+                .map_err(port_error("problem"))?;
             let wakeup = channel
                 .events
                 .notifier_builder()
@@ -194,10 +203,16 @@ impl ShmTransport {
                 WorkerPorts {
                     pid: hello.pid,
                     work,
+                    problem,
                     wakeup,
                     _channel: channel,
                 },
             );
+        }
+        // The problem before the welcome (the worker keeps it whatever run
+        // it names); again on a repeated hello, as the welcome.
+        if let Some(ports) = self.workers.get(&hello.worker_id) {
+            publish_problem(&ports.problem, &self.problem);
         }
         // Welcome again on a repeated hello: the first welcome may have been
         // sent before the worker's control subscriber saw it.
@@ -294,6 +309,14 @@ impl ShmTransport {
     }
 }
 
+/// Sends the problem of a run to one worker; a worker that misses it
+/// rejects that run's work, which the dispatcher then gives to others.
+fn publish_problem(port: &Publisher<Ipc, ProblemMessage, ()>, problem: &ProblemMessage) {
+    if let Ok(sample) = port.loan_uninit() {
+        let _ = sample.write_payload(*problem).send();
+    }
+}
+
 /// What the transport knows of its workers' lives besides the node list.
 #[derive(Debug, Default)]
 struct Liveness {
@@ -338,7 +361,7 @@ impl ShmTransport {
         let Some(ports) = self.workers.get(&worker) else {
             return Ok(()); // it left; the dispatcher re-sends its items
         };
-        for message in WorkMessage::batches(self.run_id, self.seed, self.problem, items) {
+        for message in WorkMessage::batches(self.run_id, self.seed, self.problem.digest, items) {
             let sample = ports
                 .work
                 .loan_uninit()

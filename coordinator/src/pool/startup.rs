@@ -4,7 +4,6 @@
 
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::WireProblem;
 use robopt_protocol::services::PoolName;
 use robopt_protocol::Problem;
 
@@ -41,7 +40,8 @@ impl PoolEvaluator {
             .map(|d| d.as_nanos())
             .unwrap_or(1);
         let run_id = (u64::from(std::process::id()) << 40) ^ (nanos as u64) | 1;
-        let corner_count = robopt_worker::cost::corner_count(problem);
+        let runs = robopt_worker::cost::runs(problem);
+        let message = super::evaluator::problem_message(run_id, problem)?;
         // The zenoh side first: it can fail on what the user gave (the
         // endpoint), and then nothing else exists yet to clean up.
         let remote = match &options.listen {
@@ -50,7 +50,7 @@ impl PoolEvaluator {
                 listen.credentials.as_ref(),
                 run_id,
                 seed,
-                WireProblem::from(problem),
+                message.clone(),
             )?),
             None => None,
         };
@@ -64,7 +64,7 @@ impl PoolEvaluator {
         } else {
             Vec::new()
         };
-        let transport = match ShmTransport::open(pool.clone(), run_id, seed, WireProblem::from(problem)) {
+        let transport = match ShmTransport::open(pool.clone(), run_id, seed, message) {
             Ok(transport) => transport,
             Err(e) => {
                 spawn::stop_children(&mut children, Duration::ZERO);
@@ -86,7 +86,8 @@ impl PoolEvaluator {
             fallback: None,
             problem: problem.clone(),
             seed,
-            corner_count,
+            run_id,
+            runs,
             join_timeout: options.join_timeout,
             report: PoolReport {
                 pool: pool.as_str().to_string(),

@@ -26,17 +26,17 @@ pub(crate) fn claims(study: &StudyReport) -> String {
         "- **DE below GA**: DE's reported design has the lower Monte Carlo mean error in {de_truth} of {} robust cases; DE's median cost over seeds is the lower in {de_median} of {}. Both ran the same budget here ({} and {} evaluations), so the study's \"with fewer NOF\" is not what is tested; the study reports 3030 for its GA.",
         pairs.len(), pairs.len(), nof.0, nof.1
     );
-    let designs: Vec<[f64; 4]> = study
+    let designs: Vec<&[f64]> = study
         .entries
         .iter()
         .filter(|e| e.optimizer == "de")
-        .map(|e| e.best_design.to_array())
+        .map(|e| e.best_design.values.as_slice())
         .collect();
     let mut distinct = 0;
     for (i, a) in designs.iter().enumerate() {
         if designs[..i]
             .iter()
-            .all(|b| a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-3))
+            .all(|b| a.iter().zip(b.iter()).any(|(x, y)| (x - y).abs() > 1e-3))
         {
             distinct += 1;
         }

@@ -58,7 +58,7 @@ pub(crate) fn write_figures(out: &Path, study: &StudyReport, cases: &[(String, P
                 } else {
                     format!("arm-{optimizer}.svg")
                 };
-                plot::arm_motion(&out.join(name), problem, e.best_design, e.seed)?;
+                plot::arm_motion(&out.join(name), problem, &e.best_design.values, e.seed)?;
             }
         }
     }

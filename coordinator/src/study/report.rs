@@ -3,17 +3,17 @@
 //! design the study reports — chosen by Monte Carlo truth among the seeds'
 //! optima, not by the luck of one seed's noise draw (study.json).
 
-use robopt_protocol::Design;
 use robopt_worker::montecarlo::McStats;
 use serde::Serialize;
 
+use crate::report::NamedDesign;
 use crate::run::GenerationRecord;
 
 /// One seed's run.
 #[derive(Debug, Clone, Serialize)]
 pub struct SeedRun {
     pub seed: u64,
-    pub best_design: Design,
+    pub best_design: NamedDesign,
     /// Its robust (or deterministic) cost under its seed, m.
     pub best_cost_m: f64,
     /// Monte Carlo check of its optimum (robust cases).
@@ -40,7 +40,7 @@ pub struct StudyEntry {
     /// The seed whose cost is the median over seeds (the lower middle one
     /// for an even count).
     pub median_seed: u64,
-    pub best_design: Design,
+    pub best_design: NamedDesign,
     /// The reported design's cost under its seed, m.
     pub best_cost_m: f64,
     /// Variables of the reported design at (within 1 % of the range of) a

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use robopt_protocol::paper::{self, RECONSTRUCTED_NOTE};
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::Problem;
 
 use crate::cli::{PoolPlan, StudyArgs};
 use crate::evaluator::{Evaluator, InProcess};
@@ -129,11 +129,11 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     let mut entries = Vec::new();
     for (case, problem) in &cases {
         let robust = !problem.is_deterministic();
-        let centre = Design::from_array(problem.bounds.centre());
+        let centre: Vec<f64> = problem.variables().iter().map(|(_, _, [lo, hi])| 0.5 * (lo + hi)).collect();
         let mc_centre = if robust {
             Some(crate::interrupt::monte_carlo(
                 problem,
-                centre,
+                &centre,
                 args.mc,
                 1,
                 RunError::failed,
@@ -155,7 +155,7 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 let (wall0, cpu0) = (Instant::now(), report::cpu_seconds());
                 let (outcome, worker_cpu) = match pool.as_mut() {
                     Some(pool) => {
-                        pool.retarget(problem, seed);
+                        pool.retarget(problem, seed)?;
                         let before = pool.worker_compute_s();
                         let outcome = optimise(problem, &settings, pool, &mut progress)?;
                         (outcome, pool.worker_compute_s() - before)
@@ -173,7 +173,7 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 let mc = if robust {
                     Some(crate::interrupt::monte_carlo(
                         problem,
-                        outcome.best_design,
+                        &outcome.best_design,
                         args.mc,
                         seed,
                         RunError::failed,
@@ -183,7 +183,7 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 };
                 runs.push(SeedRun {
                     seed,
-                    best_design: outcome.best_design,
+                    best_design: crate::report::NamedDesign::new(problem, &outcome.best_design),
                     best_cost_m: outcome.best_cost_m,
                     mc,
                     wall_s: wall0.elapsed().as_secs_f64(),
@@ -265,9 +265,9 @@ fn entry_of(
             CHOSEN_BY_COST
         },
         median_seed,
-        best_design: best.best_design,
+        best_design: best.best_design.clone(),
         best_cost_m: best.best_cost_m,
-        at_bounds: report::at_bounds(problem, &best.best_design),
+        at_bounds: report::at_bounds(problem, &best.best_design.values),
         nof: outcome.nof,
         corner_simulations: outcome.corner_simulations,
         wall_s: runs.iter().map(|r| r.wall_s).sum(),

@@ -51,13 +51,19 @@ pub(crate) fn tables(study: &StudyReport) -> String {
             ""
         };
         let _ = writeln!(md, "## Designs, {}{heading}\n", long_name(optimizer));
+        // Every case of a study has the variables of the first.
+        let columns: Vec<(String, &str)> = study
+            .entries
+            .first()
+            .map(|e| e.best_design.names.iter().map(|n| (n.clone(), unit_of(n))).collect())
+            .unwrap_or_default();
+        let heads: String = columns.iter().map(|(n, u)| format!(" {n} ({u}) |")).collect();
         let _ = writeln!(
             md,
-            "| case | l1 (m) | l2 (m) | m1 (kg) | m2 (kg) | cost (m) | Monte Carlo mean (m) | NOF | CPU, all seeds (s) | seed (median seed) |"
+            "| case |{heads} cost (m) | Monte Carlo mean (m) | NOF | CPU, all seeds (s) | seed (median seed) |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|{}---|---|---|---|---|", "---|".repeat(columns.len()));
         for e in study.entries.iter().filter(|e| &e.optimizer == optimizer) {
-            let d = e.best_design;
             let flag = |name: &str, value: f64| {
                 let mark = e
                     .at_bounds
@@ -67,14 +73,14 @@ pub(crate) fn tables(study: &StudyReport) -> String {
                 format!("{value:.4}{mark}")
             };
             let mc = e.mc.map_or("–".to_string(), |m| format!("{:.4e}", m.mean_m));
+            let values: String = columns
+                .iter()
+                .map(|(name, _)| format!(" {} |", flag(name, e.best_design.get(name).unwrap_or(f64::NAN))))
+                .collect();
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {} | {:.4e} | {mc} | {} | {:.3} | {} ({}) |",
+                "| {} |{values} {:.4e} | {mc} | {} | {:.3} | {} ({}) |",
                 e.case,
-                flag("l1", d.l1),
-                flag("l2", d.l2),
-                flag("m1", d.m1),
-                flag("m2", d.m2),
                 e.best_cost_m,
                 e.nof,
                 e.cpu_s,
@@ -207,5 +213,17 @@ fn wilcoxon_kind(pairs: usize) -> String {
         )
     } else {
         format!("normal approximation without continuity correction ({pairs} seeds)")
+    }
+}
+
+/// The unit of a design variable by its name: masses `m…` in kg, angles
+/// `alpha…`/`theta…` in rad, lengths in m.
+fn unit_of(name: &str) -> &'static str {
+    if name.starts_with("alpha") || name.starts_with("theta") {
+        "rad"
+    } else if name.starts_with('m') {
+        "kg"
+    } else {
+        "m"
     }
 }

@@ -15,10 +15,7 @@ mod work;
 pub use control::{ControlKind, PoolControl};
 pub use hello::{HelloKind, WorkerHello};
 pub use result::{ItemStatus, ResultItem, ResultMessage};
-pub use work::{WireProblem, WorkItem, WorkMessage};
+pub use work::{problem_digest, ProblemMessage, WorkItem, WorkMessage, MAX_DESIGN, MAX_PROBLEM_BYTES, RUNS_PER_ITEM};
 
 /// Work items (or results) one message carries at most.
 pub const MAX_BATCH_ITEMS: usize = 32;
-
-/// Corner errors one result carries at most (the L8 array has 8 rows).
-pub const MAX_CORNERS: usize = 8;

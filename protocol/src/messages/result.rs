@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::*;
 
-use super::MAX_CORNERS;
+use super::RUNS_PER_ITEM;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
@@ -16,27 +16,34 @@ pub enum ItemStatus {
     /// The simulation of a corner diverged: `errors_m` holds +∞ there (and
     /// the other corners' errors); the design is infeasible.
     Diverged = 3,
+    /// The run's problem did not validate at the worker (its stderr says
+    /// why): the worker cannot cost it.
+    BadProblem = 4,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("robopt.ResultItem.v1")]
+#[type_name("robopt.ResultItem.v3")]
 #[repr(C)]
 pub struct ResultItem {
     pub item_id: u64,
     /// An [`ItemStatus`] as u32.
     pub status: u32,
-    /// The corners simulated (as in the work item).
-    pub corner_mask: u32,
-    /// Final error of corner r at index r, m.
-    pub errors_m: [f64; MAX_CORNERS],
+    /// The runs simulated (as in the work item): bit r is run `first_run + r`.
+    pub run_mask: u32,
+    pub first_run: u32,
+    pub _reserved: u32,
+    /// Final error of run `first_run + r` at index r, m.
+    pub errors_m: [f64; RUNS_PER_ITEM],
 }
 
 impl ResultItem {
     pub const EMPTY: ResultItem = ResultItem {
         item_id: 0,
         status: 0,
-        corner_mask: 0,
-        errors_m: [0.0; MAX_CORNERS],
+        run_mask: 0,
+        first_run: 0,
+        _reserved: 0,
+        errors_m: [0.0; RUNS_PER_ITEM],
     };
 
     pub fn status(&self) -> Option<ItemStatus> {
@@ -45,13 +52,14 @@ impl ResultItem {
             1 => Some(ItemStatus::Unreachable),
             2 => Some(ItemStatus::Rejected),
             3 => Some(ItemStatus::Diverged),
+            4 => Some(ItemStatus::BadProblem),
             _ => None,
         }
     }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("robopt.ResultMessage.v1")]
+#[type_name("robopt.ResultMessage.v3")]
 #[repr(C)]
 pub struct ResultMessage {
     pub run_id: u64,

@@ -1,152 +1,144 @@
-//! Coordinator → one worker: designs to cost, with everything needed to cost
-//! them (problem and seed), so a worker needs no other state.
+//! Coordinator → one worker: the problem of a run, once (`ProblemMessage`),
+//! and then designs to cost (`WorkMessage`), which name the problem by its
+//! digest. A work item carries a design vector and the runs (tolerance
+//! corners) to simulate, at most 8 of them: a candidate of a large array
+//! (L16 … L64) is several items.
 
 use iceoryx2::prelude::*;
 
-use crate::{Bounds, Disturbance, Problem, SimulationSettings, Task, Tolerance, Trajectory};
+use crate::Problem;
 
-/// The problem in plain fields (SPEC §5 meaning, same units).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("robopt.WireProblem.v1")]
+/// Design variables a work item carries at most: five parameters of seven
+/// links.
+pub const MAX_DESIGN: usize = 35;
+
+/// Runs one work item asks for at most (one lane-kernel call).
+pub const RUNS_PER_ITEM: usize = 8;
+
+/// Bytes of problem text a problem message carries at most.
+pub const MAX_PROBLEM_BYTES: usize = 16 * 1024;
+
+/// FNV-1a of a problem's text: the name work messages give it.
+pub fn problem_digest(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The problem of a run as the TOML text of its file schema (defaults
+/// filled in); a worker reads and validates it as if from a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[type_name("robopt.ProblemMessage.v3")]
 #[repr(C)]
-pub struct WireProblem {
-    /// 0 cubic, 1 quintic.
-    pub trajectory: u32,
-    pub elbow_sign: i32,
-    pub start: [f64; 2],
-    pub destination: [f64; 2],
-    pub duration: f64,
-    /// l1, l2, m1, m2 [min, max].
-    pub bounds: [[f64; 2]; 4],
-    pub joint_limits: [[f64; 2]; 2],
-    /// l1, l2, m1, m2 ±3σ half-widths.
-    pub tolerance: [f64; 4],
-    pub torque_sigma: [f64; 2],
-    pub phi: f64,
-    /// 1: common random numbers; 0: a realisation per evaluation.
-    pub common_random_numbers: u32,
+pub struct ProblemMessage {
+    pub run_id: u64,
+    /// [`problem_digest`] of the text.
+    pub digest: u64,
+    /// Valid bytes of `text`.
+    pub len: u32,
     pub _reserved: u32,
-    pub dt: f64,
-    pub friction: [f64; 2],
-    pub gravity: f64,
+    pub text: [u8; MAX_PROBLEM_BYTES],
 }
 
-impl From<&Problem> for WireProblem {
-    fn from(p: &Problem) -> Self {
-        WireProblem {
-            trajectory: match p.task.trajectory {
-                Trajectory::Cubic => 0,
-                Trajectory::Quintic => 1,
-            },
-            elbow_sign: p.task.elbow_sign,
-            start: p.task.start,
-            destination: p.task.destination,
-            duration: p.task.duration,
-            bounds: [p.bounds.l1, p.bounds.l2, p.bounds.m1, p.bounds.m2],
-            joint_limits: p.bounds.joint_limits,
-            tolerance: p.tolerance.as_array(),
-            torque_sigma: p.disturbance.torque_sigma,
-            phi: p.disturbance.phi,
-            common_random_numbers: u32::from(p.disturbance.common_random_numbers),
-            _reserved: 0,
-            dt: p.simulation.dt,
-            friction: p.simulation.friction,
-            gravity: p.simulation.gravity,
+impl ProblemMessage {
+    /// The message of `problem`; None when its text is too long (a problem
+    /// that validated is never near the limit).
+    pub fn new(run_id: u64, problem: &Problem) -> Option<ProblemMessage> {
+        let text = problem.to_toml();
+        let bytes = text.as_bytes();
+        if bytes.len() > MAX_PROBLEM_BYTES {
+            return None;
         }
+        let mut message = ProblemMessage {
+            run_id,
+            digest: problem_digest(&text),
+            len: bytes.len() as u32,
+            _reserved: 0,
+            text: [0; MAX_PROBLEM_BYTES],
+        };
+        message.text[..bytes.len()].copy_from_slice(bytes);
+        Some(message)
+    }
+
+    /// The problem, validated like one read from a file, if the text is
+    /// whole (its digest matches): a peer's message is never trusted.
+    pub fn problem(&self) -> Result<Problem, crate::ProblemError> {
+        let bytes = &self.text[..(self.len as usize).min(MAX_PROBLEM_BYTES)];
+        let text = std::str::from_utf8(bytes)
+            .map_err(|_| crate::ProblemError::invalid("problem message", "its text", "is not UTF-8"))?;
+        if problem_digest(text) != self.digest {
+            return Err(crate::ProblemError::invalid(
+                "problem message",
+                format!("digest {:016x}", self.digest),
+                "does not match its text",
+            ));
+        }
+        Problem::from_toml(text)
     }
 }
 
-impl WireProblem {
-    /// The problem, validated like one read from a file: a peer's message is
-    /// never trusted.
-    pub fn to_problem(&self) -> Result<Problem, crate::ProblemError> {
-        let trajectory = match self.trajectory {
-            0 => Trajectory::Cubic,
-            1 => Trajectory::Quintic,
-            other => {
-                return Err(crate::ProblemError::invalid(
-                    "task.trajectory",
-                    other,
-                    "unknown trajectory code",
-                ))
-            }
-        };
-        let [l1, l2, m1, m2] = self.bounds;
-        let [tl1, tl2, tm1, tm2] = self.tolerance;
-        let problem = Problem {
-            task: Task {
-                trajectory,
-                start: self.start,
-                destination: self.destination,
-                duration: self.duration,
-                elbow_sign: self.elbow_sign,
-            },
-            bounds: Bounds {
-                l1,
-                l2,
-                m1,
-                m2,
-                joint_limits: self.joint_limits,
-            },
-            tolerance: Tolerance {
-                l1: tl1,
-                l2: tl2,
-                m1: tm1,
-                m2: tm2,
-            },
-            disturbance: Disturbance {
-                torque_sigma: self.torque_sigma,
-                phi: self.phi,
-                common_random_numbers: self.common_random_numbers != 0,
-            },
-            simulation: SimulationSettings {
-                dt: self.dt,
-                friction: self.friction,
-                gravity: self.gravity,
-            },
-        };
-        problem.validate()?;
-        Ok(problem)
-    }
-}
-
-/// One design to cost, on the corners its mask names.
+/// One design to cost, on the runs its mask names.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("robopt.WorkItem.v1")]
+#[type_name("robopt.WorkItem.v3")]
 #[repr(C)]
 pub struct WorkItem {
     /// Unique within the run.
     pub item_id: u64,
-    /// l1, l2, m1, m2 (m, m, kg, kg).
-    pub design: [f64; 4],
+    /// The design vector in the problem's order; past `design_len`, zeros.
+    pub design: [f64; MAX_DESIGN],
+    pub design_len: u32,
     /// The disturbance realisation, when each evaluation draws its own.
     pub replicate: u32,
-    /// Bit r set: simulate corner r.
-    pub corner_mask: u32,
-}
-
-/// A batch of work for one worker.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("robopt.WorkMessage.v1")]
-#[repr(C)]
-pub struct WorkMessage {
-    pub run_id: u64,
-    /// Seed of the disturbance streams.
-    pub seed: u64,
-    pub problem: WireProblem,
-    /// Valid entries of `items`.
-    pub count: u32,
-    pub _reserved: u32,
-    pub items: [WorkItem; super::MAX_BATCH_ITEMS],
+    /// Bit r set: simulate run `first_run + r` (r < 8).
+    pub run_mask: u32,
+    pub first_run: u32,
 }
 
 impl WorkItem {
     pub const EMPTY: WorkItem = WorkItem {
         item_id: 0,
-        design: [0.0; 4],
+        design: [0.0; MAX_DESIGN],
+        design_len: 0,
         replicate: 0,
-        corner_mask: 0,
+        run_mask: 0,
+        first_run: 0,
     };
+
+    /// An item for `design` (at most [`MAX_DESIGN`] values).
+    pub fn new(design: &[f64], replicate: u32, first_run: u32, run_mask: u32) -> WorkItem {
+        let mut item = WorkItem {
+            design_len: design.len().min(MAX_DESIGN) as u32,
+            replicate,
+            first_run,
+            run_mask,
+            ..WorkItem::EMPTY
+        };
+        let n = item.design_len as usize;
+        item.design[..n].copy_from_slice(&design[..n]);
+        item
+    }
+
+    /// The design vector, bounded by the array whatever `design_len` claims.
+    pub fn design(&self) -> &[f64] {
+        &self.design[..(self.design_len as usize).min(MAX_DESIGN)]
+    }
+}
+
+/// A batch of work for one worker.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
+#[type_name("robopt.WorkMessage.v3")]
+#[repr(C)]
+pub struct WorkMessage {
+    pub run_id: u64,
+    /// Seed of the disturbance streams.
+    pub seed: u64,
+    /// The problem, by its [`problem_digest`] (sent before as a
+    /// [`ProblemMessage`]).
+    pub problem_digest: u64,
+    /// Valid entries of `items`.
+    pub count: u32,
+    pub _reserved: u32,
+    pub items: [WorkItem; super::MAX_BATCH_ITEMS],
 }
 
 impl WorkMessage {
@@ -154,14 +146,14 @@ impl WorkMessage {
     pub fn batches(
         run_id: u64,
         seed: u64,
-        problem: WireProblem,
+        problem_digest: u64,
         items: &[WorkItem],
     ) -> impl Iterator<Item = WorkMessage> + '_ {
         items.chunks(super::MAX_BATCH_ITEMS).map(move |chunk| {
             let mut message = WorkMessage {
                 run_id,
                 seed,
-                problem,
+                problem_digest,
                 count: chunk.len() as u32,
                 _reserved: 0,
                 items: [WorkItem::EMPTY; super::MAX_BATCH_ITEMS],
@@ -185,17 +177,27 @@ mod tests {
     fn a_problem_survives_the_wire() {
         for name in crate::paper::case_names() {
             let p = crate::paper::case(&name).unwrap();
-            assert_eq!(WireProblem::from(&p).to_problem().unwrap(), p, "{name}");
+            let message = ProblemMessage::new(7, &p).unwrap();
+            assert_eq!(message.problem().unwrap(), p, "{name}");
         }
     }
 
     #[test]
     fn a_corrupt_problem_from_a_peer_is_refused() {
-        let mut wire = WireProblem::from(&Problem::default());
-        wire.dt = f64::NAN;
-        assert!(wire.to_problem().is_err());
-        wire = WireProblem::from(&Problem::default());
-        wire.trajectory = 9;
-        assert!(wire.to_problem().is_err());
+        let mut message = ProblemMessage::new(7, &Problem::default()).unwrap();
+        message.text[3] ^= 1;
+        assert!(message.problem().unwrap_err().to_string().contains("digest"));
+        let mut message = ProblemMessage::new(7, &Problem::default()).unwrap();
+        message.len = MAX_PROBLEM_BYTES as u32 + 9;
+        assert!(message.problem().is_err());
+    }
+
+    #[test]
+    fn an_item_carries_its_design_and_no_more() {
+        let item = WorkItem::new(&[0.4, 0.3, 2.0, 1.5], 3, 8, 0xff);
+        assert_eq!(item.design(), &[0.4, 0.3, 2.0, 1.5]);
+        let mut lying = item;
+        lying.design_len = 1000;
+        assert_eq!(lying.design().len(), MAX_DESIGN);
     }
 }

@@ -8,7 +8,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use robopt_protocol::messages::{WorkMessage, WorkerHello};
 use robopt_protocol::services::{self, PoolEvent, PoolName, COORDINATOR_NODE};
 
-use super::batch::{cost_batch, RunCache};
+use super::batch::Costing;
 use super::session::{new_worker_id, Joining, ServeEnd, Session, LIVENESS_PERIOD};
 use super::ServeError;
 
@@ -43,6 +43,11 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
         .subscriber_builder()
         .create()
         .map_err(ServeError::port("create the worker's work port"))?;
+    let problems = channel
+        .problem
+        .subscriber_builder()
+        .create()
+        .map_err(ServeError::port("create the worker's problem port"))?;
     let work_wakeup = channel
         .events
         .listener_builder()
@@ -107,7 +112,10 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
         format!("the coordinator of pool {}", options.pool.as_str()),
     );
     let mut last_look = std::time::Instant::now();
-    let mut cache: Option<RunCache> = None;
+    let mut costing = Costing::new();
+    // Work whose problem has not arrived yet (it was published first, but
+    // on another topic).
+    let mut waiting: Vec<WorkMessage> = Vec::new();
     let mut items_costed = 0u64;
 
     let end = loop {
@@ -132,7 +140,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
                     }
                     session.report_leaving(&ServeEnd::CoordinatorGone, items_costed);
                     items_costed = 0;
-                    cache = None;
+                    waiting.clear();
                     node.try_cleanup_dead_nodes();
                     session.next_run();
                     continue;
@@ -161,7 +169,7 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
                 }
                 session.report_leaving(&end, items_costed);
                 items_costed = 0;
-                cache = None;
+                waiting.clear();
                 node.try_cleanup_dead_nodes();
                 session.next_run();
                 continue;
@@ -170,14 +178,34 @@ pub fn serve(options: &ServeOptions) -> Result<(ServeEnd, u64), ServeError> {
             None => {}
         }
 
+        let learn = |costing: &mut Costing| {
+            // Kept whatever run they name: a problem comes before the
+            // welcome to its run.
+            while let Ok(Some(sample)) = problems.receive() {
+                costing.learn(sample.payload());
+            }
+        };
+        learn(&mut costing);
         while let Ok(Some(sample)) = work.receive() {
             let message: &WorkMessage = sample.payload();
-            if !session.serves(message.run_id) {
-                continue; // not for the run this worker serves
+            if session.serves(message.run_id) {
+                waiting.push(*message);
             }
-            let reply = cost_batch(&mut cache, message, id);
+        }
+        if waiting.iter().any(|m| !costing.knows(m.problem_digest)) {
+            learn(&mut costing);
+        }
+        let mut ready = Vec::new();
+        waiting.retain(|m| {
+            let known = costing.knows(m.problem_digest);
+            if known {
+                ready.push(*m);
+            }
+            !known
+        });
+        for message in &ready {
+            let reply = costing.cost(message, id);
             items_costed += u64::from(reply.count);
-            drop(sample);
             let sample = results.loan_uninit().map_err(ServeError::port("publish results"))?;
             sample
                 .write_payload(reply)

@@ -11,12 +11,12 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use robopt_protocol::messages::{WorkMessage, WorkerHello};
+use robopt_protocol::messages::{ProblemMessage, WorkMessage, WorkerHello};
 use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
-use super::batch::{cost_batch, RunCache};
+use super::batch::Costing;
 use super::session::{new_worker_id, Joining, ServeEnd, Session};
 use super::ServeError;
 
@@ -34,6 +34,7 @@ pub struct RemoteOptions {
 /// What the zenoh callbacks hand to the worker's loop.
 enum Incoming {
     Work(Vec<u8>),
+    Problem(Vec<u8>),
     Control(Vec<u8>),
     Coordinator { alive: bool },
 }
@@ -147,6 +148,14 @@ fn serve_session(
         })
         .wait()
         .map_err(ServeError::zenoh("declare the worker's work subscriber"))?;
+    let problem_tx = tx.clone();
+    let _problem = session
+        .declare_subscriber(keys::problem(id))
+        .callback(move |sample| {
+            let _ = problem_tx.send(Incoming::Problem(sample.payload().to_bytes().into_owned()));
+        })
+        .wait()
+        .map_err(ServeError::zenoh("declare the worker's problem subscriber"))?;
     let control_tx = tx.clone();
     let _control = session
         .declare_subscriber(keys::CONTROL)
@@ -184,7 +193,8 @@ fn serve_session(
     // The costing threads: each takes whole messages, keeps its own cost
     // model, and publishes its results itself.
     let items_costed = Arc::new(AtomicU64::new(0));
-    let (queue_tx, queue_rx) = mpsc::channel::<WorkMessage>();
+    // A work message goes with its problem, which each thread learns once.
+    let (queue_tx, queue_rx) = mpsc::channel::<(WorkMessage, Arc<ProblemMessage>)>();
     let queue_rx = Arc::new(Mutex::new(queue_rx));
     let publish_failed = Arc::new(Mutex::new(None::<zenoh::Error>));
     let threads: Vec<_> = (0..options.joining.cores)
@@ -194,14 +204,15 @@ fn serve_session(
             let counted = Arc::clone(&items_costed);
             let failed = Arc::clone(&publish_failed);
             std::thread::spawn(move || {
-                let mut cache: Option<RunCache> = None;
+                let mut costing = Costing::new();
                 loop {
                     let message = match queue.lock() {
                         Ok(queue) => queue.recv(),
                         Err(_) => return,
                     };
-                    let Ok(message) = message else { return };
-                    let reply = cost_batch(&mut cache, &message, id);
+                    let Ok((message, problem)) = message else { return };
+                    costing.learn(&problem);
+                    let reply = costing.cost(&message, id);
                     counted.fetch_add(u64::from(reply.count), Ordering::Relaxed);
                     if let Err(e) = results.put(remote::batch_bytes(&reply)).wait() {
                         if let Ok(mut failed) = failed.lock() {
@@ -216,6 +227,10 @@ fn serve_session(
 
     let mut exchange = Session::new(id, options.joining, format!("the coordinator at {}", options.endpoint));
     let mut coordinator_seen = false;
+    // The problems of the runs served, newest last, and work waiting for
+    // its problem (zenoh may deliver two keys' samples in either order).
+    let mut problems: Vec<Arc<ProblemMessage>> = Vec::new();
+    let mut waiting: Vec<WorkMessage> = Vec::new();
     let outcome = loop {
         if stop.load(Ordering::Relaxed) {
             break Ok(ServeEnd::Signalled);
@@ -248,14 +263,37 @@ fn serve_session(
                     break Ok(end);
                 }
             }
+            Incoming::Problem(bytes) => {
+                let Some(message) = remote::from_bytes::<ProblemMessage>(&bytes) else {
+                    continue; // not a problem message of this version
+                };
+                // Kept whatever run it names: it may come before the welcome.
+                if !problems.iter().any(|p| p.digest == message.digest) {
+                    problems.push(Arc::new(message));
+                    if problems.len() > 4 {
+                        problems.remove(0);
+                    }
+                }
+            }
             Incoming::Work(bytes) => {
                 let Some(message) = remote::batch_from_bytes::<WorkMessage>(&bytes) else {
                     continue; // not a work message of this version
                 };
-                if exchange.serves(message.run_id) && queue_tx.send(message).is_err() {
-                    break Err(ServeError::ThreadsGone);
+                if exchange.serves(message.run_id) {
+                    waiting.push(message);
                 }
             }
+        }
+        let mut gone = false;
+        waiting.retain(|message| match problems.iter().find(|p| p.digest == message.problem_digest) {
+            Some(problem) => {
+                gone |= queue_tx.send((*message, Arc::clone(problem))).is_err();
+                false
+            }
+            None => true,
+        });
+        if gone {
+            break Err(ServeError::ThreadsGone);
         }
     };
     drop(queue_tx);
