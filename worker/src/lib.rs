@@ -2,6 +2,7 @@
 //! torque disturbance, one corner simulation, the L8 corners and the robust
 //! cost. Knows nothing about optimizers.
 
+pub mod chain;
 pub mod constraints;
 pub mod corners;
 pub mod cost;

@@ -1,0 +1,97 @@
+//! The joint-space mass matrix by the composite-rigid-body algorithm, and
+//! forward dynamics by it and a square-root-free Cholesky factorisation
+//! (`M = L D Lᵀ`), on lanes.
+
+use super::lanes::Lanes;
+use super::model::LaneModel;
+use super::rnea::bias_torque;
+use super::spatial::{AxisRotation, Spatial};
+
+/// `M(q)` (kg·m²), symmetric. Composite inertias inward,
+/// `I^c_{i−1} = I_{i−1} + X_iᵀ I^c_i X_i`; then `M_ii = Sᵀ I^c_i S` and, with
+/// `F = I^c_i S` carried inward by `F ← X_jᵀ F`, `M_{i,j−1} = Sᵀ F`.
+#[inline(always)]
+pub fn mass_matrix<const W: usize, const N: usize>(
+    model: &LaneModel<W, N>,
+    rotations: &[AxisRotation<W>; N],
+) -> [[Lanes<W>; N]; N] {
+    let mut composite: [_; N] = std::array::from_fn(|i| model.joints[i].body);
+    for i in (1..N).rev() {
+        let out = model.rigid_out(i, &rotations[i], &composite[i]);
+        composite[i - 1] = composite[i - 1].add(&out);
+    }
+    let mut m = [[Lanes::ZERO; N]; N];
+    for i in 0..N {
+        let body = &composite[i];
+        let h = body.first_moment;
+        // I^c S: (Ī e_z, e_z × h).
+        let mut f = Spatial {
+            angular: [body.rotational[0][2], body.rotational[1][2], body.rotational[2][2]],
+            linear: [-h[1], h[0], Lanes::ZERO],
+        };
+        m[i][i] = f.angular[2];
+        for j in (1..=i).rev() {
+            f = model.force_out(j, &rotations[j], &f);
+            m[i][j - 1] = f.angular[2];
+            m[j - 1][i] = f.angular[2];
+        }
+    }
+    m
+}
+
+/// Solves `M x = b` for a symmetric positive definite M by `M = L D Lᵀ`:
+/// `D_j = M_jj − Σ_{k<j} L_jk² D_k`,
+/// `L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j`; then `L y = b`,
+/// `Lᵀ x = D⁻¹ y`.
+#[inline(always)]
+pub fn solve_ldlt<const W: usize, const N: usize>(m: &[[Lanes<W>; N]; N], b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
+    let mut lower = [[Lanes::ZERO; N]; N];
+    let mut pivots = [Lanes::ZERO; N];
+    let mut inverse_pivot = [Lanes::ZERO; N];
+    let mut scaled = [Lanes::ZERO; N]; // L_jk D_k of the current row j
+    for j in 0..N {
+        let mut pivot = m[j][j];
+        for k in 0..j {
+            scaled[k] = lower[j][k] * pivots[k];
+            pivot = lower[j][k].neg_mul_add(scaled[k], pivot);
+        }
+        pivots[j] = pivot;
+        inverse_pivot[j] = Lanes::splat(1.0) / pivot;
+        for i in j + 1..N {
+            let mut sum = m[i][j];
+            for k in 0..j {
+                sum = lower[i][k].neg_mul_add(scaled[k], sum);
+            }
+            lower[i][j] = sum * inverse_pivot[j];
+        }
+    }
+    let mut x = *b;
+    for i in 0..N {
+        for k in 0..i {
+            x[i] = lower[i][k].neg_mul_add(x[k], x[i]);
+        }
+    }
+    for i in 0..N {
+        x[i] = x[i] * inverse_pivot[i];
+    }
+    for i in (0..N).rev() {
+        for k in i + 1..N {
+            x[i] = lower[k][i].neg_mul_add(x[k], x[i]);
+        }
+    }
+    x
+}
+
+/// Forward dynamics `q̈ = M(q)⁻¹ (τ − B q̇ − c(q, q̇))` (rad/s²) for applied
+/// joint torques τ (N·m).
+#[inline(always)]
+pub fn forward_dynamics<const W: usize, const N: usize>(
+    model: &LaneModel<W, N>,
+    rotations: &[AxisRotation<W>; N],
+    qd: &[Lanes<W>; N],
+    tau: &[Lanes<W>; N],
+) -> [Lanes<W>; N] {
+    let bias = bias_torque(model, rotations, qd);
+    let rhs = std::array::from_fn(|i| model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i]);
+    solve_ldlt(&mass_matrix(model, rotations), &rhs)
+}

@@ -1,0 +1,66 @@
+//! From run-time facts to compile-time code: the joint count n to the
+//! const-generic N = 1 … 7 instance, and an instruction set to the code
+//! compiled for it.
+
+use crate::kernel::Isa;
+
+/// `with_joints!(n, N => expr)` evaluates `expr` with a `const N: usize`
+/// equal to n (1 … 7), `None` for any other n.
+macro_rules! with_joints {
+    ($n:expr, $N:ident => $body:expr) => {
+        match $n {
+            1 => Some({
+                const $N: usize = 1;
+                $body
+            }),
+            2 => Some({
+                const $N: usize = 2;
+                $body
+            }),
+            3 => Some({
+                const $N: usize = 3;
+                $body
+            }),
+            4 => Some({
+                const $N: usize = 4;
+                $body
+            }),
+            5 => Some({
+                const $N: usize = 5;
+                $body
+            }),
+            6 => Some({
+                const $N: usize = 6;
+                $body
+            }),
+            7 => Some({
+                const $N: usize = 7;
+                $body
+            }),
+            _ => None,
+        }
+    };
+}
+pub(crate) use with_joints;
+
+/// Whether this processor runs the code compiled for `isa`: AVX-512F for
+/// [`Isa::Avx512`], AVX2 and FMA both for [`Isa::Avx2`].
+pub fn isa_runs_here(isa: Isa) -> bool {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
+        Isa::Baseline => true,
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => false,
+    }
+}
+
+/// The best instruction set this processor runs.
+pub fn best_isa() -> Isa {
+    [Isa::Avx512, Isa::Avx2]
+        .into_iter()
+        .find(|isa| isa_runs_here(*isa))
+        .unwrap_or(Isa::Baseline)
+}
