@@ -6,6 +6,7 @@ use super::lanes::Lanes;
 use super::model::LaneModel;
 use super::rnea::bias_torque;
 use super::spatial::{AxisRotation, Spatial};
+use super::unroll::{for_joints, for_joints_rev};
 
 /// `M(q)` (kg·m²), symmetric. Composite inertias inward,
 /// `I^c_{i−1} = I_{i−1} + X_iᵀ I^c_i X_i`; then `M_ii = Sᵀ I^c_i S` and, with
@@ -15,27 +16,34 @@ pub fn mass_matrix<const W: usize, const N: usize>(
     model: &LaneModel<W, N>,
     rotations: &[AxisRotation<W>; N],
 ) -> [[Lanes<W>; N]; N] {
-    let mut composite: [_; N] = std::array::from_fn(|i| model.joints[i].body);
-    for i in (1..N).rev() {
-        let out = model.rigid_out(i, &rotations[i], &composite[i]);
-        composite[i - 1] = composite[i - 1].add(&out);
-    }
     let mut m = [[Lanes::ZERO; N]; N];
-    for i in 0..N {
-        let body = &composite[i];
-        let h = body.first_moment;
+    let mut child = model.joints[0].body;
+    for_joints_rev!(N, i => {
+        let mut composite = model.joints[i].body;
+        if i + 1 < N {
+            composite = composite.add(&child);
+        }
+        let h = composite.first_moment;
         // I^c S: (Ī e_z, e_z × h).
         let mut f = Spatial {
-            angular: [body.rotational[0][2], body.rotational[1][2], body.rotational[2][2]],
+            angular: [composite.rotational[0][2], composite.rotational[1][2], composite.rotational[2][2]],
             linear: [-h[1], h[0], Lanes::ZERO],
         };
         m[i][i] = f.angular[2];
-        for j in (1..=i).rev() {
+        for j in (2..=i).rev() {
             f = model.force_out(j, &rotations[j], &f);
             m[i][j - 1] = f.angular[2];
             m[j - 1][i] = f.angular[2];
         }
-    }
+        if i >= 1 {
+            // Into body 0 only the moment about joint 1 is wanted.
+            m[i][0] = model.force_out_moment_z(1, &rotations[1], &f);
+            m[0][i] = m[i][0];
+        }
+        if i > 0 {
+            child = model.rigid_out(i, &rotations[i], &composite);
+        }
+    });
     m
 }
 
@@ -48,8 +56,9 @@ pub fn solve_ldlt<const W: usize, const N: usize>(m: &[[Lanes<W>; N]; N], b: &[L
     let mut lower = [[Lanes::ZERO; N]; N];
     let mut pivots = [Lanes::ZERO; N];
     let mut inverse_pivot = [Lanes::ZERO; N];
-    let mut scaled = [Lanes::ZERO; N]; // L_jk D_k of the current row j
-    for j in 0..N {
+    for_joints!(N, j => {
+        // L_jk D_k of row j.
+        let mut scaled = [Lanes::ZERO; N];
         let mut pivot = m[j][j];
         for k in 0..j {
             scaled[k] = lower[j][k] * pivots[k];
@@ -64,21 +73,21 @@ pub fn solve_ldlt<const W: usize, const N: usize>(m: &[[Lanes<W>; N]; N], b: &[L
             }
             lower[i][j] = sum * inverse_pivot[j];
         }
-    }
+    });
     let mut x = *b;
-    for i in 0..N {
+    for_joints!(N, i => {
         for k in 0..i {
             x[i] = lower[i][k].neg_mul_add(x[k], x[i]);
         }
-    }
-    for i in 0..N {
+    });
+    for_joints!(N, i => {
         x[i] = x[i] * inverse_pivot[i];
-    }
-    for i in (0..N).rev() {
+    });
+    for_joints_rev!(N, i => {
         for k in i + 1..N {
             x[i] = lower[k][i].neg_mul_add(x[k], x[i]);
         }
-    }
+    });
     x
 }
 
@@ -92,6 +101,9 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     tau: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
     let bias = bias_torque(model, rotations, qd);
-    let rhs = std::array::from_fn(|i| model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i]);
+    let mut rhs = [Lanes::ZERO; N];
+    for_joints!(N, i => {
+        rhs[i] = model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i];
+    });
     solve_ldlt(&mass_matrix(model, rotations), &rhs)
 }

@@ -20,6 +20,7 @@ pub mod rnea;
 pub mod simulate;
 pub mod spatial;
 pub mod spec;
+mod unroll;
 
 pub use array::OrthogonalArray;
 pub use body::{link_inertia, LinkInertia};

@@ -12,6 +12,7 @@ use super::body::link_inertia;
 use super::lanes::Lanes;
 use super::spatial::{AxisRotation, ArticulatedInertia, Mat3, RigidInertia, Spatial, Vec3};
 use super::spec::Chain;
+use super::unroll::for_joints;
 
 /// The DH geometry of one link in every lane: what the kinematics need.
 #[derive(Debug, Clone, Copy, Default)]
@@ -107,7 +108,11 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
     /// The joint rotations `Rz(q_i + θ_i)` of a configuration.
     #[inline(always)]
     pub fn joint_rotations(&self, q: &[Lanes<W>; N]) -> [AxisRotation<W>; N] {
-        std::array::from_fn(|i| AxisRotation::of_angle(q[i] + self.joints[i].theta))
+        let mut rotations = [AxisRotation::default(); N];
+        for_joints!(N, i => {
+            rotations[i] = AxisRotation::of_angle(q[i] + self.joints[i].theta);
+        });
+        rotations
     }
 
     /// A motion of body i−1 (frame (i−1)′, or the world for i = 1) as seen
@@ -134,6 +139,27 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
         let mut f = f.rotate_out::<0>(&joint.parent_alpha);
         f.shift_force_out::<0>(joint.parent_a);
         f
+    }
+
+    /// Only `n_z` of [`LaneModel::force_out`]: the torque about joint
+    /// i−1's axis of a force on body i (index i ≥ 1). With the steps
+    /// written out, `n_z = s_α n′_y + c_α n′_z + a f″_y` where `′` is after
+    /// `Rz(φ)` and the shift by d, `″` after `Rx(α)`.
+    #[inline(always)]
+    pub fn force_out_moment_z(&self, i: usize, rotation: &AxisRotation<W>, force: &Spatial<W>) -> Lanes<W> {
+        let joint = &self.joints[i];
+        let (n, f) = (&force.angular, &force.linear);
+        // Rz(φ) out, then n′_y += d f′_x.
+        let fx = rotation.cos.mul_add(f[0], -(rotation.sin * f[1]));
+        let fy = rotation.sin.mul_add(f[0], rotation.cos * f[1]);
+        let ny = rotation.sin.mul_add(n[0], rotation.cos * n[1]);
+        let ny = joint.d.mul_add(fx, ny);
+        // Rx(α) out: n″_z = s n′_y + c n′_z, f″_y = c f′_y − s f′_z; then
+        // n‴_z = n″_z + a f″_y.
+        let alpha = &joint.parent_alpha;
+        let nz = alpha.sin.mul_add(ny, alpha.cos * n[2]);
+        let fy = alpha.cos.mul_add(fy, -(alpha.sin * f[2]));
+        joint.parent_a.mul_add(fy, nz)
     }
 
     /// A rigid inertia of body i about body i−1's origin, in its axes

@@ -219,3 +219,81 @@ fn fill<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &mut [f64]) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::dynamics::inverse_dynamics;
+    use crate::chain::kinematics::tests_support::random_chain;
+    use rand::{RngExt, SeedableRng};
+
+    fn task(n: usize) -> ChainTask {
+        ChainTask {
+            trajectory: Trajectory::Cubic,
+            duration_s: 0.0133,
+            endpoints: Endpoints::Joint {
+                start_q: (0..n).map(|j| 0.1 * j as f64).collect(),
+                destination_q: (0..n).map(|j| 0.5 - 0.2 * j as f64).collect(),
+            },
+        }
+    }
+
+    #[test]
+    fn the_commanded_torque_is_the_nominal_inverse_dynamics_at_each_step_on_every_isa() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        for n in 1..=7 {
+            let mut nominal = random_chain(&mut rng, n);
+            for link in nominal.links_mut() {
+                link.friction = rng.random_range(0.0..1.0);
+            }
+            let plan = Plan::new(&nominal, &task(n), 0.001).unwrap();
+            assert_eq!(plan.steps(), 13);
+            for k in 0..plan.steps() {
+                let t = k as f64 * plan.dt;
+                let [q, qd, qdd]: [Vec<f64>; 3] =
+                    std::array::from_fn(|v| (0..n).map(|j| plan.sample(t, j)[v]).collect());
+                let want = inverse_dynamics(&nominal, &q, &qd, &qdd).unwrap();
+                assert_eq!(&plan.commanded_torque()[k * n..(k + 1) * n], want.as_slice(), "n {n} step {k}");
+            }
+            for isa in Isa::available() {
+                assert_eq!(Plan::new_on(isa, &nominal, &task(n), 0.001).unwrap(), plan, "{isa:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_joint_space_task_wants_the_nominal_tool_point_at_its_destination() {
+        let nominal = random_chain(&mut rand_chacha::ChaCha8Rng::seed_from_u64(42), 4);
+        // A duration of whole steps, so that t_N = Tg.
+        let task = ChainTask {
+            duration_s: 0.013,
+            ..task(4)
+        };
+        let plan = Plan::new(&nominal, &task, 0.001).unwrap();
+        let Endpoints::Joint { destination_q, .. } = &task.endpoints else { unreachable!() };
+        assert_eq!(plan.desired_point, forward_kinematics(&nominal, destination_q).unwrap());
+        assert_eq!(plan.configurations().count(), plan.steps() + 1);
+        let last = plan.configurations().last().unwrap();
+        for (a, b) in last.iter().zip(destination_q) {
+            assert!((a - b).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn an_unreachable_or_malformed_task_has_no_plan() {
+        let nominal = random_chain(&mut rand_chacha::ChaCha8Rng::seed_from_u64(43), 3);
+        let far = ChainTask {
+            trajectory: Trajectory::Quintic,
+            duration_s: 1.0,
+            endpoints: Endpoints::Cartesian {
+                start: [9.0, 0.0, 0.0],
+                destination: [0.1, 0.0, 0.0],
+                ik_seed: vec![],
+            },
+        };
+        let e = Plan::new(&nominal, &far, 0.001).unwrap_err();
+        assert!(matches!(e, PlanError::Unreachable { label: "start", .. }), "{e}");
+        assert!(matches!(Plan::new(&nominal, &task(3), 0.0), Err(PlanError::Time { field: "dt", .. })));
+        assert!(matches!(Plan::new(&nominal, &task(2), 0.001), Err(PlanError::Chain(_))));
+    }
+}

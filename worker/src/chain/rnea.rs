@@ -4,6 +4,7 @@
 use super::lanes::Lanes;
 use super::model::LaneModel;
 use super::spatial::{AxisRotation, Spatial};
+use super::unroll::{for_joints, for_joints_rev};
 
 /// `τ = M(q) q̈ + c(q, q̇) + B q̇` (N·m) at the configuration whose joint
 /// rotations are `rotations` ([`LaneModel::joint_rotations`]), q̇ in rad/s,
@@ -19,7 +20,11 @@ pub fn inverse_dynamics<const W: usize, const N: usize>(
     qdd: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
     let tau = newton_euler(model, rotations, qd, Some(qdd));
-    std::array::from_fn(|i| model.joints[i].friction.mul_add(qd[i], tau[i]))
+    let mut out = tau;
+    for_joints!(N, i => {
+        out[i] = model.joints[i].friction.mul_add(qd[i], tau[i]);
+    });
+    out
 }
 
 /// `c(q, q̇)`: Coriolis, centrifugal and gravity torques (no friction), the
@@ -41,11 +46,13 @@ fn newton_euler<const W: usize, const N: usize>(
     qdd: Option<&[Lanes<W>; N]>,
 ) -> [Lanes<W>; N] {
     let mut base = Spatial::default();
-    base.linear = model.gravity.map(|g| -g);
+    for k in 0..3 {
+        base.linear[k] = -model.gravity[k];
+    }
     let mut velocity = Spatial::default();
     let mut acceleration = base;
     let mut force = [Spatial::default(); N];
-    for i in 0..N {
+    for_joints!(N, i => {
         let mut v = if i == 0 {
             Spatial::default()
         } else {
@@ -63,14 +70,18 @@ fn newton_euler<const W: usize, const N: usize>(
         force[i] = body.apply(&a).add(&v.cross_force(&body.apply(&v)));
         velocity = v;
         acceleration = a;
-    }
+    });
     let mut tau = [Lanes::ZERO; N];
-    for i in (0..N).rev() {
-        tau[i] = force[i].angular[2];
-        if i > 0 {
-            let out = model.force_out(i, &rotations[i], &force[i]);
-            force[i - 1] = force[i - 1].add(&out);
+    let mut child = Spatial::default();
+    for_joints_rev!(N, i => {
+        let mut f = force[i];
+        if i + 1 < N {
+            f = f.add(&child);
         }
-    }
+        tau[i] = f.angular[2];
+        if i > 0 {
+            child = model.force_out(i, &rotations[i], &f);
+        }
+    });
     tau
 }

@@ -19,6 +19,7 @@ use super::model::LaneModel;
 use super::plan::Plan;
 use super::spatial::Vec3;
 use super::spec::{Chain, ChainError, MAX_JOINTS};
+use super::unroll::for_joints;
 use crate::kernel::Isa;
 
 /// Runs per kernel call.
@@ -33,8 +34,9 @@ pub enum FdAlgorithm {
     CrbaCholesky,
 }
 
-/// The algorithm the simulations use: the faster in `benches/chain.rs`.
-pub const KERNEL_FD: FdAlgorithm = FdAlgorithm::Aba;
+/// The algorithm the simulations use: the faster in `benches/chain.rs`
+/// (CRBA + Cholesky beat ABA at n = 3 and n = 6, on one lane and on 8).
+pub const KERNEL_FD: FdAlgorithm = FdAlgorithm::CrbaCholesky;
 
 /// `q̈ = FD(model; q, q̇, τ)` (rad/s²) by `algorithm`, for W lanes at once.
 #[inline(always)]
@@ -210,8 +212,8 @@ pub fn simulate_with(
     let outcome = with_joints!(plan.joints(), N => {
         let model = LaneModel::<1, N>::new(|_| actual);
         let end = match algorithm {
-            FdAlgorithm::Aba => time_loop::<1, N, true>(plan, &model, noise),
-            FdAlgorithm::CrbaCholesky => time_loop::<1, N, false>(plan, &model, noise),
+            FdAlgorithm::Aba => time_loop::<1, N, true>(plan, &model, noise.map(|n| (n, 1, 0))),
+            FdAlgorithm::CrbaCholesky => time_loop::<1, N, false>(plan, &model, noise.map(|n| (n, 1, 0))),
         };
         end.outcome(0)
     });
@@ -297,6 +299,10 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
     chain.validate().map_err(|source| SimulationError::Chain { run, source })
 }
 
+/// Each batch of up to 8 runs is one pass of 8 lanes on every instruction
+/// set (AVX-512 holds them in one register, AVX2 in two; 4-lane passes on
+/// AVX2 measured faster for ABA but vectorised CRBA poorly, see
+/// `benches/chain.rs`).
 fn runs_of<const N: usize>(
     isa: Isa,
     algorithm: FdAlgorithm,
@@ -305,59 +311,68 @@ fn runs_of<const N: usize>(
     noise: Option<&RunNoise>,
     out: &mut [Outcome],
 ) {
+    let aba = algorithm == FdAlgorithm::Aba;
     for (b, (batch, out)) in runs.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
         // Unused lanes repeat the batch's last run (and have no noise).
         let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
-        let noise = noise.map(|n| n.batch(b));
-        let aba = algorithm == FdAlgorithm::Aba;
+        let view = noise.map(|n| NoiseView {
+            values: n.batch(b),
+            first: 0,
+        });
         let end = match isa {
             // SAFETY: the caller checked that the processor runs `isa`.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, noise) },
+            Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, view) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, noise) },
+            Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, view) },
             // SAFETY: as above (AVX2 and FMA both checked).
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 if aba => unsafe { loop_avx2::<N, true>(plan, &model, noise) },
+            Isa::Avx2 if aba => unsafe { loop_avx2::<N, true>(plan, &model, view) },
             // SAFETY: as above.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { loop_avx2::<N, false>(plan, &model, noise) },
-            _ if aba => loop_baseline::<N, true>(plan, &model, noise),
-            _ => loop_baseline::<N, false>(plan, &model, noise),
+            Isa::Avx2 => unsafe { loop_avx2::<N, false>(plan, &model, view) },
+            _ if aba => loop_baseline::<N, true>(plan, &model, view),
+            _ => loop_baseline::<N, false>(plan, &model, view),
         };
-        for (l, slot) in out.iter_mut().enumerate() {
-            *slot = end.outcome(l);
-        }
+        end.write(out, 0);
     }
+}
+
+/// One batch of [`RunNoise`] seen from a pass over lanes `first …`:
+/// step k, joint j, lane l at `(k·n + j)·LANES + first + l`.
+#[derive(Clone, Copy)]
+struct NoiseView<'a> {
+    values: &'a [f64],
+    first: usize,
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn loop_avx512<const N: usize, const ABA: bool>(
     plan: &Plan,
-    model: &LaneModel<LANES, N>,
-    noise: Option<&[f64]>,
-) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA>(plan, model, noise)
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn loop_avx2<const N: usize, const ABA: bool>(
     plan: &Plan,
-    model: &LaneModel<LANES, N>,
-    noise: Option<&[f64]>,
-) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA>(plan, model, noise)
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
 }
 
 fn loop_baseline<const N: usize, const ABA: bool>(
     plan: &Plan,
-    model: &LaneModel<LANES, N>,
-    noise: Option<&[f64]>,
-) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA>(plan, model, noise)
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
 }
 
 /// The final state of W runs.
@@ -369,6 +384,13 @@ struct LaneEnd<const W: usize, const N: usize> {
 }
 
 impl<const W: usize, const N: usize> LaneEnd<W, N> {
+    /// Lane l into `out[first + l]`, for the lanes `out` has.
+    fn write(&self, out: &mut [Outcome], first: usize) {
+        for (l, slot) in out.iter_mut().skip(first).take(W).enumerate() {
+            *slot = self.outcome(l);
+        }
+    }
+
     fn outcome(&self, lane: usize) -> Outcome {
         let mut outcome = Outcome {
             joints: N,
@@ -386,35 +408,235 @@ impl<const W: usize, const N: usize> LaneEnd<W, N> {
 
 /// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
 /// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈` (each one fused
-/// multiply-add), in every lane; `noise` is laid out as one batch of
-/// [`RunNoise`] with W lanes.
+/// multiply-add), in every lane. `noise` is `(values, stride, first)`: n_k
+/// of joint j in lane l at `(k·N + j)·stride + first + l`.
 #[inline(always)]
 fn time_loop<const W: usize, const N: usize, const ABA: bool>(
     plan: &Plan,
     model: &LaneModel<W, N>,
-    noise: Option<&[f64]>,
+    noise: Option<(&[f64], usize, usize)>,
 ) -> LaneEnd<W, N> {
     let algorithm = if ABA { FdAlgorithm::Aba } else { FdAlgorithm::CrbaCholesky };
     let dt = Lanes::splat(plan.dt);
-    let mut q: [Lanes<W>; N] = std::array::from_fn(|j| Lanes::splat(plan.start_q[j]));
+    let mut q = [Lanes::ZERO; N];
+    for j in 0..N {
+        q[j] = Lanes::splat(plan.start_q[j]);
+    }
     let mut qd = [Lanes::ZERO; N];
     for (k, commanded) in plan.commanded_torque().chunks_exact(N).enumerate() {
-        let mut tau: [Lanes<W>; N] = std::array::from_fn(|j| Lanes::splat(commanded[j]));
-        if let Some(noise) = noise {
-            let step = &noise[k * N * W..(k + 1) * N * W];
-            for j in 0..N {
+        let mut tau = [Lanes::ZERO; N];
+        for_joints!(N, j => {
+            tau[j] = Lanes::splat(commanded[j]);
+        });
+        if let Some((values, stride, first)) = noise {
+            let step = &values[k * N * stride..(k + 1) * N * stride];
+            for_joints!(N, j => {
+                let at = j * stride + first;
                 for l in 0..W {
-                    tau[j].0[l] = commanded[j] + step[j * W + l];
+                    tau[j].0[l] = commanded[j] + step[at + l];
+                }
+            });
+        }
+        let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
+        for_joints!(N, j => {
+            q[j] = dt.mul_add(qd[j], q[j]);
+            qd[j] = dt.mul_add(qdd[j], qd[j]);
+        });
+    }
+    let position = tool_position_lanes(&model.links, model.tool, &q);
+    let [x, y, z] = plan.desired_point;
+    let error = distance_lanes(position, [Lanes::splat(x), Lanes::splat(y), Lanes::splat(z)]);
+    LaneEnd { q, qd, position, error }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::kinematics::tests_support::random_chain;
+    use crate::chain::plan::{ChainTask, Endpoints};
+    use crate::chain::spec::Link;
+    use rand::{RngExt, SeedableRng};
+    use robopt_protocol::{Design, Problem, Trajectory};
+
+    fn joint_task(rng: &mut impl rand::Rng, n: usize, duration_s: f64) -> ChainTask {
+        let mut q = || (0..n).map(|_| rng.random_range(-1.5..1.5)).collect::<Vec<f64>>();
+        ChainTask {
+            trajectory: Trajectory::Quintic,
+            duration_s,
+            endpoints: Endpoints::Joint {
+                start_q: q(),
+                destination_q: q(),
+            },
+        }
+    }
+
+    /// 11 runs (a full batch and a padded one) of random corners of a
+    /// random chain with friction.
+    fn setup(rng: &mut impl rand::Rng, n: usize) -> (Plan, Vec<Chain>, Vec<Vec<f64>>) {
+        let mut nominal = random_chain(rng, n);
+        for link in nominal.links_mut() {
+            link.friction = rng.random_range(0.0..0.3);
+        }
+        let plan = Plan::new(&nominal, &joint_task(rng, n, 0.15), 0.001).unwrap();
+        let runs: Vec<Chain> = (0..11)
+            .map(|_| {
+                let mut run = nominal;
+                for link in run.links_mut() {
+                    link.a += rng.random_range(-1e-4..1e-4);
+                    link.m += rng.random_range(-1e-3..1e-3);
+                    link.alpha += rng.random_range(-1e-4..1e-4);
+                }
+                run
+            })
+            .collect();
+        let noise = (0..runs.len())
+            .map(|_| (0..plan.steps() * n).map(|_| rng.random_range(-0.02..0.02)).collect())
+            .collect();
+        (plan, runs, noise)
+    }
+
+    #[test]
+    fn every_lane_has_the_bits_of_the_scalar_path_on_every_isa() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        for n in 1..=7 {
+            let (plan, runs, noise) = setup(&mut rng, n);
+            let mut lanes_noise = RunNoise::new(runs.len(), plan.steps(), n);
+            for (r, realisation) in noise.iter().enumerate() {
+                lanes_noise.set_run(r, realisation).unwrap();
+            }
+            for algorithm in [FdAlgorithm::Aba, FdAlgorithm::CrbaCholesky] {
+                for with_noise in [false, true] {
+                    let scalar: Vec<Outcome> = runs
+                        .iter()
+                        .zip(&noise)
+                        .map(|(run, n)| simulate_with(algorithm, &plan, run, with_noise.then_some(n.as_slice())).unwrap())
+                        .collect();
+                    for isa in Isa::available() {
+                        let mut out = vec![Outcome::default(); runs.len()];
+                        let noise = with_noise.then_some(&lanes_noise);
+                        simulate_runs_on(isa, algorithm, &plan, &runs, noise, &mut out).unwrap();
+                        for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
+                            let bits = |o: &Outcome| {
+                                let mut b: Vec<u64> = o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
+                                b.extend(o.final_position.map(f64::to_bits));
+                                b.push(o.final_error_m.to_bits());
+                                b
+                            };
+                            assert_eq!(bits(lane), bits(one), "n {n} {algorithm:?} {isa:?} noise {with_noise} run {r}");
+                        }
+                    }
                 }
             }
         }
-        let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
-        for j in 0..N {
-            q[j] = dt.mul_add(qd[j], q[j]);
-            qd[j] = dt.mul_add(qdd[j], qd[j]);
+    }
+
+    #[test]
+    fn both_algorithms_simulate_the_same_motion() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32);
+        for n in 1..=7 {
+            let (plan, runs, noise) = setup(&mut rng, n);
+            let aba = simulate_with(FdAlgorithm::Aba, &plan, &runs[0], Some(&noise[0])).unwrap();
+            let crba = simulate_with(FdAlgorithm::CrbaCholesky, &plan, &runs[0], Some(&noise[0])).unwrap();
+            assert!((aba.final_error_m - crba.final_error_m).abs() < 1e-12, "n {n}");
+            for (a, c) in aba.final_q().iter().zip(crba.final_q()) {
+                assert!((a - c).abs() < 1e-12, "n {n}");
+            }
         }
     }
-    let position = tool_position_lanes(&model.links, model.tool, &q);
-    let error = distance_lanes(position, plan.desired_point.map(Lanes::splat));
-    LaneEnd { q, qd, position, error }
+
+    #[test]
+    fn the_nominal_arm_without_noise_lands_within_a_shrinking_integration_error() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(33);
+        let mut nominal = random_chain(&mut rng, 3);
+        for link in nominal.links_mut() {
+            link.friction = 0.5;
+        }
+        let task = joint_task(&mut rng, 3, 0.5);
+        let error = |dt: f64| {
+            let plan = Plan::new(&nominal, &task, dt).unwrap();
+            simulate(&plan, &nominal, None).unwrap().final_error_m
+        };
+        // Explicit Euler is first order: 10× smaller dt, about 10× smaller error.
+        let ratio = error(1e-3) / error(1e-4);
+        assert!((5.0..20.0).contains(&ratio), "ratio {ratio}");
+    }
+
+    /// SPEC §7: the planar 2R of §2 is the chain n = 2, a = (l1, l2),
+    /// d = α = θ = 0, gravity [0, −9.81, 0]; its simulations agree with the
+    /// closed-form model to about 1e-13.
+    #[test]
+    fn the_planar_2r_as_a_chain_equals_the_planar_model() {
+        let problem = Problem::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(34);
+        for _ in 0..10 {
+            let design = Design::new(
+                rng.random_range(0.3..0.6),
+                rng.random_range(0.3..0.6),
+                rng.random_range(1.0..5.0),
+                rng.random_range(1.0..5.0),
+            );
+            let actual = Design::new(design.l1 + 1e-4, design.l2 - 1e-4, design.m1 - 1e-3, design.m2 + 1e-3);
+            let planar_plan = crate::simulation::CommandPlan::new(&problem, design).unwrap();
+            let ik = |p| crate::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).unwrap();
+            let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
+            let chain_of = |d: Design| {
+                Chain::new(&[
+                    Link::new(d.l1, 0.0, 0.0, 0.0, d.m1).with_friction(problem.simulation.friction[0]),
+                    Link::new(d.l2, 0.0, 0.0, 0.0, d.m2).with_friction(problem.simulation.friction[1]),
+                ])
+                .unwrap()
+                .with_gravity([0.0, -problem.simulation.gravity, 0.0])
+            };
+            let task = ChainTask {
+                trajectory: problem.task.trajectory,
+                duration_s: problem.task.duration,
+                endpoints: Endpoints::Joint {
+                    start_q: vec![qs[0], qs[1]],
+                    destination_q: vec![qf[0], qf[1]],
+                },
+            };
+            let plan = Plan::new(&chain_of(design), &task, problem.simulation.dt).unwrap();
+            let noise2 = crate::disturbance::realisation(3, 0, 0, [0.01, 0.02], 0.8, plan.steps());
+            let noise: Vec<f64> = noise2.iter().flatten().copied().collect();
+            for with_noise in [false, true] {
+                let planar = crate::simulation::simulate(
+                    &planar_plan,
+                    &crate::dynamics::Arm::new(actual, &problem.simulation),
+                    with_noise.then_some(noise2.as_slice()),
+                );
+                let general = simulate(&plan, &chain_of(actual), with_noise.then_some(noise.as_slice())).unwrap();
+                let deviation = (general.final_error_m - planar.final_error_m).abs();
+                assert!(
+                    deviation <= 1e-13 || deviation <= 1e-11 * planar.final_error_m,
+                    "{design:?}: {} vs {}",
+                    general.final_error_m,
+                    planar.final_error_m
+                );
+                for j in 0..2 {
+                    assert!((general.final_q()[j] - planar.final_q[j]).abs() < 1e-12);
+                    assert!((general.final_position[j] - planar.final_position[j]).abs() < 1e-13);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inconsistent_calls_are_refused_not_run() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
+        let (plan, runs, noise) = setup(&mut rng, 3);
+        let other = random_chain(&mut rng, 4);
+        assert!(matches!(
+            simulate(&plan, &other, None),
+            Err(SimulationError::JointCount { got: 4, want: 3, .. })
+        ));
+        assert!(simulate(&plan, &runs[0], Some(&noise[0][1..])).is_err());
+        let mut bad = runs[0];
+        bad.links_mut()[1].m = -1.0;
+        assert!(matches!(simulate(&plan, &bad, None), Err(SimulationError::Chain { .. })));
+        let mut out = vec![Outcome::default(); 2];
+        assert!(simulate_runs(&plan, &runs, None, &mut out).is_err());
+        let mut out = vec![Outcome::default(); runs.len()];
+        let wrong = RunNoise::new(runs.len(), plan.steps() + 1, 3);
+        assert!(simulate_runs(&plan, &runs, Some(&wrong), &mut out).is_err());
+    }
 }

@@ -119,7 +119,7 @@ pub fn rotate_general_out<const K: usize, const W: usize>(r: &AxisRotation<W>, b
 }
 
 /// A spatial motion (ω, v) or force (n, f).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Spatial<const W: usize> {
     /// ω (rad/s, rad/s²) or n (N·m).
     pub angular: Vec3<W>,
@@ -127,7 +127,28 @@ pub struct Spatial<const W: usize> {
     pub linear: Vec3<W>,
 }
 
+impl<const W: usize> Default for Spatial<W> {
+    #[inline(always)]
+    fn default() -> Self {
+        Spatial {
+            angular: [Lanes::ZERO; 3],
+            linear: [Lanes::ZERO; 3],
+        }
+    }
+}
+
 impl<const W: usize> Spatial<W> {
+    /// Every component times `factor`.
+    #[inline(always)]
+    pub fn scale(&self, factor: Lanes<W>) -> Spatial<W> {
+        let mut out = *self;
+        for k in 0..3 {
+            out.angular[k] = self.angular[k] * factor;
+            out.linear[k] = self.linear[k] * factor;
+        }
+        out
+    }
+
     #[inline(always)]
     pub fn add(&self, other: &Spatial<W>) -> Spatial<W> {
         let mut out = *self;
@@ -221,13 +242,21 @@ pub fn cross<const W: usize>(a: Vec3<W>, b: Vec3<W>) -> Vec3<W> {
 /// `M u` for a 3×3 M, each row summed left to right.
 #[inline(always)]
 pub fn mat_vec<const W: usize>(m: &Mat3<W>, u: Vec3<W>) -> Vec3<W> {
-    std::array::from_fn(|r| m[r][2].mul_add(u[2], m[r][1].mul_add(u[1], m[r][0] * u[0])))
+    let mut out = [Lanes::ZERO; 3];
+    for r in 0..3 {
+        out[r] = m[r][2].mul_add(u[2], m[r][1].mul_add(u[1], m[r][0] * u[0]));
+    }
+    out
 }
 
 /// `Mᵀ u`.
 #[inline(always)]
 pub fn mat_t_vec<const W: usize>(m: &Mat3<W>, u: Vec3<W>) -> Vec3<W> {
-    std::array::from_fn(|c| m[2][c].mul_add(u[2], m[1][c].mul_add(u[1], m[0][c] * u[0])))
+    let mut out = [Lanes::ZERO; 3];
+    for c in 0..3 {
+        out[c] = m[2][c].mul_add(u[2], m[1][c].mul_add(u[1], m[0][c] * u[0]));
+    }
+    out
 }
 
 /// A rigid body's inertia about a frame's origin: mass m, first moment
@@ -250,10 +279,12 @@ impl<const W: usize> RigidInertia<W> {
         let iw = mat_vec(&self.rotational, motion.angular);
         let hv = cross(self.first_moment, motion.linear);
         let hw = cross(self.first_moment, motion.angular);
-        Spatial {
-            angular: std::array::from_fn(|k| iw[k] + hv[k]),
-            linear: std::array::from_fn(|k| self.mass.mul_add(motion.linear[k], -hw[k])),
+        let mut out = Spatial::default();
+        for k in 0..3 {
+            out.angular[k] = iw[k] + hv[k];
+            out.linear[k] = self.mass.mul_add(motion.linear[k], -hw[k]);
         }
+        out
     }
 
     /// The same body in the parent's axes: `h' = R h`, `Ī' = R Ī Rᵀ`.
@@ -331,10 +362,12 @@ impl<const W: usize> ArticulatedInertia<W> {
         let bv = mat_vec(&self.b, motion.linear);
         let btw = mat_t_vec(&self.b, motion.angular);
         let cv = mat_vec(&self.c, motion.linear);
-        Spatial {
-            angular: std::array::from_fn(|k| aw[k] + bv[k]),
-            linear: std::array::from_fn(|k| btw[k] + cv[k]),
+        let mut out = Spatial::default();
+        for k in 0..3 {
+            out.angular[k] = aw[k] + bv[k];
+            out.linear[k] = btw[k] + cv[k];
         }
+        out
     }
 
     /// In the parent's axes: every block `R X Rᵀ`.

@@ -1,0 +1,83 @@
+//! Joint loops unrolled at compile time: `for_joints!(N, i => { … })` runs
+//! the block for i = 0, 1, …, N−1 and `for_joints_rev!` for i = N−1 … 0,
+//! each copy with i a constant (N ≤ 7 being a const generic, the copies past
+//! N vanish). With every index a constant the compiler keeps each joint's
+//! quantities in registers or fixed stack slots instead of indexed arrays,
+//! which is most of the kernel's speed.
+
+macro_rules! for_joints {
+    ($n:expr, $i:ident => $body:block) => {{
+        #[allow(clippy::reversed_empty_ranges, unused_comparisons, unused_assignments)]
+        {
+            if 0 < $n {
+                let $i: usize = 0;
+                $body
+            }
+            if 1 < $n {
+                let $i: usize = 1;
+                $body
+            }
+            if 2 < $n {
+                let $i: usize = 2;
+                $body
+            }
+            if 3 < $n {
+                let $i: usize = 3;
+                $body
+            }
+            if 4 < $n {
+                let $i: usize = 4;
+                $body
+            }
+            if 5 < $n {
+                let $i: usize = 5;
+                $body
+            }
+            if 6 < $n {
+                let $i: usize = 6;
+                $body
+            }
+        }
+    }};
+}
+
+macro_rules! for_joints_rev {
+    ($n:expr, $i:ident => $body:block) => {{
+        #[allow(clippy::reversed_empty_ranges, unused_comparisons, unused_assignments)]
+        {
+            if 6 < $n {
+                let $i: usize = 6;
+                $body
+            }
+            if 5 < $n {
+                let $i: usize = 5;
+                $body
+            }
+            if 4 < $n {
+                let $i: usize = 4;
+                $body
+            }
+            if 3 < $n {
+                let $i: usize = 3;
+                $body
+            }
+            if 2 < $n {
+                let $i: usize = 2;
+                $body
+            }
+            if 1 < $n {
+                let $i: usize = 1;
+                $body
+            }
+            if 0 < $n {
+                let $i: usize = 0;
+                $body
+            }
+        }
+    }};
+}
+
+pub(crate) use {for_joints, for_joints_rev};
+
+// The copies are only correct while no chain has more joints than copies.
+const _: () = assert!(super::spec::MAX_JOINTS <= 7);
