@@ -3,6 +3,7 @@
 //! cost. Knows nothing about optimizers.
 
 pub mod build_id;
+pub mod chain;
 pub mod constraints;
 pub mod corners;
 pub mod cost;

@@ -1,0 +1,642 @@
+//! One simulation of a serial chain (SPEC §7, the loop of §2 with n
+//! joints), and the kernel that runs 8 of them at once as SIMD lanes.
+//!
+//! The time loop is written once, generic over the lane count W and the
+//! joint count N: the scalar path is its 1-lane instance, the kernel its
+//! 8-lane instance compiled for AVX-512, AVX2+FMA or baseline x86-64, chosen
+//! at run time. Each lane does the IEEE operations of the scalar path in the
+//! same order (see `lanes.rs`), so every lane has the scalar path's bits on
+//! every instruction set. The commanded torque is the plan's, shared by the
+//! runs; the time loop allocates nothing, calls nothing dynamically, and
+//! its joint count is a compile-time constant.
+
+use super::aba;
+use super::crba;
+use super::dispatch::{best_isa, isa_runs_here, with_joints};
+use super::kinematics::{distance_lanes, tool_position_lanes};
+use super::lanes::Lanes;
+use super::model::LaneModel;
+use super::plan::Plan;
+use super::spatial::Vec3;
+use super::spec::{Chain, ChainError, MAX_JOINTS};
+use super::unroll::for_joints;
+use crate::kernel::Isa;
+
+/// Runs per kernel call.
+pub const LANES: usize = 8;
+
+/// How forward dynamics is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FdAlgorithm {
+    /// Featherstone's articulated-body algorithm (`aba.rs`).
+    Aba,
+    /// Mass matrix by CRBA, bias by RNEA, `M = L D Lᵀ` (`crba.rs`).
+    CrbaCholesky,
+}
+
+/// The algorithm the simulations use: the faster in `benches/chain.rs`
+/// (CRBA + Cholesky beat ABA at n = 3 and n = 6, on one lane and on 8).
+pub const KERNEL_FD: FdAlgorithm = FdAlgorithm::CrbaCholesky;
+
+/// `q̈ = FD(model; q, q̇, τ)` (rad/s²) by `algorithm`, for W lanes at once.
+#[inline(always)]
+pub fn forward_dynamics<const W: usize, const N: usize>(
+    algorithm: FdAlgorithm,
+    model: &LaneModel<W, N>,
+    q: &[Lanes<W>; N],
+    qd: &[Lanes<W>; N],
+    tau: &[Lanes<W>; N],
+) -> [Lanes<W>; N] {
+    let rotations = model.joint_rotations(q);
+    match algorithm {
+        FdAlgorithm::Aba => aba::forward_dynamics(model, &rotations, qd, tau),
+        FdAlgorithm::CrbaCholesky => crba::forward_dynamics(model, &rotations, qd, tau),
+    }
+}
+
+/// Where one run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    joints: usize,
+    final_q: [f64; MAX_JOINTS],
+    final_qd: [f64; MAX_JOINTS],
+    /// FK(actual; q_N), m.
+    pub final_position: [f64; 3],
+    /// ‖final_position − desired point‖, m.
+    pub final_error_m: f64,
+}
+
+impl Outcome {
+    /// q_N, rad.
+    pub fn final_q(&self) -> &[f64] {
+        &self.final_q[..self.joints]
+    }
+
+    /// q̇_N, rad/s.
+    pub fn final_qd(&self) -> &[f64] {
+        &self.final_qd[..self.joints]
+    }
+}
+
+impl Default for Outcome {
+    fn default() -> Self {
+        Outcome {
+            joints: 0,
+            final_q: [0.0; MAX_JOINTS],
+            final_qd: [0.0; MAX_JOINTS],
+            final_position: [0.0; 3],
+            final_error_m: f64::NAN,
+        }
+    }
+}
+
+/// The torque disturbance n_k of several runs, laid out for the kernel: run
+/// r is lane `r mod 8` of batch `r div 8`, and batch b's entry for step k,
+/// joint j, lane l is `((b·N + k)·n + j)·8 + l` (N steps). Lanes past the
+/// last run stay zero.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunNoise {
+    runs: usize,
+    steps: usize,
+    joints: usize,
+    values: Vec<f64>,
+}
+
+impl RunNoise {
+    /// No disturbance yet (all zeros) for `runs` runs of `steps` steps and
+    /// `joints` joints.
+    pub fn new(runs: usize, steps: usize, joints: usize) -> RunNoise {
+        let mut noise = RunNoise::default();
+        noise.resize(runs, steps, joints);
+        noise
+    }
+
+    /// Reshapes to all zeros, reusing the buffer.
+    pub fn resize(&mut self, runs: usize, steps: usize, joints: usize) {
+        self.runs = runs;
+        self.steps = steps;
+        self.joints = joints;
+        self.values.clear();
+        self.values.resize(runs.div_ceil(LANES) * LANES * steps * joints, 0.0);
+    }
+
+    pub fn runs(&self) -> usize {
+        self.runs
+    }
+
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// n_k of joint j in run `run`, N·m.
+    pub fn set(&mut self, run: usize, step: usize, joint: usize, value: f64) {
+        let index = self.index(run, step, joint);
+        self.values[index] = value;
+    }
+
+    pub fn get(&self, run: usize, step: usize, joint: usize) -> f64 {
+        self.values[self.index(run, step, joint)]
+    }
+
+    /// Run `run` becomes `realisation`, entry `k·n + j` being n_k of joint j.
+    pub fn set_run(&mut self, run: usize, realisation: &[f64]) -> Result<(), SimulationError> {
+        if run >= self.runs || realisation.len() != self.steps * self.joints {
+            return Err(SimulationError::NoiseShape {
+                what: "a run's disturbance",
+                got: realisation.len(),
+                want: self.steps * self.joints,
+            });
+        }
+        for (kj, value) in realisation.iter().enumerate() {
+            let (k, j) = (kj / self.joints, kj % self.joints);
+            self.set(run, k, j, *value);
+        }
+        Ok(())
+    }
+
+    fn index(&self, run: usize, step: usize, joint: usize) -> usize {
+        let (batch, lane) = (run / LANES, run % LANES);
+        ((batch * self.steps + step) * self.joints + joint) * LANES + lane
+    }
+
+    fn batch(&self, batch: usize) -> &[f64] {
+        let size = self.steps * self.joints * LANES;
+        &self.values[batch * size..(batch + 1) * size]
+    }
+}
+
+/// A simulation that cannot be run as asked (a caller's inconsistency).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    #[error("run {run}: {source}")]
+    Chain {
+        run: usize,
+        #[source]
+        source: ChainError,
+    },
+    #[error("run {run} has {got} joints, the plan {want}")]
+    JointCount { run: usize, got: usize, want: usize },
+    #[error("{what} has {got} values, {want} expected")]
+    NoiseShape { what: &'static str, got: usize, want: usize },
+    #[error("{isa:?} is not available on this processor")]
+    Isa { isa: Isa },
+}
+
+/// Runs one simulation on the scalar path (the kernel's 1-lane instance).
+/// `noise`: n_k of joint j at entry `k·n + j` (N·m), or None for none.
+/// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
+/// `q_{k+1} = q_k + dt q̇_k`, `q̇_{k+1} = q̇_k + dt q̈`; the error is
+/// `‖FK(actual; q_N) − desired point‖`.
+pub fn simulate(plan: &Plan, actual: &Chain, noise: Option<&[f64]>) -> Result<Outcome, SimulationError> {
+    simulate_with(KERNEL_FD, plan, actual, noise)
+}
+
+/// [`simulate`] by a given forward-dynamics algorithm.
+pub fn simulate_with(
+    algorithm: FdAlgorithm,
+    plan: &Plan,
+    actual: &Chain,
+    noise: Option<&[f64]>,
+) -> Result<Outcome, SimulationError> {
+    check_run(plan, 0, actual)?;
+    if let Some(noise) = noise {
+        let want = plan.steps() * plan.joints();
+        if noise.len() != want {
+            return Err(SimulationError::NoiseShape {
+                what: "the disturbance",
+                got: noise.len(),
+                want,
+            });
+        }
+    }
+    let outcome = with_joints!(plan.joints(), N => {
+        let model = LaneModel::<1, N>::new(|_| actual);
+        let end = match algorithm {
+            FdAlgorithm::Aba => time_loop::<1, N, true>(plan, &model, noise.map(|n| (n, 1, 0))),
+            FdAlgorithm::CrbaCholesky => time_loop::<1, N, false>(plan, &model, noise.map(|n| (n, 1, 0))),
+        };
+        end.outcome(0)
+    });
+    outcome.ok_or(SimulationError::Chain {
+        run: 0,
+        source: ChainError::JointCount(plan.joints()),
+    })
+}
+
+/// Runs every chain of `runs` (one candidate's runs) in batches of 8 lanes
+/// on the best instruction set; `out[r]` is run r's outcome, the same bits
+/// as [`simulate`] of it.
+pub fn simulate_runs(
+    plan: &Plan,
+    runs: &[Chain],
+    noise: Option<&RunNoise>,
+    out: &mut [Outcome],
+) -> Result<(), SimulationError> {
+    simulate_runs_on(best_isa(), KERNEL_FD, plan, runs, noise, out)
+}
+
+/// [`simulate_runs`] on a given instruction set and algorithm (tests and
+/// benches).
+pub fn simulate_runs_on(
+    isa: Isa,
+    algorithm: FdAlgorithm,
+    plan: &Plan,
+    runs: &[Chain],
+    noise: Option<&RunNoise>,
+    out: &mut [Outcome],
+) -> Result<(), SimulationError> {
+    if !isa_runs_here(isa) {
+        return Err(SimulationError::Isa { isa });
+    }
+    if out.len() != runs.len() {
+        return Err(SimulationError::NoiseShape {
+            what: "the outcome slice",
+            got: out.len(),
+            want: runs.len(),
+        });
+    }
+    for (r, run) in runs.iter().enumerate() {
+        check_run(plan, r, run)?;
+    }
+    if let Some(noise) = noise {
+        if noise.runs != runs.len() || noise.steps != plan.steps() || noise.joints != plan.joints() {
+            return Err(SimulationError::NoiseShape {
+                what: "the runs' disturbance (runs × steps × joints)",
+                got: noise.runs * noise.steps * noise.joints,
+                want: runs.len() * plan.steps() * plan.joints(),
+            });
+        }
+    }
+    with_joints!(plan.joints(), N => runs_of::<N>(isa, algorithm, plan, runs, noise, out)).ok_or(
+        SimulationError::Chain {
+            run: 0,
+            source: ChainError::JointCount(plan.joints()),
+        },
+    )
+}
+
+/// One whole 8-lane simulation of `runs` on `isa`: what `robopt bench`
+/// times, 8 · N corner-steps.
+pub fn simulate_eight(
+    isa: Isa,
+    plan: &Plan,
+    runs: &[Chain; LANES],
+    noise: Option<&RunNoise>,
+) -> Result<[Outcome; LANES], SimulationError> {
+    let mut out = [Outcome::default(); LANES];
+    simulate_runs_on(isa, KERNEL_FD, plan, runs, noise, &mut out)?;
+    Ok(out)
+}
+
+fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationError> {
+    if chain.joints() != plan.joints() {
+        return Err(SimulationError::JointCount {
+            run,
+            got: chain.joints(),
+            want: plan.joints(),
+        });
+    }
+    chain.validate().map_err(|source| SimulationError::Chain { run, source })
+}
+
+/// Each batch of up to 8 runs is one pass of 8 lanes on every instruction
+/// set (AVX-512 holds them in one register, AVX2 in two; 4-lane passes on
+/// AVX2 measured faster for ABA but vectorised CRBA poorly, see
+/// `benches/chain.rs`).
+fn runs_of<const N: usize>(
+    isa: Isa,
+    algorithm: FdAlgorithm,
+    plan: &Plan,
+    runs: &[Chain],
+    noise: Option<&RunNoise>,
+    out: &mut [Outcome],
+) {
+    let aba = algorithm == FdAlgorithm::Aba;
+    for (b, (batch, out)) in runs.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
+        // Unused lanes repeat the batch's last run (and have no noise).
+        let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
+        let view = noise.map(|n| NoiseView {
+            values: n.batch(b),
+            first: 0,
+        });
+        let end = match isa {
+            // SAFETY: the caller checked that the processor runs `isa`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, view) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, view) },
+            // SAFETY: as above (AVX2 and FMA both checked).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 if aba => unsafe { loop_avx2::<N, true>(plan, &model, view) },
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { loop_avx2::<N, false>(plan, &model, view) },
+            _ if aba => loop_baseline::<N, true>(plan, &model, view),
+            _ => loop_baseline::<N, false>(plan, &model, view),
+        };
+        end.write(out, 0);
+    }
+}
+
+/// One batch of [`RunNoise`] seen from a pass over lanes `first …`:
+/// step k, joint j, lane l at `(k·n + j)·LANES + first + l`.
+#[derive(Clone, Copy)]
+struct NoiseView<'a> {
+    values: &'a [f64],
+    first: usize,
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn loop_avx512<const N: usize, const ABA: bool>(
+    plan: &Plan,
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn loop_avx2<const N: usize, const ABA: bool>(
+    plan: &Plan,
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
+}
+
+fn loop_baseline<const N: usize, const ABA: bool>(
+    plan: &Plan,
+    model: &LaneModel<8, N>,
+    noise: Option<NoiseView>,
+) -> LaneEnd<8, N> {
+    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
+}
+
+/// The final state of W runs.
+struct LaneEnd<const W: usize, const N: usize> {
+    q: [Lanes<W>; N],
+    qd: [Lanes<W>; N],
+    position: Vec3<W>,
+    error: Lanes<W>,
+}
+
+impl<const W: usize, const N: usize> LaneEnd<W, N> {
+    /// Lane l into `out[first + l]`, for the lanes `out` has.
+    fn write(&self, out: &mut [Outcome], first: usize) {
+        for (l, slot) in out.iter_mut().skip(first).take(W).enumerate() {
+            *slot = self.outcome(l);
+        }
+    }
+
+    fn outcome(&self, lane: usize) -> Outcome {
+        let mut outcome = Outcome {
+            joints: N,
+            final_position: self.position.map(|x| x.0[lane]),
+            final_error_m: self.error.0[lane],
+            ..Outcome::default()
+        };
+        for j in 0..N {
+            outcome.final_q[j] = self.q[j].0[lane];
+            outcome.final_qd[j] = self.qd[j].0[lane];
+        }
+        outcome
+    }
+}
+
+/// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
+/// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈` (each one fused
+/// multiply-add), in every lane. `noise` is `(values, stride, first)`: n_k
+/// of joint j in lane l at `(k·N + j)·stride + first + l`.
+#[inline(always)]
+fn time_loop<const W: usize, const N: usize, const ABA: bool>(
+    plan: &Plan,
+    model: &LaneModel<W, N>,
+    noise: Option<(&[f64], usize, usize)>,
+) -> LaneEnd<W, N> {
+    let algorithm = if ABA { FdAlgorithm::Aba } else { FdAlgorithm::CrbaCholesky };
+    let dt = Lanes::splat(plan.dt);
+    let mut q = [Lanes::ZERO; N];
+    for j in 0..N {
+        q[j] = Lanes::splat(plan.start_q[j]);
+    }
+    let mut qd = [Lanes::ZERO; N];
+    for (k, commanded) in plan.commanded_torque().chunks_exact(N).enumerate() {
+        let mut tau = [Lanes::ZERO; N];
+        for_joints!(N, j => {
+            tau[j] = Lanes::splat(commanded[j]);
+        });
+        if let Some((values, stride, first)) = noise {
+            let step = &values[k * N * stride..(k + 1) * N * stride];
+            for_joints!(N, j => {
+                let at = j * stride + first;
+                for l in 0..W {
+                    tau[j].0[l] = commanded[j] + step[at + l];
+                }
+            });
+        }
+        let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
+        for_joints!(N, j => {
+            q[j] = dt.mul_add(qd[j], q[j]);
+            qd[j] = dt.mul_add(qdd[j], qd[j]);
+        });
+    }
+    let position = tool_position_lanes(&model.links, model.tool, &q);
+    let [x, y, z] = plan.desired_point;
+    let error = distance_lanes(position, [Lanes::splat(x), Lanes::splat(y), Lanes::splat(z)]);
+    LaneEnd { q, qd, position, error }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::kinematics::tests_support::random_chain;
+    use crate::chain::plan::{ChainTask, Endpoints};
+    use crate::chain::spec::Link;
+    use rand::{RngExt, SeedableRng};
+    use robopt_protocol::{Design, Problem, Trajectory};
+
+    fn joint_task(rng: &mut impl rand::Rng, n: usize, duration_s: f64) -> ChainTask {
+        let mut q = || (0..n).map(|_| rng.random_range(-1.5..1.5)).collect::<Vec<f64>>();
+        ChainTask {
+            trajectory: Trajectory::Quintic,
+            duration_s,
+            endpoints: Endpoints::Joint {
+                start_q: q(),
+                destination_q: q(),
+            },
+        }
+    }
+
+    /// 11 runs (a full batch and a padded one) of random corners of a
+    /// random chain with friction.
+    fn setup(rng: &mut impl rand::Rng, n: usize) -> (Plan, Vec<Chain>, Vec<Vec<f64>>) {
+        let mut nominal = random_chain(rng, n);
+        for link in nominal.links_mut() {
+            link.friction = rng.random_range(0.0..0.3);
+        }
+        let plan = Plan::new(&nominal, &joint_task(rng, n, 0.15), 0.001).unwrap();
+        let runs: Vec<Chain> = (0..11)
+            .map(|_| {
+                let mut run = nominal;
+                for link in run.links_mut() {
+                    link.a += rng.random_range(-1e-4..1e-4);
+                    link.m += rng.random_range(-1e-3..1e-3);
+                    link.alpha += rng.random_range(-1e-4..1e-4);
+                }
+                run
+            })
+            .collect();
+        let noise = (0..runs.len())
+            .map(|_| (0..plan.steps() * n).map(|_| rng.random_range(-0.02..0.02)).collect())
+            .collect();
+        (plan, runs, noise)
+    }
+
+    #[test]
+    fn every_lane_has_the_bits_of_the_scalar_path_on_every_isa() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        for n in 1..=7 {
+            let (plan, runs, noise) = setup(&mut rng, n);
+            let mut lanes_noise = RunNoise::new(runs.len(), plan.steps(), n);
+            for (r, realisation) in noise.iter().enumerate() {
+                lanes_noise.set_run(r, realisation).unwrap();
+            }
+            for algorithm in [FdAlgorithm::Aba, FdAlgorithm::CrbaCholesky] {
+                for with_noise in [false, true] {
+                    let scalar: Vec<Outcome> = runs
+                        .iter()
+                        .zip(&noise)
+                        .map(|(run, n)| simulate_with(algorithm, &plan, run, with_noise.then_some(n.as_slice())).unwrap())
+                        .collect();
+                    for isa in Isa::available() {
+                        let mut out = vec![Outcome::default(); runs.len()];
+                        let noise = with_noise.then_some(&lanes_noise);
+                        simulate_runs_on(isa, algorithm, &plan, &runs, noise, &mut out).unwrap();
+                        for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
+                            let bits = |o: &Outcome| {
+                                let mut b: Vec<u64> = o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
+                                b.extend(o.final_position.map(f64::to_bits));
+                                b.push(o.final_error_m.to_bits());
+                                b
+                            };
+                            assert_eq!(bits(lane), bits(one), "n {n} {algorithm:?} {isa:?} noise {with_noise} run {r}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn both_algorithms_simulate_the_same_motion() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32);
+        for n in 1..=7 {
+            let (plan, runs, noise) = setup(&mut rng, n);
+            let aba = simulate_with(FdAlgorithm::Aba, &plan, &runs[0], Some(&noise[0])).unwrap();
+            let crba = simulate_with(FdAlgorithm::CrbaCholesky, &plan, &runs[0], Some(&noise[0])).unwrap();
+            assert!((aba.final_error_m - crba.final_error_m).abs() < 1e-12, "n {n}");
+            for (a, c) in aba.final_q().iter().zip(crba.final_q()) {
+                assert!((a - c).abs() < 1e-12, "n {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_nominal_arm_without_noise_lands_within_a_shrinking_integration_error() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(33);
+        let mut nominal = random_chain(&mut rng, 3);
+        for link in nominal.links_mut() {
+            link.friction = 0.5;
+        }
+        let task = joint_task(&mut rng, 3, 0.5);
+        let error = |dt: f64| {
+            let plan = Plan::new(&nominal, &task, dt).unwrap();
+            simulate(&plan, &nominal, None).unwrap().final_error_m
+        };
+        // Explicit Euler is first order: 10× smaller dt, about 10× smaller error.
+        let ratio = error(1e-3) / error(1e-4);
+        assert!((5.0..20.0).contains(&ratio), "ratio {ratio}");
+    }
+
+    /// SPEC §7: the planar 2R of §2 is the chain n = 2, a = (l1, l2),
+    /// d = α = θ = 0, gravity [0, −9.81, 0]; its simulations agree with the
+    /// closed-form model to about 1e-13.
+    #[test]
+    fn the_planar_2r_as_a_chain_equals_the_planar_model() {
+        let problem = Problem::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(34);
+        for _ in 0..10 {
+            let design = Design::new(
+                rng.random_range(0.3..0.6),
+                rng.random_range(0.3..0.6),
+                rng.random_range(1.0..5.0),
+                rng.random_range(1.0..5.0),
+            );
+            let actual = Design::new(design.l1 + 1e-4, design.l2 - 1e-4, design.m1 - 1e-3, design.m2 + 1e-3);
+            let planar_plan = crate::simulation::CommandPlan::new(&problem, design).unwrap();
+            let ik = |p| crate::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).unwrap();
+            let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
+            let chain_of = |d: Design| {
+                Chain::new(&[
+                    Link::new(d.l1, 0.0, 0.0, 0.0, d.m1).with_friction(problem.simulation.friction[0]),
+                    Link::new(d.l2, 0.0, 0.0, 0.0, d.m2).with_friction(problem.simulation.friction[1]),
+                ])
+                .unwrap()
+                .with_gravity([0.0, -problem.simulation.gravity, 0.0])
+            };
+            let task = ChainTask {
+                trajectory: problem.task.trajectory,
+                duration_s: problem.task.duration,
+                endpoints: Endpoints::Joint {
+                    start_q: vec![qs[0], qs[1]],
+                    destination_q: vec![qf[0], qf[1]],
+                },
+            };
+            let plan = Plan::new(&chain_of(design), &task, problem.simulation.dt).unwrap();
+            let noise2 = crate::disturbance::realisation(3, 0, 0, [0.01, 0.02], 0.8, plan.steps());
+            let noise: Vec<f64> = noise2.iter().flatten().copied().collect();
+            for with_noise in [false, true] {
+                let planar = crate::simulation::simulate(
+                    &planar_plan,
+                    &crate::dynamics::Arm::new(actual, &problem.simulation),
+                    with_noise.then_some(noise2.as_slice()),
+                );
+                let general = simulate(&plan, &chain_of(actual), with_noise.then_some(noise.as_slice())).unwrap();
+                let deviation = (general.final_error_m - planar.final_error_m).abs();
+                assert!(
+                    deviation <= 1e-13 || deviation <= 1e-11 * planar.final_error_m,
+                    "{design:?}: {} vs {}",
+                    general.final_error_m,
+                    planar.final_error_m
+                );
+                for j in 0..2 {
+                    assert!((general.final_q()[j] - planar.final_q[j]).abs() < 1e-12);
+                    assert!((general.final_position[j] - planar.final_position[j]).abs() < 1e-13);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inconsistent_calls_are_refused_not_run() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
+        let (plan, runs, noise) = setup(&mut rng, 3);
+        let other = random_chain(&mut rng, 4);
+        assert!(matches!(
+            simulate(&plan, &other, None),
+            Err(SimulationError::JointCount { got: 4, want: 3, .. })
+        ));
+        assert!(simulate(&plan, &runs[0], Some(&noise[0][1..])).is_err());
+        let mut bad = runs[0];
+        bad.links_mut()[1].m = -1.0;
+        assert!(matches!(simulate(&plan, &bad, None), Err(SimulationError::Chain { .. })));
+        let mut out = vec![Outcome::default(); 2];
+        assert!(simulate_runs(&plan, &runs, None, &mut out).is_err());
+        let mut out = vec![Outcome::default(); runs.len()];
+        let wrong = RunNoise::new(runs.len(), plan.steps() + 1, 3);
+        assert!(simulate_runs(&plan, &runs, Some(&wrong), &mut out).is_err());
+    }
+}
