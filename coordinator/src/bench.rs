@@ -116,6 +116,97 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
     })
 }
 
+/// The chain problems `robopt bench` times: n = 2, 3 and 6 (the examples).
+const CHAIN_PROBLEMS: [(&str, &str); 3] = [
+    ("planar-2r-dh (n = 2, L8)", include_str!("../../examples/planar-2r-dh.toml")),
+    ("planar-3r (n = 3, L16)", include_str!("../../examples/planar-3r.toml")),
+    ("ur5-like-6r (n = 6, L64)", include_str!("../../examples/ur5-like-6r.toml")),
+];
+
+/// One chain problem's figures: the whole cost of random feasible designs
+/// (plan, every run with its disturbance), and the scalar path on the same
+/// runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChainFigures {
+    pub problem: &'static str,
+    pub joints: usize,
+    pub runs: usize,
+    pub steps: usize,
+    pub designs: usize,
+    pub rounds: usize,
+    pub corner_steps_per_s: f64,
+    pub min_corner_steps_per_s: f64,
+    pub max_corner_steps_per_s: f64,
+    /// Seconds per candidate (all its runs), median.
+    pub candidate_s: f64,
+    pub scalar_corner_steps_per_s: f64,
+}
+
+/// [`ChainFigures`] of each of [`CHAIN_PROBLEMS`].
+pub fn chain_kernel(designs: usize, rounds: usize) -> Result<Vec<ChainFigures>, RunError> {
+    use robopt_protocol::Problem;
+    use robopt_worker::chain::{simulate as chain_simulate, Plan};
+    use robopt_worker::chain_cost::{chain_task, nominal_chain, ChainCost};
+    let mut figures = Vec::new();
+    for (name, toml) in CHAIN_PROBLEMS {
+        let problem = Problem::from_toml(toml).map_err(RunError::failed)?;
+        let Problem::Dh(dh) = &problem else {
+            return Err(RunError::failed(format!("{name} is not a DH problem")));
+        };
+        let mut rng = optimizer_rng(2024);
+        let points = initial_population(&problem, &search_box(&problem), designs, &mut rng)?;
+        let mut model = CostModel::new(&problem, 1);
+        let runs: Vec<usize> = (0..model.runs()).collect();
+        let mut errors = vec![0.0; runs.len()];
+        let work = (runs.len() * problem.steps()) as f64;
+        let (mut rates, mut checksum) = (Vec::new(), 0.0);
+        for _ in 0..rounds {
+            let started = Instant::now();
+            for point in &points {
+                // A new design each time: the plan is built for every one.
+                model.corner_errors(point, 0, &runs, &mut errors).map_err(RunError::failed)?;
+                checksum += errors[0];
+            }
+            rates.push(work * points.len() as f64 / started.elapsed().as_secs_f64());
+        }
+        let cost = ChainCost::new(dh, 1);
+        let mut scalar = Vec::new();
+        for _ in 0..rounds.div_ceil(3) {
+            let started = Instant::now();
+            for point in &points {
+                let plan = Plan::new(&nominal_chain(dh, point), &chain_task(dh), dh.dt).map_err(RunError::failed)?;
+                for (r, chain) in cost.run_chains(point).map_err(RunError::failed)?.iter().enumerate() {
+                    let noise = cost.realisation_of(r, 0);
+                    let outcome = chain_simulate(&plan, chain, (!noise.is_empty()).then_some(noise.as_slice()))
+                        .map_err(RunError::failed)?;
+                    checksum += outcome.final_error_m;
+                }
+            }
+            scalar.push(work * points.len() as f64 / started.elapsed().as_secs_f64());
+        }
+        std::hint::black_box(checksum);
+        let (min, max) = (
+            rates.iter().copied().fold(f64::INFINITY, f64::min),
+            rates.iter().copied().fold(0.0, f64::max),
+        );
+        let rate = median(&mut rates);
+        figures.push(ChainFigures {
+            problem: name,
+            joints: dh.joints(),
+            runs: runs.len(),
+            steps: problem.steps(),
+            designs: points.len(),
+            rounds,
+            corner_steps_per_s: rate,
+            min_corner_steps_per_s: min,
+            max_corner_steps_per_s: max,
+            candidate_s: work / rate,
+            scalar_corner_steps_per_s: median(&mut scalar),
+        });
+    }
+    Ok(figures)
+}
+
 /// The study's DE case through the real binary, `rounds` alternated runs
 /// per worker count.
 pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Result<Vec<EndToEnd>, RunError> {
@@ -182,6 +273,7 @@ pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
         return Err(RunError::bad_input("--rounds 0: a median needs at least one round"));
     }
     let kernel = kernel(64, args.rounds.max(3) * 3)?;
+    let chains = chain_kernel(16, args.rounds.max(3) * 3)?;
     let scratch = std::env::temp_dir().join(format!("robopt-bench-{}", std::process::id()));
     let e2e = if args.kernel_only {
         Ok(Vec::new())
@@ -192,7 +284,7 @@ pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
     let e2e = e2e?;
     if args.json {
         let value =
-            json!({ "kernel": kernel, "end_to_end": e2e, "case": "paper:cubic-i, DE NP 40, 50 generations, seed 1" });
+            json!({ "kernel": kernel, "chain_kernel": chains, "end_to_end": e2e, "case": "paper:cubic-i, DE NP 40, 50 generations, seed 1" });
         return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
     }
     let mut out = String::new();
@@ -211,6 +303,26 @@ pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
         kernel.scalar_reference_corner_steps_per_s / 1e6,
         kernel.corner_steps_per_s / kernel.scalar_reference_corner_steps_per_s
     );
+    let _ = writeln!(
+        out,
+        "chain kernel ({}, one core, the whole cost of a candidate with disturbance, plan included, 16 designs)",
+        Isa::detect().name()
+    );
+    for c in &chains {
+        let _ = writeln!(
+            out,
+            "  {}: {} runs × {} steps, median {:.2} M corner-steps/s (min {:.2}, max {:.2}) = {:.2} ms a candidate; scalar path {:.2} M ({:.1}× slower)",
+            c.problem,
+            c.runs,
+            c.steps,
+            c.corner_steps_per_s / 1e6,
+            c.min_corner_steps_per_s / 1e6,
+            c.max_corner_steps_per_s / 1e6,
+            c.candidate_s * 1e3,
+            c.scalar_corner_steps_per_s / 1e6,
+            c.corner_steps_per_s / c.scalar_corner_steps_per_s
+        );
+    }
     if !e2e.is_empty() {
         let _ = writeln!(
             out,

@@ -29,12 +29,6 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
                 }
                 other => RunError::bad_input(other),
             })?;
-            if let Problem::Dh(_) = problem {
-                return Err(RunError::bad_input(format!(
-                    "{}: arm.kind = \"dh\": the chain model is not in this build yet",
-                    path.display()
-                )));
-            }
             let label = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -11,6 +11,7 @@ pub mod input;
 pub mod interrupt;
 pub mod optimizer;
 pub mod plot;
+pub mod prework;
 pub mod pool;
 pub mod progress;
 pub mod report;

@@ -106,7 +106,7 @@ fn ur5_task() -> ChainTask {
         trajectory: Trajectory::Quintic,
         duration_s: 1.0,
         endpoints: Endpoints::Joint {
-            start_q: vec![0.0, -1.2, 1.5, -1.8, -1.5708, 0.0],
+            start_q: vec![0.0, -1.2, 1.5, -1.8, -FRAC_PI_2, 0.0],
             destination_q: vec![0.6, -1.5, 1.1, -1.2, -1.2, 0.5],
         },
     }
@@ -153,7 +153,7 @@ fn elbow_3r() -> (Chain, ChainTask) {
 /// The planar 2R of paper:cubic-i as a chain, with its §2 plan's end
 /// configurations as a joint-space task.
 fn planar_2r(design: Design) -> (Chain, ChainTask) {
-    let problem = paper::case("paper:cubic-i").expect("a built-in case");
+    let problem = paper::planar_case("paper:cubic-i").expect("a built-in case");
     let ik = |p| robopt_worker::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).expect("reachable");
     let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
     let chain = Chain::new(&[
@@ -318,7 +318,7 @@ fn run_benches(c: &mut Bench) {
     let design = Design::new(0.43, 0.41, 2.2, 1.6);
     let (planar, task) = planar_2r(design);
     run_group(c, "planar_2r", &planar, &task, &[chain::KERNEL_FD]);
-    let problem = paper::case("paper:cubic-i").expect("a built-in case");
+    let problem = paper::planar_case("paper:cubic-i").expect("a built-in case");
     let plan = CommandPlan::new(&problem, design).expect("reachable");
     let arms = LaneArms::new(&corner_designs(design, problem.tolerance.as_array()), &problem.simulation);
     let mut group = c.benchmark_group("runs/planar_2r");

@@ -11,19 +11,20 @@ use robopt_worker::kernel::{simulate_lanes_on, Isa, LaneArms, LaneNoise};
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 
 fn kernel(c: &mut Criterion) {
-    let problem = paper::case("paper:cubic-i").expect("a built-in case");
+    let problem = paper::planar_case("paper:cubic-i").expect("a built-in case");
     let nominal = Design::new(0.43, 0.41, 2.2, 1.6);
     let steps = problem.steps();
     let mut group = c.benchmark_group("robust_cost_cubic_i");
     group.throughput(Throughput::Elements((8 * steps) as u64)); // corner-steps
 
-    let mut model = CostModel::new(&problem, 1);
+    let mut model = CostModel::new(&robopt_protocol::Problem::Planar(problem.clone()), 1);
+    let vector = nominal.to_array();
     let corners: Vec<usize> = (0..8).collect();
     let mut errors = [0.0; 8];
     group.bench_function("cost_model_full_l8", |b| {
         b.iter(|| {
             model
-                .corner_errors(nominal, 0, &corners, &mut errors)
+                .corner_errors(&vector, 0, &corners, &mut errors)
                 .expect("reachable")
         })
     });

@@ -7,6 +7,7 @@
 
 use robopt_protocol::{Design, Problem};
 
+use crate::chain_cost::ChainCost;
 use crate::constraints::Feasibility;
 use crate::planar_cost::PlanarCost;
 
@@ -53,7 +54,7 @@ pub fn feasibility(problem: &Problem, design: &[f64]) -> Feasibility {
             Some(d) => crate::constraints::check(p, d),
             None => wrong_length(design, 4),
         },
-        Problem::Dh(_) => unimplemented_chain(),
+        Problem::Dh(p) => crate::chain_cost::feasibility(p, design),
     }
 }
 
@@ -61,12 +62,8 @@ pub fn feasibility(problem: &Problem, design: &[f64]) -> Feasibility {
 pub fn runs(problem: &Problem) -> usize {
     match problem {
         Problem::Planar(p) => crate::planar_cost::corner_count(p),
-        Problem::Dh(_) => unimplemented_chain(),
+        Problem::Dh(p) => crate::chain_cost::run_count(p),
     }
-}
-
-fn unimplemented_chain() -> ! {
-    unreachable!("a dh problem reaches the cost model only once the chain model is in")
 }
 
 /// Costs designs of one problem under one seed, reusing its buffers and its
@@ -74,6 +71,7 @@ fn unimplemented_chain() -> ! {
 #[derive(Debug, Clone)]
 pub enum CostModel {
     Planar(PlanarCost),
+    Chain(Box<ChainCost>),
 }
 
 impl CostModel {
@@ -81,7 +79,7 @@ impl CostModel {
     pub fn new(problem: &Problem, seed: u64) -> CostModel {
         match problem {
             Problem::Planar(p) => CostModel::Planar(PlanarCost::new(p, seed)),
-            Problem::Dh(_) => unimplemented_chain(),
+            Problem::Dh(p) => CostModel::Chain(Box::new(ChainCost::new(p, seed))),
         }
     }
 
@@ -89,6 +87,7 @@ impl CostModel {
     pub fn variables(&self) -> usize {
         match self {
             CostModel::Planar(_) => 4,
+            CostModel::Chain(m) => m.variables(),
         }
     }
 
@@ -96,6 +95,7 @@ impl CostModel {
     pub fn runs(&self) -> usize {
         match self {
             CostModel::Planar(m) => m.corner_count(),
+            CostModel::Chain(m) => m.runs(),
         }
     }
 
@@ -107,6 +107,7 @@ impl CostModel {
                 Some(d) => m.feasibility(d),
                 None => wrong_length(design, 4),
             },
+            CostModel::Chain(m) => crate::chain_cost::feasibility(m.problem(), design),
         }
     }
 
@@ -129,6 +130,7 @@ impl CostModel {
                 m.corner_errors(d, replicate, runs, out)
                     .map_err(|e| CannotSimulate(e.to_string()))
             }
+            CostModel::Chain(m) => m.corner_errors(design, replicate, runs, out),
         }
     }
 
@@ -150,6 +152,7 @@ impl CostModel {
                 let values = corners.iter().map(|d| d.to_array().to_vec()).collect();
                 (array, columns, names, values)
             }
+            CostModel::Chain(m) => m.describe_runs(design),
         };
         let all: Vec<usize> = (0..self.runs()).collect();
         let mut errors = vec![0.0; all.len()];

@@ -4,6 +4,7 @@
 
 pub mod build_id;
 pub mod chain;
+pub mod chain_cost;
 pub mod constraints;
 pub mod corners;
 pub mod cost;

@@ -8,6 +8,7 @@
 //! not depend on the number of threads or their order.
 
 use rand_distr::{Distribution, StandardNormal};
+use robopt_protocol::dh::DhProblem;
 use robopt_protocol::{Design, PlanarProblem, Problem};
 use serde::Serialize;
 
@@ -114,8 +115,121 @@ pub fn monte_carlo_until(
                 .map_err(|_| McError::Unreachable(format!("{} values for l1, l2, m1, m2", design.len())))?;
             planar(p, Design::new(l1, l2, m1, m2), samples, seed, threads, stop)
         }
-        Problem::Dh(_) => unreachable!("the chain's Monte Carlo comes with the chain model"),
+        Problem::Dh(p) => chain(p, design, samples, seed, threads, stop),
     }
+}
+
+/// Runs `samples` batches of 8 on `threads` threads, `batch(first, out)`
+/// writing samples `first … first + 7`; the same numbers whatever the
+/// thread count.
+fn in_batches<S: Default>(
+    samples: usize,
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+    batch: &(dyn Fn(usize, &mut [f64], &mut S) + Sync),
+) -> Result<McStats, McError> {
+    let batches = samples.div_ceil(LANES);
+    let threads = threads.clamp(1, batches.max(1));
+    let mut errors = vec![0.0; batches * LANES];
+    std::thread::scope(|scope| {
+        let per_thread = batches.div_ceil(threads);
+        for (t, chunk) in errors.chunks_mut(per_thread * LANES).enumerate() {
+            scope.spawn(move || {
+                let mut scratch = S::default();
+                for (b, out) in chunk.chunks_mut(LANES).enumerate() {
+                    if stop() {
+                        return;
+                    }
+                    batch((t * per_thread + b) * LANES, out, &mut scratch);
+                }
+            });
+        }
+    });
+    if stop() {
+        return Err(McError::Stopped);
+    }
+    errors.truncate(samples);
+    Ok(statistics(&mut errors))
+}
+
+/// Scratch of one thread of the chain's Monte Carlo check.
+#[derive(Default)]
+struct ChainScratch {
+    chains: Vec<crate::chain::Chain>,
+    noise: crate::chain::RunNoise,
+    realisation: Vec<f64>,
+    outcomes: Vec<crate::chain::Outcome>,
+}
+
+/// The Monte Carlo check of a DH chain: every noise factor drawn from
+/// N(nominal, (t/3)²) in factor order from stream (seed, DESIGN_STREAM, i),
+/// the disturbance of all joints from stream (seed, NOISE_STREAM, i). A
+/// sample whose draw is not a physical arm (a mass at or below zero) counts
+/// as diverged.
+fn chain(
+    problem: &DhProblem,
+    design: &[f64],
+    samples: usize,
+    seed: u64,
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<McStats, McError> {
+    use crate::chain::{simulate_runs, Outcome, Plan};
+    use crate::chain_cost::{chain_task, fill_ar1_joints, nominal_chain, noise_factors};
+    if design.len() != problem.variables().len() {
+        return Err(McError::Unreachable(format!(
+            "the design has {} values; the problem has {} variables",
+            design.len(),
+            problem.variables().len()
+        )));
+    }
+    let nominal = nominal_chain(problem, design);
+    let plan = Plan::new(&nominal, &chain_task(problem), problem.dt).map_err(|e| McError::Unreachable(e.to_string()))?;
+    let factors = noise_factors(problem);
+    let disturbed = problem.torque_sigma.iter().any(|&s| s != 0.0);
+    let (steps, joints) = (plan.steps(), plan.joints());
+    let batch = |first: usize, out: &mut [f64], s: &mut ChainScratch| {
+        s.chains.clear();
+        let mut physical = [true; LANES];
+        for (l, ok) in physical.iter_mut().enumerate() {
+            let mut rng = disturbance::stream(seed, DESIGN_STREAM, (first + l) as u32);
+            let mut sample = nominal;
+            for f in &factors {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                let centre = nominal.get(f.parameter).unwrap_or(f64::NAN);
+                *ok &= sample.set(f.parameter, centre + f.tolerance / 3.0 * z).is_ok();
+            }
+            *ok &= sample.validate().is_ok();
+            s.chains.push(if *ok { sample } else { nominal });
+        }
+        if disturbed {
+            s.noise.resize(LANES, steps, joints);
+            s.realisation.resize(steps * joints, 0.0);
+            for l in 0..LANES {
+                let mut rng = disturbance::stream(seed, NOISE_STREAM, (first + l) as u32);
+                fill_ar1_joints(&mut rng, &problem.torque_sigma, problem.phi, &mut s.realisation);
+                // The shape matches by construction.
+                let _ = s.noise.set_run(l, &s.realisation);
+            }
+        }
+        s.outcomes.clear();
+        s.outcomes.resize(LANES, Outcome::default());
+        let noise = disturbed.then_some(&s.noise);
+        let simulated = simulate_runs(&plan, &s.chains, noise, &mut s.outcomes).is_ok();
+        for (l, slot) in out.iter_mut().enumerate() {
+            let o = &s.outcomes[l];
+            *slot = if !simulated
+                || !physical[l]
+                || crate::simulation::diverged(&plan.start_q, o.final_q(), o.final_qd())
+                || !o.final_error_m.is_finite()
+            {
+                f64::INFINITY
+            } else {
+                o.final_error_m
+            };
+        }
+    };
+    in_batches::<ChainScratch>(samples, threads, stop, &batch)
 }
 
 /// The Monte Carlo check of the planar arm.
@@ -128,30 +242,10 @@ fn planar(
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<McStats, McError> {
     let plan = CommandPlan::new(problem, nominal).map_err(|e| McError::Unreachable(e.to_string()))?;
-    let batches = samples.div_ceil(LANES);
-    let threads = threads.clamp(1, batches.max(1));
-    let mut errors = vec![0.0; batches * LANES];
-    std::thread::scope(|scope| {
-        let per_thread = batches.div_ceil(threads);
-        for (t, chunk) in errors.chunks_mut(per_thread * LANES).enumerate() {
-            let plan = &plan;
-            scope.spawn(move || {
-                let (mut noise, mut scratch) = (LaneNoise::default(), Vec::new());
-                for (b, out) in chunk.chunks_mut(LANES).enumerate() {
-                    if stop() {
-                        return;
-                    }
-                    let first = (t * per_thread + b) * LANES;
-                    out.copy_from_slice(&batch(problem, plan, nominal, seed, first, &mut noise, &mut scratch));
-                }
-            });
-        }
-    });
-    if stop() {
-        return Err(McError::Stopped);
-    }
-    errors.truncate(samples);
-    Ok(statistics(&mut errors))
+    let batch = |first: usize, out: &mut [f64], (noise, scratch): &mut (LaneNoise, Vec<[f64; 2]>)| {
+        out.copy_from_slice(&batch(problem, &plan, nominal, seed, first, noise, scratch));
+    };
+    in_batches(samples, threads, stop, &batch)
 }
 
 fn statistics(errors: &mut [f64]) -> McStats {

@@ -9,7 +9,7 @@
 
 use std::f64::consts::PI;
 
-use robopt_protocol::{Design, Problem, Task, Tolerance, Trajectory};
+use robopt_protocol::{Design, PlanarProblem as Problem, Task, Tolerance, Trajectory};
 use robopt_worker::chain::{
     self, Body, Chain, ChainTask, Endpoints, FdAlgorithm, IkError, Link, NoiseFactor, OrthogonalArray, Outcome,
     Parameter, Plan, RunNoise,

@@ -13,6 +13,7 @@ use crate::RunError;
 pub fn cost(args: &CostArgs) -> Result<String, RunError> {
     let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
     let problem = &loaded.problem;
+    crate::prework::check_and_warn(problem, Some(&design))?;
     let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
     let feasible = evaluation.feasibility.is_feasible();
     if args.json {

@@ -66,6 +66,7 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         }
     };
     let problem = &problem;
+    crate::prework::check_and_warn(problem, None)?;
     let settings = state.settings;
     let pool_text = args.pool.pool.clone().or(pool_from_checkpoint.clone());
     let PoolPlan { workers, options } = args.pool.resolve(pool_from_checkpoint)?;

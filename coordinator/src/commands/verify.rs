@@ -11,6 +11,7 @@ use crate::RunError;
 pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
     let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
     let problem = &loaded.problem;
+    crate::prework::check_and_warn(problem, Some(&design))?;
     if args.mc == 0 {
         return Err(RunError::bad_input(
             "--mc 0: the Monte Carlo check needs at least one sample",

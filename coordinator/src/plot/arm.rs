@@ -68,9 +68,9 @@ pub fn destination_spread(problem: &PlanarProblem, design: Design, seed: u64) ->
 }
 
 /// Instants the arm is drawn at: t = 0, Tg/10, …, Tg.
-const POSES: usize = 11;
+pub(super) const POSES: usize = 11;
 /// Samples of the end-effector path.
-const PATH_SAMPLES: usize = 200;
+pub(super) const PATH_SAMPLES: usize = 200;
 
 /// The nominal plan: the end-effector path and the arm (base, elbow, end)
 /// at [`POSES`] instants.
@@ -111,7 +111,7 @@ fn nominal_motion(problem: &PlanarProblem, design: Design) -> Result<Motion, Unr
 
 /// The box around `points` with `margin` of its larger side added on
 /// every side (at least `min_half` half-width).
-fn bounding_box(points: impl IntoIterator<Item = (f64, f64)>, margin: f64, min_half: f64) -> [Range<f64>; 2] {
+pub(super) fn bounding_box(points: impl IntoIterator<Item = (f64, f64)>, margin: f64, min_half: f64) -> [Range<f64>; 2] {
     let (mut x, mut y) = (f64::INFINITY..f64::NEG_INFINITY, f64::INFINITY..f64::NEG_INFINITY);
     for (px, py) in points {
         (x.start, x.end) = (x.start.min(px), x.end.max(px));
@@ -128,7 +128,7 @@ fn bounding_box(points: impl IntoIterator<Item = (f64, f64)>, margin: f64, min_h
 
 /// `bounds` grown in one direction so that one unit is as many pixels
 /// across as up on a plot of `pixels` (w, h).
-fn equal_aspect(bounds: [Range<f64>; 2], pixels: (f64, f64)) -> [Range<f64>; 2] {
+pub(super) fn equal_aspect(bounds: [Range<f64>; 2], pixels: (f64, f64)) -> [Range<f64>; 2] {
     let [x, y] = bounds;
     let scale = (pixels.0 / (x.end - x.start)).min(pixels.1 / (y.end - y.start));
     let around = |r: Range<f64>, px: f64| {
@@ -138,12 +138,12 @@ fn equal_aspect(bounds: [Range<f64>; 2], pixels: (f64, f64)) -> [Range<f64>; 2] 
     [around(x, pixels.0), around(y, pixels.1)]
 }
 
-const MARGIN: i32 = 14;
-const X_LABEL_AREA: i32 = 58;
-const Y_LABEL_AREA: i32 = 74;
+pub(super) const MARGIN: i32 = 14;
+pub(super) const X_LABEL_AREA: i32 = 58;
+pub(super) const Y_LABEL_AREA: i32 = 74;
 
 /// The plotting area's size on `area`, px.
-fn plot_pixels(area: &Area) -> Result<(f64, f64), Box<dyn Error>> {
+pub(super) fn plot_pixels(area: &Area) -> Result<(f64, f64), Box<dyn Error>> {
     let probe = ChartBuilder::on(area)
         .margin(MARGIN)
         .x_label_area_size(X_LABEL_AREA)
@@ -154,7 +154,7 @@ fn plot_pixels(area: &Area) -> Result<(f64, f64), Box<dyn Error>> {
 }
 
 /// The label of the tick of `ticks` nearest `v` (the tick drawn there).
-fn label_of(ticks: &[Tick], v: f64) -> String {
+pub(super) fn label_of(ticks: &[Tick], v: f64) -> String {
     ticks
         .iter()
         .min_by(|a, b| (a.value() - v).abs().total_cmp(&(b.value() - v).abs()))
@@ -163,7 +163,7 @@ fn label_of(ticks: &[Tick], v: f64) -> String {
 
 /// A chart of positions on `area` with equal scales on both axes, framed
 /// to `bounds`, ticks in plain decimals.
-fn position_chart<'a, 'b>(
+pub(super) fn position_chart<'a, 'b>(
     area: &'a Area<'b>,
     bounds: [Range<f64>; 2],
     titles: [&str; 2],
@@ -197,15 +197,15 @@ fn position_chart<'a, 'b>(
 /// Size of the arm figure, px.
 pub const ARM_SIZE: (u32, u32) = (1240, 720);
 /// Width of the arm's panel; the inset and the legend take the rest.
-const ARM_PANEL: u32 = 720;
+pub(super) const ARM_PANEL: u32 = 720;
 
-const LINK: RGBColor = PALETTE[0];
-const PATH: RGBColor = PALETTE[1];
-const START: RGBColor = PALETTE[2];
-const DESTINATION: RGBColor = PALETTE[3];
-const CORNER: RGBColor = PALETTE[4];
-const NOMINAL: RGBColor = RGBColor(90, 90, 90);
-const COST: RGBColor = RGBColor(120, 120, 120);
+pub(super) const LINK: RGBColor = PALETTE[0];
+pub(super) const PATH: RGBColor = PALETTE[1];
+pub(super) const START: RGBColor = PALETTE[2];
+pub(super) const DESTINATION: RGBColor = PALETTE[3];
+pub(super) const CORNER: RGBColor = PALETTE[4];
+pub(super) const NOMINAL: RGBColor = RGBColor(90, 90, 90);
+pub(super) const COST: RGBColor = RGBColor(120, 120, 120);
 
 /// Millimetres from the desired point.
 fn mm(p: [f64; 2], desired: [f64; 2]) -> (f64, f64) {

@@ -59,12 +59,13 @@ pub fn mass_matrix_check<Q: AsRef<[f64]>>(
             weakest_link: 0,
             weakest_pivot: f64::NAN,
         });
-        if !(low >= c.min_eigenvalue) {
+        // A NaN counts as the worst.
+        if low.is_nan() || low < c.min_eigenvalue {
             c.min_eigenvalue = low;
             c.min_eigenvalue_at = at;
             worst_q = q.to_vec();
         }
-        if !(condition <= c.max_condition) {
+        if condition.is_nan() || condition > c.max_condition {
             c.max_condition = condition;
             c.max_condition_at = at;
         }
@@ -74,7 +75,13 @@ pub fn mass_matrix_check<Q: AsRef<[f64]>>(
         let (link, pivot) = pivots
             .iter()
             .enumerate()
-            .fold((0, f64::INFINITY), |best, (i, &d)| if !(d >= best.1) { (i, d) } else { best });
+            .fold((0, f64::INFINITY), |best, (i, &d)| {
+                if d.is_nan() || d < best.1 {
+                    (i, d)
+                } else {
+                    best
+                }
+            });
         c.weakest_link = link + 1;
         c.weakest_pivot = pivot;
     }
@@ -124,7 +131,7 @@ pub fn euler_check<Q: AsRef<[f64]>>(
             joint: 1,
             dt_for_figure_one: f64::NAN,
         });
-        if !(figure <= c.figure) {
+        if figure.is_nan() || figure > c.figure {
             *c = EulerCheck {
                 figure,
                 at,

@@ -47,48 +47,68 @@ pub fn mass_matrix<const W: usize, const N: usize>(
     m
 }
 
-/// Solves `M x = b` for a symmetric positive definite M by `M = L D Lᵀ`:
-/// `D_j = M_jj − Σ_{k<j} L_jk² D_k`,
-/// `L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j`; then `L y = b`,
-/// `Lᵀ x = D⁻¹ y`.
+/// `M = L D Lᵀ` of a symmetric positive definite M (L unit lower
+/// triangular): `D_j = M_jj − Σ_{k<j} L_jk² D_k`,
+/// `L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j`.
+#[derive(Debug, Clone, Copy)]
+pub struct Ldlt<const W: usize, const N: usize> {
+    lower: [[Lanes<W>; N]; N],
+    inverse_pivot: [Lanes<W>; N],
+}
+
+impl<const W: usize, const N: usize> Ldlt<W, N> {
+    #[inline(always)]
+    pub fn new(m: &[[Lanes<W>; N]; N]) -> Self {
+        let mut lower = [[Lanes::ZERO; N]; N];
+        let mut pivots = [Lanes::ZERO; N];
+        let mut inverse_pivot = [Lanes::ZERO; N];
+        for_joints!(N, j => {
+            // L_jk D_k of row j.
+            let mut scaled = [Lanes::ZERO; N];
+            let mut pivot = m[j][j];
+            for k in 0..j {
+                scaled[k] = lower[j][k] * pivots[k];
+                pivot = lower[j][k].neg_mul_add(scaled[k], pivot);
+            }
+            pivots[j] = pivot;
+            inverse_pivot[j] = Lanes::splat(1.0) / pivot;
+            for i in j + 1..N {
+                let mut sum = m[i][j];
+                for k in 0..j {
+                    sum = lower[i][k].neg_mul_add(scaled[k], sum);
+                }
+                lower[i][j] = sum * inverse_pivot[j];
+            }
+        });
+        Ldlt { lower, inverse_pivot }
+    }
+
+    /// x with `M x = b`: `L y = b`, then `Lᵀ x = D⁻¹ y`.
+    #[inline(always)]
+    pub fn solve(&self, b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
+        let lower = &self.lower;
+        let mut x = *b;
+        for_joints!(N, i => {
+            for k in 0..i {
+                x[i] = lower[i][k].neg_mul_add(x[k], x[i]);
+            }
+        });
+        for_joints!(N, i => {
+            x[i] = x[i] * self.inverse_pivot[i];
+        });
+        for_joints_rev!(N, i => {
+            for k in i + 1..N {
+                x[i] = lower[k][i].neg_mul_add(x[k], x[i]);
+            }
+        });
+        x
+    }
+}
+
+/// Solves `M x = b` by [`Ldlt`].
 #[inline(always)]
 pub fn solve_ldlt<const W: usize, const N: usize>(m: &[[Lanes<W>; N]; N], b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
-    let mut lower = [[Lanes::ZERO; N]; N];
-    let mut pivots = [Lanes::ZERO; N];
-    let mut inverse_pivot = [Lanes::ZERO; N];
-    for_joints!(N, j => {
-        // L_jk D_k of row j.
-        let mut scaled = [Lanes::ZERO; N];
-        let mut pivot = m[j][j];
-        for k in 0..j {
-            scaled[k] = lower[j][k] * pivots[k];
-            pivot = lower[j][k].neg_mul_add(scaled[k], pivot);
-        }
-        pivots[j] = pivot;
-        inverse_pivot[j] = Lanes::splat(1.0) / pivot;
-        for i in j + 1..N {
-            let mut sum = m[i][j];
-            for k in 0..j {
-                sum = lower[i][k].neg_mul_add(scaled[k], sum);
-            }
-            lower[i][j] = sum * inverse_pivot[j];
-        }
-    });
-    let mut x = *b;
-    for_joints!(N, i => {
-        for k in 0..i {
-            x[i] = lower[i][k].neg_mul_add(x[k], x[i]);
-        }
-    });
-    for_joints!(N, i => {
-        x[i] = x[i] * inverse_pivot[i];
-    });
-    for_joints_rev!(N, i => {
-        for k in i + 1..N {
-            x[i] = lower[k][i].neg_mul_add(x[k], x[i]);
-        }
-    });
-    x
+    Ldlt::new(m).solve(b)
 }
 
 /// Forward dynamics `q̈ = M(q)⁻¹ (τ − B q̇ − c(q, q̇))` (rad/s²) for applied
@@ -100,10 +120,14 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     qd: &[Lanes<W>; N],
     tau: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
+    // The factorisation is one long chain of dependent operations; the
+    // bias torque, independent of it, comes after it in the instruction
+    // stream so the processor can fill the chain's waits with it.
+    let factors = Ldlt::new(&mass_matrix(model, rotations));
     let bias = bias_torque(model, rotations, qd);
     let mut rhs = [Lanes::ZERO; N];
     for_joints!(N, i => {
         rhs[i] = model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i];
     });
-    solve_ldlt(&mass_matrix(model, rotations), &rhs)
+    factors.solve(&rhs)
 }

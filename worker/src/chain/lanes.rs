@@ -8,6 +8,10 @@
 //! every instruction set. The physics of this module is written once over
 //! `Lanes<W>`; the compiler turns the lane loops into SIMD instructions.
 
+// Every operation is an indexed loop over the lanes, the one shape the
+// compiler reliably turns into SIMD instructions (and the same shape in each).
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// W values, one per run.

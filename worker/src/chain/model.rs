@@ -240,10 +240,8 @@ fn body_in_joint_frame(link: &super::spec::Link, cos_alpha: f64, sin_alpha: f64)
         }
     }
     // Exactly symmetric whatever the rounding above.
-    for r in 0..3 {
-        for col in 0..r {
-            rotational[r][col] = rotational[col][r];
-        }
+    for (r, col) in [(1, 0), (2, 0), (2, 1)] {
+        rotational[r][col] = rotational[col][r];
     }
     ScalarBody {
         mass: m,

@@ -180,30 +180,32 @@ fn fill_torque<const N: usize>(isa: Isa, plan: &Plan, nominal: &Chain, out: &mut
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { fill_avx2(plan, &model, out) },
-        _ => fill(plan, &model, out),
+        // One step at a time: see `simulate::runs_of` on the baseline.
+        _ => fill::<1, N>(plan, &LaneModel::<1, N>::new(|_| nominal), out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn fill_avx512<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &mut [f64]) {
-    fill(plan, model, out)
+    fill::<8, N>(plan, model, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn fill_avx2<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &mut [f64]) {
-    fill(plan, model, out)
+    fill::<8, N>(plan, model, out)
 }
 
+/// τc of steps `first … first + W − 1` in the W lanes.
 #[inline(always)]
-fn fill<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &mut [f64]) {
+fn fill<const W: usize, const N: usize>(plan: &Plan, model: &LaneModel<W, N>, out: &mut [f64]) {
     let steps = out.len() / N;
-    for first in (0..steps).step_by(8) {
-        let mut q = [Lanes::<8>::ZERO; N];
-        let mut qd = [Lanes::<8>::ZERO; N];
-        let mut qdd = [Lanes::<8>::ZERO; N];
-        for l in 0..8 {
+    for first in (0..steps).step_by(W) {
+        let mut q = [Lanes::<W>::ZERO; N];
+        let mut qd = [Lanes::<W>::ZERO; N];
+        let mut qdd = [Lanes::<W>::ZERO; N];
+        for l in 0..W {
             // The last block repeats its last step in the unused lanes.
             let k = (first + l).min(steps - 1);
             let t = k as f64 * plan.dt;
@@ -212,7 +214,7 @@ fn fill<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &mut [f64]) {
             }
         }
         let tau = inverse_dynamics(model, &model.joint_rotations(&q), &qd, &qdd);
-        for l in 0..8.min(steps - first) {
+        for l in 0..W.min(steps - first) {
             for j in 0..N {
                 out[(first + l) * N + j] = tau[j].0[l];
             }

@@ -209,18 +209,64 @@ pub fn simulate_with(
             });
         }
     }
-    let outcome = with_joints!(plan.joints(), N => {
-        let model = LaneModel::<1, N>::new(|_| actual);
-        let end = match algorithm {
-            FdAlgorithm::Aba => time_loop::<1, N, true>(plan, &model, noise.map(|n| (n, 1, 0))),
-            FdAlgorithm::CrbaCholesky => time_loop::<1, N, false>(plan, &model, noise.map(|n| (n, 1, 0))),
-        };
-        end.outcome(0)
+    let outcome = with_joints!(plan.joints(), N => match algorithm {
+        FdAlgorithm::Aba => scalar_run::<N, true>(plan, actual, noise.map(|n| (n, 1, 0))),
+        FdAlgorithm::CrbaCholesky => scalar_run::<N, false>(plan, actual, noise.map(|n| (n, 1, 0))),
     });
     outcome.ok_or(SimulationError::Chain {
         run: 0,
         source: ChainError::JointCount(plan.joints()),
     })
+}
+
+/// [`simulate`] step by step, showing `observe(k, q_k, q̇_k, τa_k)` each
+/// step before it is taken (for trajectories and figures): the same bits as
+/// [`simulate`], one allocation per step.
+pub fn simulate_observed(
+    plan: &Plan,
+    actual: &Chain,
+    noise: Option<&[f64]>,
+    mut observe: impl FnMut(usize, &[f64], &[f64], &[f64]),
+) -> Result<Outcome, SimulationError> {
+    check_run(plan, 0, actual)?;
+    let n = plan.joints();
+    if let Some(noise) = noise {
+        if noise.len() != plan.steps() * n {
+            return Err(SimulationError::NoiseShape {
+                what: "the disturbance",
+                got: noise.len(),
+                want: plan.steps() * n,
+            });
+        }
+    }
+    let chain_error = |source| SimulationError::Chain { run: 0, source };
+    let mut q = plan.start_q.clone();
+    let mut qd = vec![0.0; n];
+    let mut tau = vec![0.0; n];
+    for (k, commanded) in plan.commanded_torque().chunks_exact(n).enumerate() {
+        for j in 0..n {
+            tau[j] = match noise {
+                Some(noise) => commanded[j] + noise[k * n + j],
+                None => commanded[j],
+            };
+        }
+        observe(k, &q, &qd, &tau);
+        let qdd = super::dynamics::forward_dynamics(actual, KERNEL_FD, &q, &qd, &tau).map_err(chain_error)?;
+        for j in 0..n {
+            q[j] = plan.dt.mul_add(qd[j], q[j]);
+            qd[j] = plan.dt.mul_add(qdd[j], qd[j]);
+        }
+    }
+    let position = super::kinematics::forward_kinematics(actual, &q).map_err(chain_error)?;
+    let mut outcome = Outcome {
+        joints: n,
+        final_position: position,
+        final_error_m: super::kinematics::distance(position, plan.desired_point),
+        ..Outcome::default()
+    };
+    outcome.final_q[..n].copy_from_slice(&q);
+    outcome.final_qd[..n].copy_from_slice(&qd);
+    Ok(outcome)
 }
 
 /// Runs every chain of `runs` (one candidate's runs) in batches of 8 lanes
@@ -299,10 +345,26 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
     chain.validate().map_err(|source| SimulationError::Chain { run, source })
 }
 
-/// Each batch of up to 8 runs is one pass of 8 lanes on every instruction
-/// set (AVX-512 holds them in one register, AVX2 in two; 4-lane passes on
-/// AVX2 measured faster for ABA but vectorised CRBA poorly, see
-/// `benches/chain.rs`).
+/// One run on the scalar path: the 1-lane instance of the kernel, reading
+/// its disturbance as lane `first` of a layout of `stride` lanes.
+#[inline(never)]
+fn scalar_run<const N: usize, const ABA: bool>(
+    plan: &Plan,
+    actual: &Chain,
+    noise: Option<(&[f64], usize, usize)>,
+) -> Outcome {
+    let model = LaneModel::<1, N>::new(|_| actual);
+    time_loop::<1, N, ABA>(plan, &model, noise).outcome(0)
+}
+
+/// Each batch of up to 8 runs is one pass of 8 lanes with AVX-512 (a
+/// quantity's 8 lanes in one register) or AVX2 (in two). Without them the
+/// runs go one by one through the scalar path: the same bits, and without
+/// hardware FMA an 8-lane pass gains nothing while its code (every fused
+/// multiply-add a call, unrolled for 8 lanes and up to 7 joints) made the
+/// crate take minutes longer to compile.
+/// (Two passes of 4 on AVX2 measured no faster for CRBA, 8% for ABA:
+/// `benches/chain.rs`, `forward_dynamics/…/4-lanes` against `8-lanes`.)
 fn runs_of<const N: usize>(
     isa: Isa,
     algorithm: FdAlgorithm,
@@ -313,66 +375,62 @@ fn runs_of<const N: usize>(
 ) {
     let aba = algorithm == FdAlgorithm::Aba;
     for (b, (batch, out)) in runs.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
-        // Unused lanes repeat the batch's last run (and have no noise).
-        let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
-        let view = noise.map(|n| NoiseView {
-            values: n.batch(b),
-            first: 0,
-        });
-        let end = match isa {
-            // SAFETY: the caller checked that the processor runs `isa`.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, view) },
-            // SAFETY: as above.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, view) },
-            // SAFETY: as above (AVX2 and FMA both checked).
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 if aba => unsafe { loop_avx2::<N, true>(plan, &model, view) },
-            // SAFETY: as above.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { loop_avx2::<N, false>(plan, &model, view) },
-            _ if aba => loop_baseline::<N, true>(plan, &model, view),
-            _ => loop_baseline::<N, false>(plan, &model, view),
-        };
-        end.write(out, 0);
+        let noise = noise.map(|n| n.batch(b));
+        // ABA in 8 lanes is compiled for the benches only (the kernel uses
+        // CRBA, `KERNEL_FD`); elsewhere ABA runs take the scalar path, the
+        // same bits.
+        #[cfg(target_arch = "x86_64")]
+        if matches!(isa, Isa::Avx512 | Isa::Avx2) && (cfg!(feature = "bench") || !aba) {
+            // Unused lanes repeat the batch's last run (and have no noise).
+            let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
+            let noise = noise.map(|n| (n, LANES, 0));
+            let end = match isa {
+                // SAFETY: the caller checked that the processor runs `isa`.
+                #[cfg(feature = "bench")]
+                Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, noise) },
+                // SAFETY: as above.
+                Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, noise) },
+                // SAFETY: as above (AVX2 and FMA both checked).
+                #[cfg(feature = "bench")]
+                _ if aba => unsafe { loop_avx2::<N, true>(plan, &model, noise) },
+                // SAFETY: as above.
+                _ => unsafe { loop_avx2::<N, false>(plan, &model, noise) },
+            };
+            for (l, slot) in out.iter_mut().enumerate() {
+                *slot = end.outcome(l);
+            }
+            continue;
+        }
+        let _ = isa;
+        for (l, (run, slot)) in batch.iter().zip(out.iter_mut()).enumerate() {
+            let noise = noise.map(|n| (n, LANES, l));
+            *slot = if aba {
+                scalar_run::<N, true>(plan, run, noise)
+            } else {
+                scalar_run::<N, false>(plan, run, noise)
+            };
+        }
     }
-}
-
-/// One batch of [`RunNoise`] seen from a pass over lanes `first …`:
-/// step k, joint j, lane l at `(k·n + j)·LANES + first + l`.
-#[derive(Clone, Copy)]
-struct NoiseView<'a> {
-    values: &'a [f64],
-    first: usize,
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn loop_avx512<const N: usize, const ABA: bool>(
     plan: &Plan,
-    model: &LaneModel<8, N>,
-    noise: Option<NoiseView>,
-) -> LaneEnd<8, N> {
-    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
+    model: &LaneModel<LANES, N>,
+    noise: Option<(&[f64], usize, usize)>,
+) -> LaneEnd<LANES, N> {
+    time_loop::<LANES, N, ABA>(plan, model, noise)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn loop_avx2<const N: usize, const ABA: bool>(
     plan: &Plan,
-    model: &LaneModel<8, N>,
-    noise: Option<NoiseView>,
-) -> LaneEnd<8, N> {
-    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
-}
-
-fn loop_baseline<const N: usize, const ABA: bool>(
-    plan: &Plan,
-    model: &LaneModel<8, N>,
-    noise: Option<NoiseView>,
-) -> LaneEnd<8, N> {
-    time_loop::<8, N, ABA>(plan, model, noise.map(|n| (n.values, LANES, n.first)))
+    model: &LaneModel<LANES, N>,
+    noise: Option<(&[f64], usize, usize)>,
+) -> LaneEnd<LANES, N> {
+    time_loop::<LANES, N, ABA>(plan, model, noise)
 }
 
 /// The final state of W runs.
@@ -384,13 +442,6 @@ struct LaneEnd<const W: usize, const N: usize> {
 }
 
 impl<const W: usize, const N: usize> LaneEnd<W, N> {
-    /// Lane l into `out[first + l]`, for the lanes `out` has.
-    fn write(&self, out: &mut [Outcome], first: usize) {
-        for (l, slot) in out.iter_mut().skip(first).take(W).enumerate() {
-            *slot = self.outcome(l);
-        }
-    }
-
     fn outcome(&self, lane: usize) -> Outcome {
         let mut outcome = Outcome {
             joints: N,
@@ -408,8 +459,8 @@ impl<const W: usize, const N: usize> LaneEnd<W, N> {
 
 /// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
 /// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈` (each one fused
-/// multiply-add), in every lane. `noise` is `(values, stride, first)`: n_k
-/// of joint j in lane l at `(k·N + j)·stride + first + l`.
+/// multiply-add), in every lane; `noise` is `(values, stride, first)`:
+/// n_k of joint j in lane l at `(k·N + j)·stride + first + l`.
 #[inline(always)]
 fn time_loop<const W: usize, const N: usize, const ABA: bool>(
     plan: &Plan,
@@ -419,8 +470,8 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
     let algorithm = if ABA { FdAlgorithm::Aba } else { FdAlgorithm::CrbaCholesky };
     let dt = Lanes::splat(plan.dt);
     let mut q = [Lanes::ZERO; N];
-    for j in 0..N {
-        q[j] = Lanes::splat(plan.start_q[j]);
+    for (qj, start) in q.iter_mut().zip(&plan.start_q) {
+        *qj = Lanes::splat(*start);
     }
     let mut qd = [Lanes::ZERO; N];
     for (k, commanded) in plan.commanded_torque().chunks_exact(N).enumerate() {
@@ -431,9 +482,8 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
         if let Some((values, stride, first)) = noise {
             let step = &values[k * N * stride..(k + 1) * N * stride];
             for_joints!(N, j => {
-                let at = j * stride + first;
                 for l in 0..W {
-                    tau[j].0[l] = commanded[j] + step[at + l];
+                    tau[j].0[l] = commanded[j] + step[j * stride + first + l];
                 }
             });
         }
@@ -456,7 +506,7 @@ mod tests {
     use crate::chain::plan::{ChainTask, Endpoints};
     use crate::chain::spec::Link;
     use rand::{RngExt, SeedableRng};
-    use robopt_protocol::{Design, Problem, Trajectory};
+    use robopt_protocol::{Design, PlanarProblem as Problem, Trajectory};
 
     fn joint_task(rng: &mut impl rand::Rng, n: usize, duration_s: f64) -> ChainTask {
         let mut q = || (0..n).map(|_| rng.random_range(-1.5..1.5)).collect::<Vec<f64>>();
@@ -527,6 +577,25 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_observed_simulation_has_the_bits_of_the_kernel_and_shows_every_step() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
+        for n in [1, 3, 6, 7] {
+            let (plan, runs, noise) = setup(&mut rng, n);
+            let mut seen = Vec::new();
+            let observed = simulate_observed(&plan, &runs[1], Some(&noise[1]), |k, q, _, tau| {
+                seen.push((k, q[0], tau[n - 1]))
+            })
+            .unwrap();
+            let plain = simulate(&plan, &runs[1], Some(&noise[1])).unwrap();
+            assert_eq!(observed, plain, "n {n}");
+            assert_eq!(seen.len(), plan.steps());
+            assert_eq!(seen[0].1, plan.start_q[0]);
+            let last = plan.steps() - 1;
+            assert_eq!(seen[last].2, plan.commanded_torque()[last * n + n - 1] + noise[1][last * n + n - 1]);
         }
     }
 

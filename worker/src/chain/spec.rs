@@ -263,7 +263,7 @@ impl Chain {
                 ));
             }
             let [low, high] = link.joint_limits;
-            if !(low <= high) {
+            if low.is_nan() || high.is_nan() || low > high {
                 return Err(bad(number, "joint_limits", low, "needs min <= max (rad)"));
             }
             match link.body {

@@ -1,0 +1,507 @@
+//! The cost of one design of a DH chain (SPEC §7): the runs of the
+//! orthogonal array its noise factors pick, each with its own AR(1) torque
+//! disturbance over all n joints, simulated eight at a time in the chain's
+//! lane kernel; the cost is the mean of the runs' final errors.
+
+use robopt_protocol::dh::{DhProblem, Key, LinkBody, Param, TaskPoints};
+
+use crate::chain::{
+    self, Body, Chain, ChainTask, Endpoints, Link, OrthogonalArray, Outcome, Parameter, ParameterKey, Plan, PlanError,
+    RunNoise,
+};
+use crate::constraints::Feasibility;
+use crate::cost::CannotSimulate;
+use crate::disturbance;
+use crate::simulation::diverged;
+
+/// The chain's parameter of a problem's key.
+pub fn parameter_key(key: Key) -> ParameterKey {
+    match key {
+        Key::A => ParameterKey::A,
+        Key::D => ParameterKey::D,
+        Key::Alpha => ParameterKey::Alpha,
+        Key::Theta => ParameterKey::Theta,
+        Key::M => ParameterKey::M,
+    }
+}
+
+/// The chain of `design` (the problem's variables in order): fixed
+/// parameters at their values, variables at the design's.
+///
+/// # Panics
+/// If `design` does not have one value per variable (a caller's bug:
+/// [`ChainCost`] checks the length first).
+pub fn nominal_chain(problem: &DhProblem, design: &[f64]) -> Chain {
+    let mut links = Vec::with_capacity(problem.joints());
+    for link in &problem.arm.links {
+        let value = |p: &Param| match *p {
+            Param::Fixed { value, .. } => value,
+            Param::Design { bounds, .. } => bounds[0],
+        };
+        let body = match link.body {
+            LinkBody::Cylinder { radius } => Body::Cylinder { radius },
+            LinkBody::Explicit {
+                com,
+                inertia,
+                inertia_mass,
+            } => Body::Explicit {
+                com,
+                inertia,
+                inertia_mass,
+            },
+        };
+        links.push(
+            Link::new(
+                value(&link.a),
+                value(&link.d),
+                value(&link.alpha),
+                value(&link.theta),
+                value(&link.m),
+            )
+            .with_body(body)
+            .with_friction(link.friction)
+            .with_joint_limits(link.joint_limits),
+        );
+    }
+    for (variable, &x) in problem.variables().iter().zip(design) {
+        let link = &mut links[variable.link];
+        match variable.key {
+            Key::A => link.a = x,
+            Key::D => link.d = x,
+            Key::Alpha => link.alpha = x,
+            Key::Theta => link.theta = x,
+            Key::M => link.m = x,
+        }
+    }
+    // The problem's validation bounded the link count to 1 … 7, so the
+    // chain exists; its values are checked by `Chain::validate`.
+    let chain = match Chain::new(&links) {
+        Ok(chain) => chain,
+        Err(e) => panic!("a validated problem gives a chain: {e}"),
+    };
+    chain.with_gravity(problem.arm.gravity).with_tool(problem.arm.tool)
+}
+
+/// The task of a problem as the chain's planner takes it.
+pub fn chain_task(problem: &DhProblem) -> ChainTask {
+    let endpoints = match &problem.task.points {
+        TaskPoints::Cartesian {
+            start,
+            destination,
+            ik_seed,
+        } => Endpoints::Cartesian {
+            start: *start,
+            destination: *destination,
+            ik_seed: ik_seed.clone(),
+        },
+        TaskPoints::Joints { start_q, destination_q } => Endpoints::Joint {
+            start_q: start_q.clone(),
+            destination_q: destination_q.clone(),
+        },
+    };
+    ChainTask {
+        trajectory: problem.task.trajectory,
+        duration_s: problem.task.duration,
+        endpoints,
+    }
+}
+
+/// The problem's noise factors for the chain (key-major, links 1-based).
+pub fn noise_factors(problem: &DhProblem) -> Vec<chain::NoiseFactor> {
+    problem
+        .noise_factors()
+        .iter()
+        .map(|f| chain::NoiseFactor {
+            parameter: Parameter::new(parameter_key(f.key), f.link + 1),
+            tolerance: f.tolerance,
+        })
+        .collect()
+}
+
+/// The runs one cost takes: 2^p of the array, or 1 without noise factors.
+pub fn run_count(problem: &DhProblem) -> usize {
+    let k = problem.noise_factors().len();
+    if k == 0 {
+        1
+    } else {
+        // Validation caps k at 32 (L64).
+        OrthogonalArray::for_factors(k).map(|a| a.runs()).unwrap_or(1)
+    }
+}
+
+/// Fills `out` (step-major: entry `k·n + j` is n_k of joint j) with one
+/// AR(1) realisation per joint drawn from `rng`: each step draws joint 1's
+/// standard normal, then joint 2's, … joint n's, and
+/// `n_0 = σj z_0`, `n_k = φ n_{k−1} + σj √(1−φ²) z_k`. For n = 2 these are
+/// the bits of [`disturbance::fill_ar1`].
+pub fn fill_ar1_joints(rng: &mut rand_chacha::ChaCha8Rng, sigma: &[f64], phi: f64, out: &mut [f64]) {
+    use rand_distr::{Distribution, StandardNormal};
+    let n = sigma.len();
+    let innovation = (1.0 - phi * phi).sqrt();
+    for k in 0..out.len() / n {
+        for j in 0..n {
+            let z: f64 = StandardNormal.sample(rng);
+            out[k * n + j] = if k == 0 {
+                sigma[j] * z
+            } else {
+                phi * out[(k - 1) * n + j] + sigma[j] * innovation * z
+            };
+        }
+    }
+}
+
+/// The last plan built, for the design it was built for (a candidate's
+/// items all share it).
+#[derive(Debug, Clone)]
+struct CachedPlan {
+    design: Vec<u64>,
+    nominal: Chain,
+    plan: Result<Plan, PlanError>,
+}
+
+/// Costs designs of one DH problem under one seed.
+#[derive(Debug, Clone)]
+pub struct ChainCost {
+    problem: DhProblem,
+    seed: u64,
+    variables: usize,
+    factors: Vec<chain::NoiseFactor>,
+    runs: usize,
+    /// Each run's common realisation (step-major), when the disturbance is
+    /// on and common random numbers are used.
+    common: Option<Vec<Vec<f64>>>,
+    /// Scratch: one run's fresh realisation; the asked-for runs' chains,
+    /// disturbance and outcomes.
+    fresh: Vec<f64>,
+    chains: Vec<Chain>,
+    noise: RunNoise,
+    outcomes: Vec<Outcome>,
+    plan: Option<CachedPlan>,
+}
+
+impl ChainCost {
+    /// `problem` must have passed its validation.
+    pub fn new(problem: &DhProblem, seed: u64) -> ChainCost {
+        let mut model = ChainCost {
+            problem: problem.clone(),
+            seed,
+            variables: problem.variables().len(),
+            factors: noise_factors(problem),
+            runs: run_count(problem),
+            common: None,
+            fresh: Vec::new(),
+            chains: Vec::new(),
+            noise: RunNoise::default(),
+            outcomes: Vec::new(),
+            plan: None,
+        };
+        if model.disturbed() && problem.common_random_numbers {
+            let realisations = (0..model.runs).map(|run| model.realisation(run, 0)).collect();
+            model.common = Some(realisations);
+        }
+        model
+    }
+
+    fn disturbed(&self) -> bool {
+        self.problem.torque_sigma.iter().any(|&s| s != 0.0)
+    }
+
+    /// Run `run`'s realisation of replicate `replicate` (stream
+    /// (seed, run, replicate)).
+    fn realisation(&self, run: usize, replicate: u32) -> Vec<f64> {
+        let mut out = vec![0.0; self.problem.steps() * self.problem.joints()];
+        let mut rng = disturbance::stream(self.seed, run as u32, replicate);
+        fill_ar1_joints(&mut rng, &self.problem.torque_sigma, self.problem.phi, &mut out);
+        out
+    }
+
+    pub fn runs(&self) -> usize {
+        self.runs
+    }
+
+    pub fn variables(&self) -> usize {
+        self.variables
+    }
+
+    pub fn problem(&self) -> &DhProblem {
+        &self.problem
+    }
+
+    /// The nominal chain and plan of `design`, built once per design.
+    fn prepare(&mut self, design: &[f64]) -> Result<(&Chain, &Plan), CannotSimulate> {
+        if design.len() != self.variables {
+            return Err(CannotSimulate(format!(
+                "the design has {} values; the problem has {} variables",
+                design.len(),
+                self.variables
+            )));
+        }
+        let bits: Vec<u64> = design.iter().map(|x| x.to_bits()).collect();
+        if self.plan.as_ref().map(|c| c.design != bits).unwrap_or(true) {
+            let nominal = nominal_chain(&self.problem, design);
+            let plan = Plan::new(&nominal, &chain_task(&self.problem), self.problem.dt);
+            self.plan = Some(CachedPlan {
+                design: bits,
+                nominal,
+                plan,
+            });
+        }
+        match &self.plan {
+            Some(CachedPlan {
+                nominal, plan: Ok(plan), ..
+            }) => Ok((nominal, plan)),
+            Some(CachedPlan { plan: Err(e), .. }) => Err(CannotSimulate(e.to_string())),
+            None => Err(CannotSimulate("no plan".into())),
+        }
+    }
+
+    /// The chains of every run of `design`, in array row order.
+    pub fn run_chains(&self, design: &[f64]) -> Result<Vec<Chain>, CannotSimulate> {
+        if design.len() != self.variables {
+            return Err(CannotSimulate(format!(
+                "the design has {} values; the problem has {} variables",
+                design.len(),
+                self.variables
+            )));
+        }
+        let nominal = nominal_chain(&self.problem, design);
+        chain::run_chains(&nominal, &self.factors)
+            .map(|(_, chains)| chains)
+            .map_err(|e| CannotSimulate(e.to_string()))
+    }
+
+    /// The disturbance run `run` of `replicate` sees (step-major; empty
+    /// without disturbance): the common realisation, or a fresh one.
+    pub fn realisation_of(&self, run: usize, replicate: u32) -> Vec<f64> {
+        match &self.common {
+            _ if !self.disturbed() => Vec::new(),
+            Some(common) => common[run].clone(),
+            None => self.realisation(run, replicate),
+        }
+    }
+
+    /// The array ("L16", or "nominal" for one run without noise factors),
+    /// its columns the factors take, the parameters each run sets (the
+    /// noise factors; the variables for the one nominal run) and their
+    /// values per run, as `robopt cost` reports them.
+    pub fn describe_runs(&self, design: &[f64]) -> (String, Vec<usize>, Vec<String>, Vec<Vec<f64>>) {
+        let factor_names: Vec<String> = self.factors.iter().map(|f| f.parameter.to_string()).collect();
+        if self.factors.is_empty() || design.len() != self.variables {
+            let names = self.problem.variables().into_iter().map(|v| v.name).collect();
+            return ("nominal".into(), Vec::new(), names, vec![design.to_vec()]);
+        }
+        let nominal = nominal_chain(&self.problem, design);
+        match chain::run_chains(&nominal, &self.factors) {
+            Ok((array, chains)) => {
+                let values = chains
+                    .iter()
+                    .map(|c| self.factors.iter().map(|f| c.get(f.parameter).unwrap_or(f64::NAN)).collect())
+                    .collect();
+                (array.name(), array.factor_columns().to_vec(), factor_names, values)
+            }
+            Err(_) => ("nominal".into(), Vec::new(), factor_names, Vec::new()),
+        }
+    }
+
+    /// The final errors of runs `runs` of `design`, written to `out` in the
+    /// same order (+∞ where a simulation diverged or a corner's chain cannot
+    /// be built, e.g. a mass at or below zero). A run's error does not depend
+    /// on which others were asked for: each lane of the kernel equals the
+    /// scalar simulation bit for bit.
+    ///
+    /// # Panics
+    /// If a run index is not below [`Self::runs`] (a caller's bug).
+    pub fn corner_errors(
+        &mut self,
+        design: &[f64],
+        replicate: u32,
+        runs: &[usize],
+        out: &mut [f64],
+    ) -> Result<(), CannotSimulate> {
+        for &run in runs {
+            assert!(run < self.runs, "run {run} of {}", self.runs);
+        }
+        let (nominal, _) = self.prepare(design)?;
+        let nominal = *nominal;
+        let (_, all) = chain::run_chains(&nominal, &self.factors).map_err(|e| CannotSimulate(e.to_string()))?;
+        // Runs whose chain is not physical (a mass pushed to 0 by its
+        // tolerance) are not simulated: +∞, like a diverged run.
+        let mut simulated = Vec::with_capacity(runs.len());
+        self.chains.clear();
+        for (i, &run) in runs.iter().enumerate() {
+            if all[run].validate().is_ok() {
+                simulated.push(i);
+                self.chains.push(all[run]);
+            } else {
+                out[i] = f64::INFINITY;
+            }
+        }
+        if self.chains.is_empty() {
+            return Ok(());
+        }
+        let (steps, joints) = (self.problem.steps(), self.problem.joints());
+        let noise = if self.disturbed() {
+            self.noise.resize(self.chains.len(), steps, joints);
+            for (lane, &i) in simulated.iter().enumerate() {
+                let run = runs[i];
+                let realisation = match &self.common {
+                    Some(common) => &common[run],
+                    None => {
+                        let fresh = self.realisation(run, replicate);
+                        self.fresh = fresh;
+                        &self.fresh
+                    }
+                };
+                self.noise
+                    .set_run(lane, realisation)
+                    .map_err(|e| CannotSimulate(e.to_string()))?;
+            }
+            Some(&self.noise)
+        } else {
+            None
+        };
+        self.outcomes.clear();
+        self.outcomes.resize(self.chains.len(), Outcome::default());
+        let plan = match &self.plan {
+            Some(CachedPlan { plan: Ok(plan), .. }) => plan,
+            _ => return Err(CannotSimulate("no plan".into())),
+        };
+        chain::simulate_runs(plan, &self.chains, noise, &mut self.outcomes)
+            .map_err(|e| CannotSimulate(e.to_string()))?;
+        for (outcome, &i) in self.outcomes.iter().zip(&simulated) {
+            out[i] = if diverged(&plan.start_q, outcome.final_q(), outcome.final_qd()) || !outcome.final_error_m.is_finite()
+            {
+                f64::INFINITY
+            } else {
+                outcome.final_error_m
+            };
+        }
+        Ok(())
+    }
+}
+
+/// Whether `design` may be simulated: the bounds of the variables,
+/// positive masses at every corner (m − t > 0), the reach of Cartesian task
+/// points (the inverse kinematics of the nominal arm, as the plan solves
+/// it) and the joint limits at the start and destination configurations.
+pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
+    let mut violation = 0.0;
+    let mut reasons = Vec::new();
+    let mut unreachable = None;
+    let variables = problem.variables();
+    if design.len() != variables.len() {
+        let why = format!(
+            "the design has {} values; the problem has {} variables",
+            design.len(),
+            variables.len()
+        );
+        return Feasibility {
+            violation: f64::MAX,
+            reasons: vec![why.clone()],
+            unreachable: Some(why),
+        };
+    }
+    for (variable, &value) in variables.iter().zip(design) {
+        let [low, high] = variable.bounds;
+        let excess = (low - value).max(0.0) + (value - high).max(0.0);
+        if excess > 0.0 || !value.is_finite() {
+            let width = (high - low).max(f64::EPSILON);
+            violation += if value.is_finite() { excess / width } else { f64::MAX };
+            reasons.push(format!(
+                "{} = {value} {} is outside its bounds [{low}, {high}]",
+                variable.name,
+                variable.key.unit()
+            ));
+        }
+    }
+    if violation >= f64::MAX {
+        let why = reasons.join("; ");
+        return Feasibility {
+            violation,
+            reasons,
+            unreachable: Some(why),
+        };
+    }
+    // Masses stay positive at every corner: m − t > 0.
+    for (i, link) in problem.arm.links.iter().enumerate() {
+        let m = match link.m {
+            Param::Fixed { value, .. } => value,
+            Param::Design { .. } => {
+                let at = variables
+                    .iter()
+                    .position(|v| v.key == Key::M && v.link == i)
+                    .map(|p| design[p]);
+                at.unwrap_or(f64::NAN)
+            }
+        };
+        let lowest = m - link.m.tolerance();
+        if !(lowest > 0.0) {
+            violation += (-lowest).max(f64::MIN_POSITIVE);
+            reasons.push(format!(
+                "m{} = {m} kg with tolerance {} kg would give a link of {lowest} kg: masses must stay positive",
+                i + 1,
+                link.m.tolerance()
+            ));
+        }
+    }
+    let nominal = nominal_chain(problem, design);
+    match endpoints(&nominal, &chain_task(problem)) {
+        Ok((start_q, destination_q)) => {
+            for (label, q) in [("start", &start_q), ("destination", &destination_q)] {
+                if let Ok(Some((joint, excess))) = nominal.joint_limit_violation(q) {
+                    let [low, high] = nominal.links()[joint - 1].joint_limits;
+                    violation += excess;
+                    reasons.push(format!(
+                        "q{joint} = {:.6} rad at the {label} is outside joint {joint}'s limits [{low}, {high}] by {excess:.6} rad",
+                        q[joint - 1]
+                    ));
+                }
+            }
+        }
+        Err((why, residual_m)) => {
+            violation += residual_m.max(f64::MIN_POSITIVE);
+            unreachable = Some(why.clone());
+            reasons.push(why);
+        }
+    }
+    Feasibility {
+        violation,
+        reasons,
+        unreachable,
+    }
+}
+
+/// q_s and q_f of the task for the nominal chain: given, or solved by the
+/// inverse kinematics exactly as [`Plan::new`] solves them. An unreachable
+/// point gives its reason and its residual, m.
+pub fn endpoints(nominal: &Chain, task: &ChainTask) -> Result<(Vec<f64>, Vec<f64>), (String, f64)> {
+    match &task.endpoints {
+        Endpoints::Joint { start_q, destination_q } => Ok((start_q.clone(), destination_q.clone())),
+        Endpoints::Cartesian {
+            start,
+            destination,
+            ik_seed,
+        } => {
+            let seed = if ik_seed.is_empty() {
+                vec![0.0; nominal.joints()]
+            } else {
+                ik_seed.clone()
+            };
+            let solve = |label: &str, point: [f64; 3], seed: &[f64]| {
+                chain::inverse_kinematics(nominal, point, seed).map_err(|e| {
+                    let residual = match e {
+                        chain::IkError::Unreachable { residual_m } => residual_m,
+                        chain::IkError::Chain(_) => 1.0,
+                    };
+                    (
+                        format!("the {label} point {point:?} is out of reach of this design: {e}"),
+                        residual,
+                    )
+                })
+            };
+            let qs = solve("start", *start, &seed)?;
+            let qf = solve("destination", *destination, &qs.q)?;
+            Ok((qs.q, qf.q))
+        }
+    }
+}
