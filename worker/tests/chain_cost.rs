@@ -149,7 +149,7 @@ fn the_planar_2r_as_a_chain_costs_what_the_planar_model_costs_disturbance_includ
             assert_eq!(a.run_errors_m.len(), b.run_errors_m.len(), "{case}");
             assert_eq!(b.array, if a.array == "nominal" { "nominal" } else { "L8" });
             for (r, (x, y)) in a.run_errors_m.iter().zip(&b.run_errors_m).enumerate() {
-                assert!((x - y).abs() < 1e-12, "{case} seed {seed} run {r}: {x} vs {y}");
+                assert!((x - y).abs() <= 1e-13f64.max(1e-11 * x), "{case} seed {seed} run {r}: {x} vs {y}");
             }
             assert_eq!(a.run_parameters, b.run_parameters, "{case}: the corners");
         }
