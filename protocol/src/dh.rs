@@ -426,11 +426,11 @@ impl DhProblem {
             let _ = writeln!(t, "\n[[arm.link]]");
             for key in Key::ALL {
                 let text = match *link.param(key) {
-                    Param::Fixed { value, tolerance } if tolerance == 0.0 => float(value),
+                    Param::Fixed { value, tolerance: 0.0 } => float(value),
                     Param::Fixed { value, tolerance } => {
                         format!("{{ value = {}, tolerance = {} }}", float(value), float(tolerance))
                     }
-                    Param::Design { bounds, tolerance } if tolerance == 0.0 => {
+                    Param::Design { bounds, tolerance: 0.0 } => {
                         format!("{{ bounds = {} }}", toml_list(&bounds))
                     }
                     Param::Design { bounds, tolerance } => {
@@ -870,7 +870,7 @@ fn self_param<'p>(a: &'p Param, d: &'p Param, key: &str) -> &'p Param {
 /// How a parameter reads in a message.
 fn describe(p: &Param) -> String {
     match *p {
-        Param::Fixed { value, tolerance } if tolerance == 0.0 => format!("{value}"),
+        Param::Fixed { value, tolerance: 0.0 } => format!("{value}"),
         Param::Fixed { value, tolerance } => format!("{{ value = {value}, tolerance = {tolerance} }}"),
         Param::Design { bounds, tolerance } => {
             format!("{{ bounds = {}, tolerance = {tolerance} }}", toml_list(&bounds))

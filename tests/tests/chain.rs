@@ -142,7 +142,7 @@ fn a_six_joint_run_has_the_same_numbers_with_0_1_or_2_workers_and_with_ga() {
         assert!(design.contains_key(name), "{keys:?}");
     }
     // 13 evaluations of 64 runs each per generation at most.
-    assert!(alone["corner_simulations"].as_u64().unwrap() % 64 == 0, "{}", alone["corner_simulations"]);
+    assert!(alone["corner_simulations"].as_u64().unwrap().is_multiple_of(64), "{}", alone["corner_simulations"]);
     for workers in ["1", "2"] {
         let pool = unique_pool(&format!("chain{workers}"));
         let other = run(&ur5, &dir.join(format!("w{workers}")), &["--workers", workers, "--pool", &pool]);

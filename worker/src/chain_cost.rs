@@ -435,7 +435,8 @@ pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
             }
         };
         let lowest = m - link.m.tolerance();
-        if !(lowest > 0.0) {
+        // NaN (a mass not given) counts as not positive.
+        if lowest.is_nan() || lowest <= 0.0 {
             violation += (-lowest).max(f64::MIN_POSITIVE);
             reasons.push(format!(
                 "m{} = {m} kg with tolerance {} kg would give a link of {lowest} kg: masses must stay positive",

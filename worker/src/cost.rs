@@ -69,6 +69,7 @@ pub fn runs(problem: &Problem) -> usize {
 /// Costs designs of one problem under one seed, reusing its buffers and its
 /// common random numbers.
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per worker, never in a collection
 pub enum CostModel {
     Planar(PlanarCost),
     Chain(Box<ChainCost>),

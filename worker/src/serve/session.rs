@@ -34,8 +34,6 @@ pub enum ServeEnd {
 }
 
 impl ServeEnd {
-    /// 0 for an orderly end, 2 for a refusal, 1 when no coordinator came.
-
     /// Whether a worker that serves many runs waits for the next one after
     /// this end of a run.
     pub fn ends_a_run(&self) -> bool {
