@@ -61,7 +61,12 @@ pub(super) fn admissible(
     match screen(hello, sender, run_id) {
         Screened::Admissible => Ok(()),
         Screened::Refuse(refusal) => {
-            stats.refused_workers += 1;
+            let id = hello.worker_id;
+            if !stats.recently_refused.contains(&id) {
+                let slot = (stats.refused_workers % stats.recently_refused.len() as u64) as usize;
+                stats.recently_refused[slot] = id;
+                stats.refused_workers += 1;
+            }
             Err(Some(refusal))
         }
         Screened::Malformed => {
@@ -112,5 +117,20 @@ mod tests {
             screen(&hello(PROTOCOL_VERSION, REMOTE_ID_BIT | 3, MODEL_BUILD_ID), "w", 9),
             Screened::Malformed
         );
+    }
+
+    #[test]
+    fn a_worker_that_repeats_its_hello_is_refused_and_counted_once() {
+        let mut stats = TransportStats::default();
+        let alien = hello(PROTOCOL_VERSION + 1, 7, MODEL_BUILD_ID);
+        for _ in 0..3 {
+            assert!(matches!(admissible(&alien, "w", 9, &mut stats), Err(Some(_))));
+        }
+        assert_eq!(stats.refused_workers, 1);
+        let other = hello(PROTOCOL_VERSION, 8, MODEL_BUILD_ID ^ 1);
+        assert!(matches!(admissible(&other, "w", 9, &mut stats), Err(Some(_))));
+        assert_eq!(stats.refused_workers, 2);
+        assert_eq!(admissible(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID), "w", 9, &mut stats), Ok(()));
+        assert_eq!(stats.refused_workers, 2);
     }
 }

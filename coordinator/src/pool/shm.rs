@@ -41,7 +41,12 @@ struct WorkerPorts {
 /// What the transport saw besides work, for the run's report.
 #[derive(Debug, Default, Clone, Copy, serde::Serialize)]
 pub struct TransportStats {
+    /// Workers refused (a worker that repeats its hello before the refusal
+    /// reaches it counts once).
     pub refused_workers: u64,
+    /// The ids of the last workers refused, to count each once.
+    #[serde(skip)]
+    pub recently_refused: [u64; 8],
     pub dropped_messages: u64,
     /// Sum of the items the workers that said goodbye report having costed.
     pub items_costed_by_workers: u64,
