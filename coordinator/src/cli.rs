@@ -43,7 +43,7 @@ pub enum Command {
 
 #[derive(Debug, Clone, Args)]
 pub struct ProblemArgs {
-    /// A TOML problem file (SPEC §5); every section optional.
+    /// A TOML problem file (SPEC §5; `[arm] kind = "dh"` for any serial arm, §7); every section optional.
     #[arg(long, value_name = "FILE", conflicts_with = "task")]
     pub problem: Option<PathBuf>,
     /// A built-in case: paper:cubic-i … paper:cubic-v, paper:quintic-i … paper:quintic-vi, paper:det-cubic, paper:det-quintic.
@@ -55,8 +55,9 @@ pub struct ProblemArgs {
 #[derive(Debug, Clone, Args)]
 #[group(required = true, multiple = false)]
 pub struct DesignArgs {
-    /// The design l1,l2,m1,m2 in m, m, kg, kg.
-    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    /// The design: the problem's variables in order (planar arm: l1,l2,m1,m2 in m, m, kg, kg;
+    /// a DH arm: its variables key-major, e.g. a2,a3,d1,m2,m3), or name=value pairs (a2=0.4,m2=2.5).
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
     pub design: Option<String>,
     /// The best design of a finished run: its result.json or its folder; the run's problem
     /// and seed then apply unless --problem/--task or --seed are given.
@@ -70,10 +71,10 @@ pub struct SimulateArgs {
     pub problem: ProblemArgs,
     #[command(flatten)]
     pub design: DesignArgs,
-    /// The arm as actually built (default: the design).
-    #[arg(long, value_name = "L1,L2,M1,M2", allow_hyphen_values = true)]
+    /// The arm as actually built (default: the design), given like --design; for a DH arm also name=value for any fixed parameter of any link (d4=0.10925).
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
     pub actual: Option<String>,
-    /// CSV of the torque disturbance, one row τ1,τ2 (N·m) per step; replaces the problem's.
+    /// CSV of the torque disturbance, one row per step, one column per joint (τ1,τ2,… in N·m); replaces the problem's.
     #[arg(long, value_name = "CSV")]
     pub torque_noise_file: Option<PathBuf>,
     /// Seed of the disturbance stream (seed, corner 0, replicate 0); default 1, or the run's with --design-from.
@@ -82,7 +83,7 @@ pub struct SimulateArgs {
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Write t, θ1, θ2, θ̇1, θ̇2, τ1, τ2, x, y per step to this CSV.
+    /// Write t, the joint angles, rates and torques, and the end point per step to this CSV.
     #[arg(long, value_name = "OUT")]
     pub trajectory_csv: Option<PathBuf>,
 }
