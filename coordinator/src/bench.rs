@@ -118,9 +118,15 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
 
 /// The chain problems `robopt bench` times: n = 2, 3 and 6 (the examples).
 const CHAIN_PROBLEMS: [(&str, &str); 3] = [
-    ("planar-2r-dh (n = 2, L8)", include_str!("../../examples/planar-2r-dh.toml")),
+    (
+        "planar-2r-dh (n = 2, L8)",
+        include_str!("../../examples/planar-2r-dh.toml"),
+    ),
     ("planar-3r (n = 3, L16)", include_str!("../../examples/planar-3r.toml")),
-    ("ur5-like-6r (n = 6, L64)", include_str!("../../examples/ur5-like-6r.toml")),
+    (
+        "ur5-like-6r (n = 6, L64)",
+        include_str!("../../examples/ur5-like-6r.toml"),
+    ),
 ];
 
 /// One chain problem's figures: the whole cost of random feasible designs
@@ -164,7 +170,9 @@ pub fn chain_kernel(designs: usize, rounds: usize) -> Result<Vec<ChainFigures>, 
             let started = Instant::now();
             for point in &points {
                 // A new design each time: the plan is built for every one.
-                model.corner_errors(point, 0, &runs, &mut errors).map_err(RunError::failed)?;
+                model
+                    .corner_errors(point, 0, &runs, &mut errors)
+                    .map_err(RunError::failed)?;
                 checksum += errors[0];
             }
             rates.push(work * points.len() as f64 / started.elapsed().as_secs_f64());
@@ -283,8 +291,7 @@ pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
     let _ = std::fs::remove_dir_all(&scratch);
     let e2e = e2e?;
     if args.json {
-        let value =
-            json!({ "kernel": kernel, "chain_kernel": chains, "end_to_end": e2e, "case": "paper:cubic-i, DE NP 40, 50 generations, seed 1" });
+        let value = json!({ "kernel": kernel, "chain_kernel": chains, "end_to_end": e2e, "case": "paper:cubic-i, DE NP 40, 50 generations, seed 1" });
         return Ok(serde_json::to_string_pretty(&value).unwrap_or_default());
     }
     let mut out = String::new();

@@ -172,9 +172,15 @@ pub fn design_from_object(problem: &Problem, value: &serde_json::Value, source: 
     let mut design = Vec::new();
     for name in problem.variable_names() {
         let v = object.get(&name).ok_or_else(|| {
-            RunError::bad_input(format!("{source}: missing field `{name}` (the problem's variables are {})", problem.variable_names().join(", ")))
+            RunError::bad_input(format!(
+                "{source}: missing field `{name}` (the problem's variables are {})",
+                problem.variable_names().join(", ")
+            ))
         })?;
-        design.push(v.as_f64().ok_or_else(|| RunError::bad_input(format!("{source}: {name} = {v} is not a number")))?);
+        design.push(
+            v.as_f64()
+                .ok_or_else(|| RunError::bad_input(format!("{source}: {name} = {v} is not a number")))?,
+        );
     }
     if let Some(extra) = object.keys().find(|k| !problem.variable_names().contains(k)) {
         return Err(RunError::bad_input(format!(
@@ -292,30 +298,48 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("3 columns") && e.contains("τ1, τ2"), "{e}");
-        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1, 2).unwrap_err().to_string();
+        let e = read_torque_noise(&file_with("0.1,NaN\n"), 1, 2)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("NaN"), "{e}");
     }
 
     #[test]
     fn a_design_is_given_in_order_or_by_name_and_checked() {
         let planar = Problem::default();
-        assert_eq!(parse_design("0.4,0.3,2,1.5", "--design", &planar).unwrap(), vec![0.4, 0.3, 2.0, 1.5]);
+        assert_eq!(
+            parse_design("0.4,0.3,2,1.5", "--design", &planar).unwrap(),
+            vec![0.4, 0.3, 2.0, 1.5]
+        );
         assert_eq!(
             parse_design("m2=1.5, l1=0.4,l2=0.3,m1=2", "--design", &planar).unwrap(),
             vec![0.4, 0.3, 2.0, 1.5]
         );
-        let e = parse_design("l1=0.4,l2=0.3,m1=2", "--design", &planar).unwrap_err().to_string();
+        let e = parse_design("l1=0.4,l2=0.3,m1=2", "--design", &planar)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no value for m2"), "{e}");
-        let e = parse_design("l1=0.4,l2=0.3,m1=2,m2=1,x9=3", "--design", &planar).unwrap_err().to_string();
+        let e = parse_design("l1=0.4,l2=0.3,m1=2,m2=1,x9=3", "--design", &planar)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("\"x9\"") && e.contains("l1,l2,m1,m2"), "{e}");
-        let e = parse_design("l1=0.4,l1=0.3,m1=2,m2=1", "--design", &planar).unwrap_err().to_string();
+        let e = parse_design("l1=0.4,l1=0.3,m1=2,m2=1", "--design", &planar)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("l1 is given twice"), "{e}");
-        let e = parse_design("l1=0.4,l2=0.3,m1=-2,m2=1", "--design", &planar).unwrap_err().to_string();
+        let e = parse_design("l1=0.4,l2=0.3,m1=-2,m2=1", "--design", &planar)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("m1") && e.contains("-2"), "{e}");
-        let e = parse_design("l1=0.4,l2=zz,m1=2,m2=1", "--design", &planar).unwrap_err().to_string();
+        let e = parse_design("l1=0.4,l2=zz,m1=2,m2=1", "--design", &planar)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("l2") && e.contains("zz"), "{e}");
         let object = design_object(&planar, &[0.4, 0.3, 2.0, 1.5]);
         assert_eq!(object["m1"], 2.0);
-        assert_eq!(design_from_object(&planar, &object, "x").unwrap(), vec![0.4, 0.3, 2.0, 1.5]);
+        assert_eq!(
+            design_from_object(&planar, &object, "x").unwrap(),
+            vec![0.4, 0.3, 2.0, 1.5]
+        );
     }
 }

@@ -60,7 +60,11 @@ pub fn check_and_warn(problem: &robopt_protocol::Problem, design: Option<&[f64]>
     let robopt_protocol::Problem::Dh(dh) = problem else {
         return Ok(());
     };
-    let centre: Vec<f64> = dh.variables().iter().map(|v| 0.5 * (v.bounds[0] + v.bounds[1])).collect();
+    let centre: Vec<f64> = dh
+        .variables()
+        .iter()
+        .map(|v| 0.5 * (v.bounds[0] + v.bounds[1]))
+        .collect();
     for warning in check(dh, design.unwrap_or(&centre))? {
         eprintln!("warning: {warning}");
     }

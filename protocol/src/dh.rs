@@ -434,7 +434,11 @@ impl DhProblem {
                         format!("{{ bounds = {} }}", toml_list(&bounds))
                     }
                     Param::Design { bounds, tolerance } => {
-                        format!("{{ bounds = {}, tolerance = {} }}", toml_list(&bounds), float(tolerance))
+                        format!(
+                            "{{ bounds = {}, tolerance = {} }}",
+                            toml_list(&bounds),
+                            float(tolerance)
+                        )
                     }
                 };
                 let _ = writeln!(t, "{} = {text}", key.name());
@@ -529,7 +533,11 @@ impl<'a> Reader<'a> {
                 table: Some(table),
                 read: Vec::new(),
             }),
-            Some(other) => Err(ProblemError::invalid(format!("[{name}]"), other, "must be a section (a table)")),
+            Some(other) => Err(ProblemError::invalid(
+                format!("[{name}]"),
+                other,
+                "must be a section (a table)",
+            )),
             None => Err(ProblemError::invalid(
                 format!("[{name}]"),
                 "missing",
@@ -645,7 +653,13 @@ impl<'a> Reader<'a> {
         let path = self.path("link");
         let list = match self.get("link") {
             Some(toml::Value::Array(list)) => list,
-            Some(other) => return Err(ProblemError::invalid(path, other, "must be [[arm.link]] tables, one per link")),
+            Some(other) => {
+                return Err(ProblemError::invalid(
+                    path,
+                    other,
+                    "must be [[arm.link]] tables, one per link",
+                ))
+            }
             None => {
                 return Err(ProblemError::invalid(
                     path,
@@ -697,7 +711,11 @@ impl<'a> Reader<'a> {
             tolerance: 0.0,
         });
         let m = self.param(Key::M)?.ok_or_else(|| {
-            ProblemError::invalid(self.path("m"), "missing", "every link gives its mass m (kg): a number, { value, tolerance } or { bounds, tolerance }")
+            ProblemError::invalid(
+                self.path("m"),
+                "missing",
+                "every link gives its mass m (kg): a number, { value, tolerance } or { bounds, tolerance }",
+            )
         })?;
         // A mass that the corners or the bounds could make 0 or negative.
         let lowest_mass = match m {
@@ -737,7 +755,11 @@ impl<'a> Reader<'a> {
                 }
                 let radius = radius.unwrap_or(0.0);
                 if radius < 0.0 {
-                    return Err(ProblemError::invalid(self.path("radius"), radius, "a radius is >= 0 (m)"));
+                    return Err(ProblemError::invalid(
+                        self.path("radius"),
+                        radius,
+                        "a radius is >= 0 (m)",
+                    ));
                 }
                 LinkBody::Cylinder { radius }
             }
@@ -768,13 +790,11 @@ impl<'a> Reader<'a> {
                     "a link is a cylinder (radius) or an explicit body (com and inertia), not both",
                 ))
             }
-            _ => {
-                return Err(ProblemError::invalid(
-                    self.path(if com.is_some() { "inertia" } else { "com" }),
-                    "missing",
-                    "an explicit body gives both com ([x, y, z], m) and inertia ([ixx, iyy, izz, ixy, ixz, iyz], kg·m²)",
-                ))
-            }
+            _ => return Err(ProblemError::invalid(
+                self.path(if com.is_some() { "inertia" } else { "com" }),
+                "missing",
+                "an explicit body gives both com ([x, y, z], m) and inertia ([ixx, iyy, izz, ixy, ixz, iyz], kg·m²)",
+            )),
         };
         let friction = self.number("friction")?.unwrap_or(0.0);
         if friction < 0.0 {

@@ -17,8 +17,8 @@ pub mod remote;
 pub mod services;
 
 pub use design::{Design, DesignError};
-pub use error::ProblemError;
 pub use dh::DhProblem;
+pub use error::ProblemError;
 pub use planar::{Bounds, Disturbance, PlanarProblem, SimulationSettings, Task, Tolerance, Trajectory};
 pub use problem::Problem;
 #[cfg(feature = "transport")]

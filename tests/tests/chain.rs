@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use robopt_tests::{assert_pool_gone, read_result, result_numbers, scratch, unique_pool, wait_until, worker_pids, Proc};
+use robopt_tests::{
+    assert_pool_gone, read_result, result_numbers, scratch, unique_pool, wait_until, worker_pids, Proc,
+};
 use serde_json::Value;
 
 const TIMEOUT: Duration = Duration::from_secs(180);
@@ -37,10 +39,20 @@ fn cost_reports_the_array_its_columns_and_every_run_by_name() {
     let cost = json(&stdout);
     assert_eq!(cost["array"], "L64");
     assert_eq!(cost["columns"].as_array().unwrap().len(), 18);
-    let names: Vec<&str> = cost["corner_parameters"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    let names: Vec<&str> = cost["corner_parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
     assert_eq!(&names[..4], ["a1", "a2", "a3", "a4"]);
     assert_eq!(names.last(), Some(&"m6"));
-    let errors: Vec<f64> = cost["corner_errors_m"].as_array().unwrap().iter().map(|e| e.as_f64().unwrap()).collect();
+    let errors: Vec<f64> = cost["corner_errors_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_f64().unwrap())
+        .collect();
     assert_eq!(errors.len(), 64);
     assert_eq!(cost["corner_designs"].as_array().unwrap().len(), 64);
     let mean = errors.iter().sum::<f64>() / 64.0;
@@ -50,7 +62,12 @@ fn cost_reports_the_array_its_columns_and_every_run_by_name() {
     // Positional values, in the problem's variable order (key-major: a2,
     // a3, then d1, then m2, m3), are the same design.
     let (_, positional, _) = robopt(&[
-        "cost", "--problem", &ur5, "--design", "-0.425,-0.392,0.089,8.0,2.3", "--json",
+        "cost",
+        "--problem",
+        &ur5,
+        "--design",
+        "-0.425,-0.392,0.089,8.0,2.3",
+        "--json",
     ]);
     assert_eq!(json(&positional)["mean_error_m"], cost["mean_error_m"]);
     // The text names the array and the runs.
@@ -91,7 +108,9 @@ fn simulate_takes_any_parameter_of_the_arm_as_built_and_one_noise_column_per_joi
     assert!(lines[0].starts_with("t_s,q1_rad") && lines[0].ends_with("x_m,y_m,z_m"));
     // A noise file of 6 columns drives the joints; 5 columns are refused.
     let noise = dir.join("noise.csv");
-    let rows: String = (0..300).map(|k| format!("{},0,0,0,0,0.001\n", 0.01 * (k as f64 * 0.1).sin())).collect();
+    let rows: String = (0..300)
+        .map(|k| format!("{},0,0,0,0,0.001\n", 0.01 * (k as f64 * 0.1).sin()))
+        .collect();
     std::fs::write(&noise, format!("tau1,tau2,tau3,tau4,tau5,tau6\n{rows}")).unwrap();
     let noise_arg = noise.to_string_lossy().into_owned();
     let mut noisy: Vec<&str> = base.to_vec();
@@ -105,7 +124,12 @@ fn simulate_takes_any_parameter_of_the_arm_as_built_and_one_noise_column_per_joi
     assert_ne!(code, Some(0));
     assert!(stdout.is_empty() && stderr.contains("line 1"), "{stderr}");
     // A parameter the arm does not have, or a bad value.
-    for (actual, says) in [("d8=0.1", "d8"), ("q1=0.2", "q1"), ("m2=abc", "m2"), ("m4=-1", "link 4: m = -1")] {
+    for (actual, says) in [
+        ("d8=0.1", "d8"),
+        ("q1=0.2", "q1"),
+        ("m2=abc", "m2"),
+        ("m4=-1", "link 4: m = -1"),
+    ] {
         let mut bad: Vec<&str> = base.to_vec();
         bad.extend(["--actual", actual]);
         let (code, stdout, stderr) = robopt(&bad);
@@ -121,7 +145,16 @@ fn run(problem: &str, out: &Path, extra: &[&str]) -> Value {
 fn run_for(problem: &str, generations: &str, out: &Path, extra: &[&str]) -> Value {
     let out_arg = out.to_string_lossy().into_owned();
     let mut args = vec![
-        "run", "--problem", problem, "--population", "12", "--generations", generations, "--seed", "5", "--out",
+        "run",
+        "--problem",
+        problem,
+        "--population",
+        "12",
+        "--generations",
+        generations,
+        "--seed",
+        "5",
+        "--out",
         &out_arg,
     ];
     args.extend_from_slice(extra);
@@ -142,16 +175,28 @@ fn a_six_joint_run_has_the_same_numbers_with_0_1_or_2_workers_and_with_ga() {
         assert!(design.contains_key(name), "{keys:?}");
     }
     // 13 evaluations of 64 runs each per generation at most.
-    assert!(alone["corner_simulations"].as_u64().unwrap().is_multiple_of(64), "{}", alone["corner_simulations"]);
+    assert!(
+        alone["corner_simulations"].as_u64().unwrap().is_multiple_of(64),
+        "{}",
+        alone["corner_simulations"]
+    );
     for workers in ["1", "2"] {
         let pool = unique_pool(&format!("chain{workers}"));
-        let other = run(&ur5, &dir.join(format!("w{workers}")), &["--workers", workers, "--pool", &pool]);
+        let other = run(
+            &ur5,
+            &dir.join(format!("w{workers}")),
+            &["--workers", workers, "--pool", &pool],
+        );
         assert_eq!(result_numbers(&other), result_numbers(&alone), "{workers} workers");
         assert_pool_gone(&pool);
     }
     let ga = run(&ur5, &dir.join("ga0"), &["--workers", "0", "--optimizer", "ga"]);
     let pool = unique_pool("chainga");
-    let ga2 = run(&ur5, &dir.join("ga2"), &["--workers", "2", "--optimizer", "ga", "--pool", &pool]);
+    let ga2 = run(
+        &ur5,
+        &dir.join("ga2"),
+        &["--workers", "2", "--optimizer", "ga", "--pool", &pool],
+    );
     assert_eq!(result_numbers(&ga2), result_numbers(&ga));
     assert_pool_gone(&pool);
     // The design of the run is one `cost` takes back.
@@ -169,14 +214,32 @@ fn a_worker_killed_mid_run_on_a_six_joint_arm_changes_no_number() {
     let out = dir.join("killed");
     let out_arg = out.to_string_lossy().into_owned();
     let args = [
-        "run", "--problem", &ur5, "--population", "12", "--generations", "40", "--seed", "5", "--out", &out_arg,
-        "--workers", "2", "--pool", &pool,
+        "run",
+        "--problem",
+        &ur5,
+        "--population",
+        "12",
+        "--generations",
+        "40",
+        "--seed",
+        "5",
+        "--out",
+        &out_arg,
+        "--workers",
+        "2",
+        "--pool",
+        &pool,
     ];
     let robopt = Proc::start("robopt", &args);
-    assert!(wait_until(Duration::from_secs(30), || worker_pids(&pool).len() == 2), "two workers");
     assert!(
-        wait_until(Duration::from_secs(30), || std::fs::metadata(out.join("checkpoint.a.bin"))
-            .is_ok_and(|m| m.len() > 0)),
+        wait_until(Duration::from_secs(30), || worker_pids(&pool).len() == 2),
+        "two workers"
+    );
+    assert!(
+        wait_until(Duration::from_secs(30), || std::fs::metadata(
+            out.join("checkpoint.a.bin")
+        )
+        .is_ok_and(|m| m.len() > 0)),
         "the run is under way"
     );
     if let Some(&victim) = worker_pids(&pool).first() {
@@ -198,8 +261,19 @@ fn a_killed_six_joint_run_resumes_to_the_same_result() {
     let out = dir.join("resumed");
     let out_arg = out.to_string_lossy().into_owned();
     let args = [
-        "run", "--problem", &ur5, "--population", "12", "--generations", "30", "--seed", "5", "--out", &out_arg,
-        "--workers", "0",
+        "run",
+        "--problem",
+        &ur5,
+        "--population",
+        "12",
+        "--generations",
+        "30",
+        "--seed",
+        "5",
+        "--out",
+        &out_arg,
+        "--workers",
+        "0",
     ];
     let robopt = Proc::start("robopt", &args);
     let started = wait_until(Duration::from_secs(60), || {
@@ -227,7 +301,16 @@ fn verify_and_plot_take_a_chain() {
     let dir = scratch("chain-verify");
     let elbow = example("elbow-3r.toml");
     let design = "a2=0.4,a3=0.35,m2=2.5,m3=1.5";
-    let (code, stdout, stderr) = robopt(&["verify", "--problem", &elbow, "--design", design, "--mc", "64", "--json"]);
+    let (code, stdout, stderr) = robopt(&[
+        "verify",
+        "--problem",
+        &elbow,
+        "--design",
+        design,
+        "--mc",
+        "64",
+        "--json",
+    ]);
     assert_eq!(code, Some(0), "{stderr}");
     let v = json(&stdout);
     assert_eq!(v["mc"]["samples"], 64);
@@ -237,18 +320,45 @@ fn verify_and_plot_take_a_chain() {
     let (code, _, stderr) = robopt(&["plot", out.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{stderr}");
     let svg = std::fs::read_to_string(out.join("arm.svg")).unwrap_or_default();
-    assert!(svg.contains("top view") && svg.contains("16 runs"), "arm.svg of the chain");
+    assert!(
+        svg.contains("top view") && svg.contains("16 runs"),
+        "arm.svg of the chain"
+    );
 }
 
 /// A DH problem file with one thing wrong, and what the error must name.
 const BAD: &[(&str, &str, &str)] = &[
     ("no mass", "[[arm.link]]\na = 0.3\n", "m"),
-    ("tolerance on a of a point link", "[[arm.link]]\na = { value = 0.0, tolerance = 1e-4 }\nm = 1.0\n", "a"),
-    ("planar section mixed in", "[[arm.link]]\na = 0.3\nm = 1.0\n[bounds]\nl1 = [0.1, 0.5]\n", "[bounds]"),
-    ("bounds reversed", "[[arm.link]]\na = { bounds = [0.5, 0.2] }\nm = 1.0\n", "bounds"),
-    ("an unknown key", "[[arm.link]]\na = 0.3\nm = 1.0\nlength = 2\n", "length"),
-    ("negative friction", "[[arm.link]]\na = 0.3\nm = 1.0\nfriction = -1\n", "friction"),
-    ("radius with an explicit body", "[[arm.link]]\na = 0.3\nm = 1.0\nradius = 0.1\ncom = [0, 0, 0]\ninertia = [1, 1, 1, 0, 0, 0]\n", "radius"),
+    (
+        "tolerance on a of a point link",
+        "[[arm.link]]\na = { value = 0.0, tolerance = 1e-4 }\nm = 1.0\n",
+        "a",
+    ),
+    (
+        "planar section mixed in",
+        "[[arm.link]]\na = 0.3\nm = 1.0\n[bounds]\nl1 = [0.1, 0.5]\n",
+        "[bounds]",
+    ),
+    (
+        "bounds reversed",
+        "[[arm.link]]\na = { bounds = [0.5, 0.2] }\nm = 1.0\n",
+        "bounds",
+    ),
+    (
+        "an unknown key",
+        "[[arm.link]]\na = 0.3\nm = 1.0\nlength = 2\n",
+        "length",
+    ),
+    (
+        "negative friction",
+        "[[arm.link]]\na = 0.3\nm = 1.0\nfriction = -1\n",
+        "friction",
+    ),
+    (
+        "radius with an explicit body",
+        "[[arm.link]]\na = 0.3\nm = 1.0\nradius = 0.1\ncom = [0, 0, 0]\ninertia = [1, 1, 1, 0, 0, 0]\n",
+        "radius",
+    ),
 ];
 
 #[test]
@@ -256,14 +366,18 @@ fn bad_dh_input_is_refused_naming_the_field_and_leaves_no_output() {
     let dir = scratch("chain-bad");
     for (what, links, says) in BAD {
         let file = dir.join("bad.toml");
-        let text = format!(
-            "[arm]\nkind = \"dh\"\n{links}\n[task]\nstart_q = [0.1]\ndestination_q = [0.5]\n"
-        );
+        let text = format!("[arm]\nkind = \"dh\"\n{links}\n[task]\nstart_q = [0.1]\ndestination_q = [0.5]\n");
         // Sections after the links belong to the last table: keep [task] apart.
         std::fs::write(&file, text).unwrap();
         let out = dir.join("out");
         let (code, stdout, stderr) = robopt(&[
-            "run", "--problem", file.to_str().unwrap(), "--workers", "0", "--out", out.to_str().unwrap(),
+            "run",
+            "--problem",
+            file.to_str().unwrap(),
+            "--workers",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
         ]);
         assert_ne!(code, Some(0), "{what} was accepted");
         assert!(stdout.is_empty(), "{what}: {stdout}");
@@ -295,7 +409,13 @@ fn bad_dh_input_is_refused_naming_the_field_and_leaves_no_output() {
     .unwrap();
     let out = dir.join("rod-out");
     let (code, _, stderr) = robopt(&[
-        "run", "--problem", rod.to_str().unwrap(), "--workers", "0", "--out", out.to_str().unwrap(),
+        "run",
+        "--problem",
+        rod.to_str().unwrap(),
+        "--workers",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert_ne!(code, Some(0));
     assert!(stderr.contains("link 1") && stderr.contains("radius"), "{stderr}");

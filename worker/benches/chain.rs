@@ -95,7 +95,9 @@ fn ur5() -> Chain {
         .iter()
         .zip(UR5_RADII.iter().zip(UR5_FRICTION))
         .map(|(&(a, d, alpha, m), (&radius, friction))| {
-            Link::new(a, d, alpha, 0.0, m).with_radius(radius).with_friction(friction)
+            Link::new(a, d, alpha, 0.0, m)
+                .with_radius(radius)
+                .with_friction(friction)
         })
         .collect();
     Chain::new(&links).expect("a valid chain")
@@ -117,7 +119,9 @@ fn planar_3r() -> (Chain, ChainTask) {
         .iter()
         .map(|&(a, m, b)| Link::new(a, 0.0, 0.0, 0.0, m).with_friction(b))
         .collect();
-    let chain = Chain::new(&links).expect("a valid chain").with_gravity([0.0, -9.81, 0.0]);
+    let chain = Chain::new(&links)
+        .expect("a valid chain")
+        .with_gravity([0.0, -9.81, 0.0]);
     let task = ChainTask {
         trajectory: Trajectory::Quintic,
         duration_s: 1.0,
@@ -132,7 +136,9 @@ fn planar_3r() -> (Chain, ChainTask) {
 
 fn elbow_3r() -> (Chain, ChainTask) {
     let chain = Chain::new(&[
-        Link::new(0.0, 0.2, FRAC_PI_2, 0.0, 3.0).with_radius(0.05).with_friction(2.0),
+        Link::new(0.0, 0.2, FRAC_PI_2, 0.0, 3.0)
+            .with_radius(0.05)
+            .with_friction(2.0),
         Link::new(0.4, 0.0, 0.0, 0.0, 2.5).with_radius(0.04).with_friction(1.5),
         Link::new(0.35, 0.0, 0.0, 0.0, 1.5).with_radius(0.03).with_friction(0.8),
     ])
@@ -296,8 +302,12 @@ fn run_group(c: &mut Bench, name: &str, nominal: &Chain, task: &ChainTask, algor
 fn check_ur5(plan: &Plan) {
     let arm = ur5();
     let q: Vec<Vec<f64>> = plan.configurations().collect();
-    let mass = chain::mass_matrix_check(&arm, &q).expect("6 joints").expect("configurations");
-    let euler = chain::euler_check(&arm, plan.dt, &q).expect("6 joints").expect("configurations");
+    let mass = chain::mass_matrix_check(&arm, &q)
+        .expect("6 joints")
+        .expect("configurations");
+    let euler = chain::euler_check(&arm, plan.dt, &q)
+        .expect("6 joints")
+        .expect("configurations");
     eprintln!(
         "UR5-like 6R, radii {UR5_RADII:?} m, friction {UR5_FRICTION:?} N·m·s/rad: \
          λmin(M) {:.3e} kg·m², cond(M) ≤ {:.0}, dt·λmax(M⁻¹B) ≤ {:.3} (joint {})",
@@ -320,7 +330,10 @@ fn run_benches(c: &mut Bench) {
     run_group(c, "planar_2r", &planar, &task, &[chain::KERNEL_FD]);
     let problem = paper::planar_case("paper:cubic-i").expect("a built-in case");
     let plan = CommandPlan::new(&problem, design).expect("reachable");
-    let arms = LaneArms::new(&corner_designs(design, problem.tolerance.as_array()), &problem.simulation);
+    let arms = LaneArms::new(
+        &corner_designs(design, problem.tolerance.as_array()),
+        &problem.simulation,
+    );
     let mut group = c.benchmark_group("runs/planar_2r");
     group.throughput(Throughput::Elements((8 * plan.steps()) as u64));
     for isa in Isa::available() {

@@ -248,7 +248,9 @@ impl ChainCost {
         }
         match &self.plan {
             Some(CachedPlan {
-                nominal, plan: Ok(plan), ..
+                nominal,
+                plan: Ok(plan),
+                ..
             }) => Ok((nominal, plan)),
             Some(CachedPlan { plan: Err(e), .. }) => Err(CannotSimulate(e.to_string())),
             None => Err(CannotSimulate("no plan".into())),
@@ -295,7 +297,12 @@ impl ChainCost {
             Ok((array, chains)) => {
                 let values = chains
                     .iter()
-                    .map(|c| self.factors.iter().map(|f| c.get(f.parameter).unwrap_or(f64::NAN)).collect())
+                    .map(|c| {
+                        self.factors
+                            .iter()
+                            .map(|f| c.get(f.parameter).unwrap_or(f64::NAN))
+                            .collect()
+                    })
                     .collect();
                 (array.name(), array.factor_columns().to_vec(), factor_names, values)
             }
@@ -369,7 +376,8 @@ impl ChainCost {
         chain::simulate_runs(plan, &self.chains, noise, &mut self.outcomes)
             .map_err(|e| CannotSimulate(e.to_string()))?;
         for (outcome, &i) in self.outcomes.iter().zip(&simulated) {
-            out[i] = if diverged(&plan.start_q, outcome.final_q(), outcome.final_qd()) || !outcome.final_error_m.is_finite()
+            out[i] = if diverged(&plan.start_q, outcome.final_q(), outcome.final_qd())
+                || !outcome.final_error_m.is_finite()
             {
                 f64::INFINITY
             } else {

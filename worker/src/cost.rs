@@ -127,7 +127,8 @@ impl CostModel {
     ) -> Result<(), CannotSimulate> {
         match self {
             CostModel::Planar(m) => {
-                let d = planar_design(design).ok_or_else(|| CannotSimulate(format!("{} values for l1, l2, m1, m2", design.len())))?;
+                let d = planar_design(design)
+                    .ok_or_else(|| CannotSimulate(format!("{} values for l1, l2, m1, m2", design.len())))?;
                 m.corner_errors(d, replicate, runs, out)
                     .map_err(|e| CannotSimulate(e.to_string()))
             }
@@ -149,7 +150,10 @@ impl CostModel {
                 } else {
                     ("L8".to_string(), crate::corners::FACTOR_COLUMNS.to_vec())
                 };
-                let names = robopt_protocol::design::PARAMETERS.iter().map(|(n, _)| n.to_string()).collect();
+                let names = robopt_protocol::design::PARAMETERS
+                    .iter()
+                    .map(|(n, _)| n.to_string())
+                    .collect();
                 let values = corners.iter().map(|d| d.to_array().to_vec()).collect();
                 (array, columns, names, values)
             }
@@ -157,7 +161,8 @@ impl CostModel {
         };
         let all: Vec<usize> = (0..self.runs()).collect();
         let mut errors = vec![0.0; all.len()];
-        let (run_errors_m, mean_error_m, diverged_runs) = match self.corner_errors(design, replicate, &all, &mut errors) {
+        let (run_errors_m, mean_error_m, diverged_runs) = match self.corner_errors(design, replicate, &all, &mut errors)
+        {
             Ok(()) => {
                 let diverged: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
                 let mean = diverged.is_empty().then(|| mean_error(&errors));
@@ -185,7 +190,10 @@ fn planar_design(design: &[f64]) -> Option<Design> {
 }
 
 fn wrong_length(design: &[f64], wanted: usize) -> Feasibility {
-    let why = format!("the design has {} values; the problem has {wanted} variables", design.len());
+    let why = format!(
+        "the design has {} values; the problem has {wanted} variables",
+        design.len()
+    );
     Feasibility {
         violation: f64::MAX,
         reasons: vec![why.clone()],

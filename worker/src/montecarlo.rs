@@ -175,7 +175,7 @@ fn chain(
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<McStats, McError> {
     use crate::chain::{simulate_runs, Outcome, Plan};
-    use crate::chain_cost::{chain_task, fill_ar1_joints, nominal_chain, noise_factors};
+    use crate::chain_cost::{chain_task, fill_ar1_joints, noise_factors, nominal_chain};
     if design.len() != problem.variables().len() {
         return Err(McError::Unreachable(format!(
             "the design has {} values; the problem has {} variables",
@@ -184,7 +184,8 @@ fn chain(
         )));
     }
     let nominal = nominal_chain(problem, design);
-    let plan = Plan::new(&nominal, &chain_task(problem), problem.dt).map_err(|e| McError::Unreachable(e.to_string()))?;
+    let plan =
+        Plan::new(&nominal, &chain_task(problem), problem.dt).map_err(|e| McError::Unreachable(e.to_string()))?;
     let factors = noise_factors(problem);
     let disturbed = problem.torque_sigma.iter().any(|&s| s != 0.0);
     let (steps, joints) = (plan.steps(), plan.joints());

@@ -167,10 +167,7 @@ mod tests {
             let noise = disturbance::realisation(12, corner as u32, 0, d.torque_sigma, d.phi, problem.steps());
             let corner_design = Design::from_array(corner_design.as_slice().try_into().unwrap());
             let single = simulate(&plan, &Arm::new(corner_design, &problem.simulation), Some(&noise));
-            assert_eq!(
-                evaluation.run_errors_m[corner], single.final_error_m,
-                "corner {corner}"
-            );
+            assert_eq!(evaluation.run_errors_m[corner], single.final_error_m, "corner {corner}");
         }
     }
 

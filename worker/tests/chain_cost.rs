@@ -17,7 +17,11 @@ fn cases() -> Value {
 }
 
 fn numbers(v: &Value) -> Vec<f64> {
-    v.as_array().expect("an array").iter().map(|x| x.as_f64().expect("a number")).collect()
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
 }
 
 /// A problem of the reference file, read as if from a problem file.
@@ -61,7 +65,11 @@ fn the_reference_problems_cost_as_the_reference_says() {
             for (r, (got, want)) in evaluation.run_errors_m.iter().zip(&want_runs).enumerate() {
                 // SPEC §7 "Agreement to expect": 1e-13 m (or 1e-11 relative)
                 // for joint-space tasks, about 1e-9 relative through the IK.
-                let tolerance = if joint_space { 1e-13f64.max(1e-11 * want) } else { 1e-9 * want };
+                let tolerance = if joint_space {
+                    1e-13f64.max(1e-11 * want)
+                } else {
+                    1e-9 * want
+                };
                 assert!((got - want).abs() <= tolerance, "{label} run {r}: {got} vs {want}");
             }
             for (r, (got, want)) in evaluation
@@ -72,7 +80,10 @@ fn the_reference_problems_cost_as_the_reference_says() {
             {
                 let want = numbers(want);
                 for (g, w) in got.iter().zip(&want) {
-                    assert!((g - w).abs() <= 1e-15 * w.abs().max(1.0), "{label} run {r}: {got:?} vs {want:?}");
+                    assert!(
+                        (g - w).abs() <= 1e-15 * w.abs().max(1.0),
+                        "{label} run {r}: {got:?} vs {want:?}"
+                    );
                 }
             }
             let mean = design["mean_error_m"].as_f64().unwrap();
@@ -149,7 +160,10 @@ fn the_planar_2r_as_a_chain_costs_what_the_planar_model_costs_disturbance_includ
             assert_eq!(a.run_errors_m.len(), b.run_errors_m.len(), "{case}");
             assert_eq!(b.array, if a.array == "nominal" { "nominal" } else { "L8" });
             for (r, (x, y)) in a.run_errors_m.iter().zip(&b.run_errors_m).enumerate() {
-                assert!((x - y).abs() <= 1e-13f64.max(1e-11 * x), "{case} seed {seed} run {r}: {x} vs {y}");
+                assert!(
+                    (x - y).abs() <= 1e-13f64.max(1e-11 * x),
+                    "{case} seed {seed} run {r}: {x} vs {y}"
+                );
             }
             assert_eq!(a.run_parameters, b.run_parameters, "{case}: the corners");
         }
@@ -170,7 +184,9 @@ fn runs_costed_in_any_grouping_give_the_same_bits() {
     // As the pool splits a job: items of up to 8 runs, in any order.
     for chunk in [vec![63, 0, 17], vec![5], (40..48).collect()] {
         let mut out = vec![0.0; chunk.len()];
-        CostModel::new(&problem, 7).corner_errors(&design, 0, &chunk, &mut out).unwrap();
+        CostModel::new(&problem, 7)
+            .corner_errors(&design, 0, &chunk, &mut out)
+            .unwrap();
         for (&run, got) in chunk.iter().zip(&out) {
             assert_eq!(got.to_bits(), whole.run_errors_m[run].to_bits(), "run {run}");
         }
@@ -201,7 +217,10 @@ fn infeasible_designs_say_why() {
     // A mass (out of its bounds) that its tolerance would take below zero
     // at a corner; the file itself may not allow that within the bounds.
     let check = model.feasibility(&[0.3, 0.3, 0.25, 0.0005, 1.5, 1.0]);
-    assert!(check.reasons.iter().any(|r| r.contains("m1") && r.contains("positive")), "{check:?}");
+    assert!(
+        check.reasons.iter().any(|r| r.contains("m1") && r.contains("positive")),
+        "{check:?}"
+    );
     let text = std::fs::read_to_string(path).unwrap().replacen(
         "m = { bounds = [1.0, 4.0], tolerance = 1e-3 }",
         "m = { value = 0.001, tolerance = 0.002 }",
@@ -217,13 +236,16 @@ fn infeasible_designs_say_why() {
     );
     let limited = Problem::from_toml(&text).unwrap();
     let check = CostModel::new(&limited, 1).feasibility(&[0.3, 0.3, 0.25, 2.0, 1.5, 1.0]);
-    assert!(check.reasons.iter().any(|r| r.contains("q3") && r.contains("limits")), "{check:?}");
+    assert!(
+        check.reasons.iter().any(|r| r.contains("q3") && r.contains("limits")),
+        "{check:?}"
+    );
 }
 
 #[test]
 fn the_chain_monte_carlo_is_independent_of_threads_and_matches_the_nominal_run_without_noise() {
-    let problem = Problem::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/elbow-3r.toml").as_ref())
-        .unwrap();
+    let problem =
+        Problem::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/elbow-3r.toml").as_ref()).unwrap();
     let design = [0.4, 0.35, 2.5, 1.5];
     let one = monte_carlo(&problem, &design, 37, 5, 1).unwrap();
     let two = monte_carlo(&problem, &design, 37, 5, 2).unwrap();
@@ -231,7 +253,11 @@ fn the_chain_monte_carlo_is_independent_of_threads_and_matches_the_nominal_run_w
     assert_eq!((one.samples, one.diverged), (37, 0));
     // The corner estimate and the Monte Carlo mean are of one size.
     let corners = CostModel::new(&problem, 5).evaluate(&design, 0).mean_error_m.unwrap();
-    assert!(one.mean_m > 0.2 * corners && one.mean_m < 5.0 * corners, "{} vs {corners}", one.mean_m);
+    assert!(
+        one.mean_m > 0.2 * corners && one.mean_m < 5.0 * corners,
+        "{} vs {corners}",
+        one.mean_m
+    );
     // No tolerance and no disturbance: every sample is the one nominal run.
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/elbow-3r.toml"))
         .unwrap()

@@ -6,9 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use robopt_protocol::Trajectory;
-use robopt_worker::chain::{
-    self, Chain, ChainTask, Endpoints, FdAlgorithm, Link, Outcome, Plan, RunNoise,
-};
+use robopt_worker::chain::{self, Chain, ChainTask, Endpoints, FdAlgorithm, Link, Outcome, Plan, RunNoise};
 use robopt_worker::kernel::Isa;
 
 struct Counting;
@@ -38,7 +36,9 @@ fn allocations_during(f: impl FnOnce()) -> usize {
 #[test]
 fn simulating_a_chain_allocates_nothing() {
     let nominal = Chain::new(&[
-        Link::new(0.0, 0.2, std::f64::consts::FRAC_PI_2, 0.0, 3.0).with_radius(0.05).with_friction(2.0),
+        Link::new(0.0, 0.2, std::f64::consts::FRAC_PI_2, 0.0, 3.0)
+            .with_radius(0.05)
+            .with_friction(2.0),
         Link::new(0.4, 0.0, 0.0, 0.0, 2.5).with_radius(0.04).with_friction(1.5),
         Link::new(0.35, 0.0, 0.0, 0.0, 1.5).with_radius(0.03).with_friction(0.8),
     ])

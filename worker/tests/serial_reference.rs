@@ -235,14 +235,28 @@ fn dynamics_agree_with_the_reference() {
         let want = numbers(&case["tau"]);
         let scale = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         for j in 0..q.len() {
-            check(&mut tau_worst, &format!("{label} tau[{j}]"), tau[j], want[j], scale, 1e-12);
+            check(
+                &mut tau_worst,
+                &format!("{label} tau[{j}]"),
+                tau[j],
+                want[j],
+                scale,
+                1e-12,
+            );
         }
         let m = chain::mass_matrix(&chain, &q).unwrap();
         let want_m: Vec<Vec<f64>> = case["mass_matrix"].as_array().unwrap().iter().map(numbers).collect();
         let scale = m.amax();
         for r in 0..q.len() {
             for c in 0..q.len() {
-                check(&mut m_worst, &format!("{label} M[{r}][{c}]"), m[(r, c)], want_m[r][c], scale, 1e-12);
+                check(
+                    &mut m_worst,
+                    &format!("{label} M[{r}][{c}]"),
+                    m[(r, c)],
+                    want_m[r][c],
+                    scale,
+                    1e-12,
+                );
             }
         }
         let condition = number(&case["mass_matrix_condition"]);
@@ -253,7 +267,10 @@ fn dynamics_agree_with_the_reference() {
             for j in 0..q.len() {
                 // Relative to 1e-16 · cond(M), with a floor of 1e-12.
                 let deviation = (qdd[j] - want_qdd[j]).abs() / scale;
-                fd_worst.see(|| format!("{label} {algorithm:?} qdd[{j}], cond {condition:.1e}"), deviation);
+                fd_worst.see(
+                    || format!("{label} {algorithm:?} qdd[{j}], cond {condition:.1e}"),
+                    deviation,
+                );
                 let allowed = (1e-16 * condition * 10.0).max(1e-12);
                 assert!(
                     deviation <= allowed,
@@ -284,7 +301,14 @@ fn kinematics_agree_with_the_reference() {
         for r in 0..3 {
             check(&mut worst, &format!("fk case {i} p[{r}]"), p[r], want[r], 1.0, 1e-12);
             for c in 0..q.len() {
-                check(&mut worst, &format!("fk case {i} J[{r}][{c}]"), j[(r, c)], want_j[r][c], 1.0, 1e-12);
+                check(
+                    &mut worst,
+                    &format!("fk case {i} J[{r}][{c}]"),
+                    j[(r, c)],
+                    want_j[r][c],
+                    1.0,
+                    1e-12,
+                );
             }
         }
     }
@@ -299,14 +323,28 @@ fn kinematics_agree_with_the_reference() {
         let outcome = chain::inverse_kinematics(&chain, target, &numbers(&case["ik_seed"]));
         if case["converged"].as_bool().unwrap() {
             let solution = outcome.unwrap_or_else(|e| panic!("ik case {i}: {e}"));
-            assert_eq!(solution.iterations as i64, case["iterations"].as_i64().unwrap(), "ik case {i}");
+            assert_eq!(
+                solution.iterations as i64,
+                case["iterations"].as_i64().unwrap(),
+                "ik case {i}"
+            );
             for (j, want) in numbers(&case["q"]).iter().enumerate() {
-                check(&mut worst, &format!("ik case {i} q[{j}]"), solution.q[j], *want, 1.0, 1e-12);
+                check(
+                    &mut worst,
+                    &format!("ik case {i} q[{j}]"),
+                    solution.q[j],
+                    *want,
+                    1.0,
+                    1e-12,
+                );
             }
             let reached = chain::forward_kinematics(&chain, &solution.q).unwrap();
             assert!(chain::distance(reached, target) <= 1e-12, "ik case {i}");
         } else {
-            assert!(matches!(outcome, Err(IkError::Unreachable { .. })), "ik case {i}: {outcome:?}");
+            assert!(
+                matches!(outcome, Err(IkError::Unreachable { .. })),
+                "ik case {i}: {outcome:?}"
+            );
         }
     }
     worst.print("kinematics ik (rad)");
@@ -355,7 +393,11 @@ fn orthogonal_arrays_are_the_references_exactly() {
 
 /// `n_k[j] = A[j] sin(ω[j] k dt + φ[j])`, k = 0 … N−1, at entry `k·n + j`.
 fn formula_noise(formula: &Value, steps: usize, dt: f64) -> Vec<f64> {
-    let (a, omega, phi) = (numbers(&formula["A"]), numbers(&formula["omega"]), numbers(&formula["phi"]));
+    let (a, omega, phi) = (
+        numbers(&formula["A"]),
+        numbers(&formula["omega"]),
+        numbers(&formula["phi"]),
+    );
     let n = a.len();
     (0..steps * n)
         .map(|kj| {
@@ -406,8 +448,20 @@ fn simulations_agree_with_the_reference_to_1e9_m() {
         }
         let plan = Plan::new(&nominal, &task(&case["task"]), dt(case.get("simulation"))).unwrap();
         check_vector(&mut plan_worst, &format!("{what} qs"), &plan.start_q, &case["qs"], 1e-9);
-        check_vector(&mut plan_worst, &format!("{what} qf"), &plan.destination_q, &case["qf"], 1e-9);
-        check_vector(&mut plan_worst, &format!("{what} desired"), &plan.desired_point, &case["desired_point"], 1e-9);
+        check_vector(
+            &mut plan_worst,
+            &format!("{what} qf"),
+            &plan.destination_q,
+            &case["qf"],
+            1e-9,
+        );
+        check_vector(
+            &mut plan_worst,
+            &format!("{what} desired"),
+            &plan.desired_point,
+            &case["desired_point"],
+            1e-9,
+        );
         if let Some(iterations) = case.get("ik_iterations") {
             let want: Vec<usize> = numbers(iterations).iter().map(|x| *x as usize).collect();
             assert_eq!(plan.ik_iterations.map(|i| i.to_vec()), Some(want), "{what}");
@@ -417,8 +471,20 @@ fn simulations_agree_with_the_reference_to_1e9_m() {
             vec![formula_noise(f, plan.steps(), plan.dt)]
         });
         let outcome = run_all(&plan, &[actual], noise.as_deref())[0];
-        check_vector(&mut worst, &format!("{what} final_q"), outcome.final_q(), &case["final_q"], 1e-9);
-        check_vector(&mut worst, &format!("{what} final_qd"), outcome.final_qd(), &case["final_qd"], 1e-9);
+        check_vector(
+            &mut worst,
+            &format!("{what} final_q"),
+            outcome.final_q(),
+            &case["final_q"],
+            1e-9,
+        );
+        check_vector(
+            &mut worst,
+            &format!("{what} final_qd"),
+            outcome.final_qd(),
+            &case["final_qd"],
+            1e-9,
+        );
         check_vector(
             &mut worst,
             &format!("{what} final_position"),
@@ -468,10 +534,29 @@ fn check_robust_cost(
         check(&mut worsts[0], &format!("{what} run {r} error"), *got, want, 1.0, 1e-9);
     }
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-    check(&mut worsts[1], &format!("{what} mean"), mean, number(&case["mean_error_m"]), 1.0, 1e-9);
+    check(
+        &mut worsts[1],
+        &format!("{what} mean"),
+        mean,
+        number(&case["mean_error_m"]),
+        1.0,
+        1e-9,
+    );
     check_vector(&mut worsts[2], &format!("{what} qs"), &plan.start_q, &case["qs"], 1e-9);
-    check_vector(&mut worsts[2], &format!("{what} qf"), &plan.destination_q, &case["qf"], 1e-9);
-    check_vector(&mut worsts[2], &format!("{what} desired"), &plan.desired_point, &case["desired_point"], 1e-9);
+    check_vector(
+        &mut worsts[2],
+        &format!("{what} qf"),
+        &plan.destination_q,
+        &case["qf"],
+        1e-9,
+    );
+    check_vector(
+        &mut worsts[2],
+        &format!("{what} desired"),
+        &plan.desired_point,
+        &case["desired_point"],
+        1e-9,
+    );
 }
 
 fn check_array(what: &str, factors: &[NoiseFactor], case: &Value) {
@@ -527,12 +612,18 @@ fn problems_designs_agree_with_the_reference_to_1e9_m() {
         let problem = &case["problem"];
         let design_names = names(&case["design_names"]);
         let disturbance = numbers(&problem["disturbance"]["torque_sigma"]);
-        assert!(disturbance.iter().all(|s| *s == 0.0), "problem {i}: the reference has no disturbance");
+        assert!(
+            disturbance.iter().all(|s| *s == 0.0),
+            "problem {i}: the reference has no disturbance"
+        );
         for (d, design) in case["designs"].as_array().unwrap().iter().enumerate() {
             let what = format!("problem {i} ({}) design {d}", case["label"].as_str().unwrap());
             let (nominal, factors) = arm(&problem["arm"], &design_names, &numbers(&design["design"]));
             check_array(&what, &factors, case);
-            assert!(design["feasible"].as_bool().unwrap(), "{what}: the reference's designs are feasible");
+            assert!(
+                design["feasible"].as_bool().unwrap(),
+                "{what}: the reference's designs are feasible"
+            );
             let plan = Plan::new(&nominal, &task(&problem["task"]), dt(problem.get("simulation"))).unwrap();
             check_robust_cost(&mut worsts, &what, &nominal, &factors, &plan, design);
             check_checks(&mut check_worst, &what, &nominal, &plan, &design["checks"]);
@@ -573,9 +664,7 @@ fn planar_errors(case: &Value, design: Design, tolerance: [f64; 4]) -> Vec<f64> 
     };
     corners
         .iter()
-        .map(|c| {
-            robopt_worker::simulate(&plan, &robopt_worker::Arm::new(*c, &problem.simulation), None).final_error_m
-        })
+        .map(|c| robopt_worker::simulate(&plan, &robopt_worker::Arm::new(*c, &problem.simulation), None).final_error_m)
         .collect()
 }
 
@@ -605,11 +694,18 @@ fn the_planar_2r_as_a_chain_agrees_with_the_planar_model() {
         let (_, runs) = chain::run_chains(&nominal, &factors).unwrap();
         let errors: Vec<f64> = run_all(&plan, &runs, None).iter().map(|o| o.final_error_m).collect();
         let want = numbers(&case["run_errors_dh_m"]);
-        let planar = planar_errors(case, Design::new(design[0], design[1], design[2], design[3]), std::array::from_fn(|k| tolerance[k]));
+        let planar = planar_errors(
+            case,
+            Design::new(design[0], design[1], design[2], design[3]),
+            std::array::from_fn(|k| tolerance[k]),
+        );
         assert_eq!(errors.len(), want.len(), "{what}");
         for (r, e) in errors.iter().enumerate() {
             // 1e-13 m absolute or 1e-11 relative.
-            for (reference, worst, against) in [(want[r], &mut joint_worst, "reference"), (planar[r], &mut planar_worst, "planar model")] {
+            for (reference, worst, against) in [
+                (want[r], &mut joint_worst, "reference"),
+                (planar[r], &mut planar_worst, "planar model"),
+            ] {
                 let deviation = (e - reference).abs();
                 worst.see(|| format!("{what} run {r} vs the {against}"), deviation);
                 assert!(
@@ -627,11 +723,30 @@ fn the_planar_2r_as_a_chain_agrees_with_the_planar_model() {
             let want: Vec<usize> = numbers(iterations).iter().map(|x| *x as usize).collect();
             assert_eq!(plan.ik_iterations.map(|i| i.to_vec()), Some(want), "{what}");
         }
-        check_vector(&mut Worst::default(), &format!("{what} DLS qs"), &plan.start_q, &dls["qs"], 1e-9);
-        check_vector(&mut Worst::default(), &format!("{what} DLS qf"), &plan.destination_q, &dls["qf"], 1e-9);
+        check_vector(
+            &mut Worst::default(),
+            &format!("{what} DLS qs"),
+            &plan.start_q,
+            &dls["qs"],
+            1e-9,
+        );
+        check_vector(
+            &mut Worst::default(),
+            &format!("{what} DLS qf"),
+            &plan.destination_q,
+            &dls["qf"],
+            1e-9,
+        );
         let errors: Vec<f64> = run_all(&plan, &runs, None).iter().map(|o| o.final_error_m).collect();
         for (r, (e, reference)) in errors.iter().zip(numbers(&dls["run_errors_m"])).enumerate() {
-            check(&mut dls_worst, &format!("{what} DLS run {r}"), *e, reference, reference, 1e-9);
+            check(
+                &mut dls_worst,
+                &format!("{what} DLS run {r}"),
+                *e,
+                reference,
+                reference,
+                1e-9,
+            );
         }
         // Section 2's elbow +1 solution, as the reference says.
         assert!(dls["matches_section_2_elbow_plus_1"].as_bool().unwrap());
@@ -641,7 +756,14 @@ fn the_planar_2r_as_a_chain_agrees_with_the_planar_model() {
             let closed_form =
                 robopt_worker::kinematics::inverse_kinematics(design[0], design[1], [p[0], p[1]], 1).unwrap();
             for j in 0..2 {
-                check(&mut branch_worst, &format!("{what} DLS {label} vs §2 IK"), got[j], closed_form[j], 1.0, 1e-9);
+                check(
+                    &mut branch_worst,
+                    &format!("{what} DLS {label} vs §2 IK"),
+                    got[j],
+                    closed_form[j],
+                    1.0,
+                    1e-9,
+                );
             }
         }
     }
@@ -661,8 +783,20 @@ fn the_other_branch_cases_leave_the_joint_limits_as_the_reference_says() {
         let (nominal, _) = arm(&case["dh_arm"], &design_names, &numbers(&case["design"]));
         let plan = Plan::new(&nominal, &task(&case["cartesian_task"]), 0.001).unwrap();
         let mut worst = Worst::default();
-        check_vector(&mut worst, &format!("other branch {i} qs"), &plan.start_q, &case["qs"], 1e-9);
-        check_vector(&mut worst, &format!("other branch {i} qf"), &plan.destination_q, &case["qf"], 1e-9);
+        check_vector(
+            &mut worst,
+            &format!("other branch {i} qs"),
+            &plan.start_q,
+            &case["qs"],
+            1e-9,
+        );
+        check_vector(
+            &mut worst,
+            &format!("other branch {i} qf"),
+            &plan.destination_q,
+            &case["qf"],
+            1e-9,
+        );
         let violated = [&plan.start_q, &plan.destination_q]
             .iter()
             .any(|q| nominal.joint_limit_violation(q).unwrap().is_some());

@@ -5,8 +5,8 @@ use robopt_worker::CostModel;
 use serde_json::json;
 
 use super::common::{json_report, show_design, subject, Subject, TextReport};
-use crate::input::design_object;
 use crate::cli::CostArgs;
+use crate::input::design_object;
 use crate::RunError;
 
 /// `robopt cost`: the robust (or deterministic) cost of one design.
@@ -83,7 +83,12 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             "cost",
             format_args!(
                 "none: the simulation of corner(s) {} diverged (try a smaller dt)",
-                evaluation.diverged_runs.iter().map(|r| (r + 1).to_string()).collect::<Vec<_>>().join(", ")
+                evaluation
+                    .diverged_runs
+                    .iter()
+                    .map(|r| (r + 1).to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         ),
         None => text.line("cost", "none: the design cannot reach the task"),

@@ -39,7 +39,12 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
     let steps = problem.steps();
     let (noise, noise_source) = match &args.torque_noise_file {
         Some(path) => (
-            Some(read_torque_noise(path, steps, 2)?.chunks_exact(2).map(|r| [r[0], r[1]]).collect::<Vec<_>>()),
+            Some(
+                read_torque_noise(path, steps, 2)?
+                    .chunks_exact(2)
+                    .map(|r| [r[0], r[1]])
+                    .collect::<Vec<_>>(),
+            ),
             format!("file {}", path.display()),
         ),
         None if problem.disturbance.is_off() => (None, "none".to_string()),

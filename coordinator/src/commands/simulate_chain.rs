@@ -171,8 +171,11 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
     }
     let diverged = robopt_worker::simulation::diverged(&plan.start_q, outcome.final_q(), outcome.final_qd());
 
-    let overrides: serde_json::Map<String, serde_json::Value> =
-        actual.overrides.iter().map(|(p, v)| (p.to_string(), json!(v))).collect();
+    let overrides: serde_json::Map<String, serde_json::Value> = actual
+        .overrides
+        .iter()
+        .map(|(p, v)| (p.to_string(), json!(v)))
+        .collect();
     if args.json {
         let fields = json!({
             "final_error_m": outcome.final_error_m,
@@ -206,13 +209,21 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
         "final rates",
         format_args!(
             "({}) rad/s",
-            outcome.final_qd().iter().map(|x| format!("{x:.6e}")).collect::<Vec<_>>().join(", ")
+            outcome
+                .final_qd()
+                .iter()
+                .map(|x| format!("{x:.6e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     );
     text.line("final point", format_args!("({}) m", list(&outcome.final_position, 9)));
     text.line("desired", format_args!("({}) m", list(&plan.desired_point, 9)));
     if diverged {
-        text.line("final error", "the simulation diverged (explicit Euler unstable at this dt, or the arm spun away)");
+        text.line(
+            "final error",
+            "the simulation diverged (explicit Euler unstable at this dt, or the arm spun away)",
+        );
     } else {
         text.line("final error", format_args!("{:.6e} m", outcome.final_error_m));
     }

@@ -11,8 +11,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use robopt_protocol::{Design, PlanarProblem, Problem};
 use robopt_worker::kinematics::{forward_kinematics, inverse_kinematics};
-use robopt_worker::trajectory::JointTrajectory;
 use robopt_worker::planar_cost::PlanarCost;
+use robopt_worker::trajectory::JointTrajectory;
 use robopt_worker::{disturbance, mean_error, simulate, Arm, CommandPlan, Unreachable};
 
 use super::axis::{linear_ticks, Tick};
@@ -43,7 +43,11 @@ pub struct DestinationSpread {
 /// them: the corner designs of [`CostModel::corner_designs`], corner r
 /// driven by the realisation of (seed, r, replicate 0) — the common random
 /// numbers of a run, and replicate 0 of a run that re-draws them.
-pub fn destination_spread(problem: &PlanarProblem, design: Design, seed: u64) -> Result<DestinationSpread, Unreachable> {
+pub fn destination_spread(
+    problem: &PlanarProblem,
+    design: Design,
+    seed: u64,
+) -> Result<DestinationSpread, Unreachable> {
     let plan = CommandPlan::new(problem, design)?;
     let d = &problem.disturbance;
     let corners = PlanarCost::new(problem, seed).corner_designs(design);
@@ -111,7 +115,11 @@ fn nominal_motion(problem: &PlanarProblem, design: Design) -> Result<Motion, Unr
 
 /// The box around `points` with `margin` of its larger side added on
 /// every side (at least `min_half` half-width).
-pub(super) fn bounding_box(points: impl IntoIterator<Item = (f64, f64)>, margin: f64, min_half: f64) -> [Range<f64>; 2] {
+pub(super) fn bounding_box(
+    points: impl IntoIterator<Item = (f64, f64)>,
+    margin: f64,
+    min_half: f64,
+) -> [Range<f64>; 2] {
     let (mut x, mut y) = (f64::INFINITY..f64::NEG_INFINITY, f64::INFINITY..f64::NEG_INFINITY);
     for (px, py) in points {
         (x.start, x.end) = (x.start.min(px), x.end.max(px));
@@ -217,7 +225,10 @@ pub fn arm_motion_svg(problem: &Problem, design: &[f64], seed: u64) -> Result<St
     match problem {
         Problem::Planar(p) => match design {
             &[l1, l2, m1, m2] => planar_motion_svg(p, Design::new(l1, l2, m1, m2), seed),
-            _ => Err(RunError::failed(format!("a planar design has 4 values, not {}", design.len()))),
+            _ => Err(RunError::failed(format!(
+                "a planar design has 4 values, not {}",
+                design.len()
+            ))),
         },
         Problem::Dh(p) => super::chain_arm::chain_motion_svg(p, design, seed),
     }
@@ -393,8 +404,8 @@ mod tests {
         let design = Design::new(0.42, 0.37, 2.5, 1.5);
         for seed in [1, 7] {
             let spread = destination_spread(&problem, design, seed).unwrap();
-            let evaluation = robopt_worker::CostModel::new(&Problem::Planar(problem.clone()), seed)
-                .evaluate(&design.to_array(), 0);
+            let evaluation =
+                robopt_worker::CostModel::new(&Problem::Planar(problem.clone()), seed).evaluate(&design.to_array(), 0);
             assert_eq!(spread.corner_errors_m, evaluation.run_errors_m, "seed {seed}");
             assert_eq!(Some(spread.mean_error_m), evaluation.mean_error_m);
             for (end, error) in spread.corner_ends.iter().zip(&spread.corner_errors_m) {

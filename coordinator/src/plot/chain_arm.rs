@@ -12,7 +12,7 @@ use robopt_worker::chain_cost::{chain_task, nominal_chain, ChainCost};
 use robopt_worker::CostModel;
 
 use super::arm::{
-    bounding_box, position_chart, COST, CORNER, DESTINATION, LINK, MARGIN, NOMINAL, PATH, POSES, START, Y_LABEL_AREA,
+    bounding_box, position_chart, CORNER, COST, DESTINATION, LINK, MARGIN, NOMINAL, PATH, POSES, START, Y_LABEL_AREA,
 };
 use super::frame::{
     draw_frame, draw_legend, draw_mark, font, frame_of, legend_size, render, Area, Drawn, LegendEntry, Mark,
@@ -75,7 +75,6 @@ fn ends(problem: &DhProblem, design: &[f64], seed: u64, plan: &Plan, nominal: &C
         nominal: plain.final_position,
     })
 }
-
 
 /// The two coordinates of a projection.
 fn project(p: [f64; 3], axes: [usize; 2]) -> (f64, f64) {
@@ -142,7 +141,10 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
             Mark::Ring { colour: START },
         ),
         LegendEntry::new(
-            format!("desired point ({:.3}, {:.3}, {:.3}) m", desired[0], desired[1], desired[2]),
+            format!(
+                "desired point ({:.3}, {:.3}, {:.3}) m",
+                desired[0], desired[1], desired[2]
+            ),
             Mark::Dot { colour: DESTINATION },
         ),
         LegendEntry::new(
@@ -191,10 +193,16 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
                 .chain([&start, &desired])
                 .map(|p| project(*p, axes));
             let mut chart = position_chart(&area, bounding_box(points, 0.06, 0.05), titles)?;
-            chart.draw_series(LineSeries::new(path.iter().map(|p| project(*p, axes)), PATH.stroke_width(2)))?;
+            chart.draw_series(LineSeries::new(
+                path.iter().map(|p| project(*p, axes)),
+                PATH.stroke_width(2),
+            ))?;
             for (i, pose) in poses.iter().enumerate() {
                 let shade = LINK.mix(0.18 + 0.82 * i as f64 / (POSES - 1) as f64);
-                chart.draw_series(LineSeries::new(pose.iter().map(|p| project(*p, axes)), shade.stroke_width(3)))?;
+                chart.draw_series(LineSeries::new(
+                    pose.iter().map(|p| project(*p, axes)),
+                    shade.stroke_width(3),
+                ))?;
                 chart.draw_series(
                     pose[1..pose.len() - 1]
                         .iter()
@@ -202,9 +210,24 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
                 )?;
             }
             let frame = frame_of(chart.plotting_area().get_pixel_range());
-            draw_mark(root, Mark::Triangle { colour: BLACK }, chart.backend_coord(&(0.0, 0.0)), 8)?;
-            draw_mark(root, Mark::Ring { colour: START }, chart.backend_coord(&project(start, axes)), 8)?;
-            draw_mark(root, Mark::Dot { colour: DESTINATION }, chart.backend_coord(&project(desired, axes)), 8)?;
+            draw_mark(
+                root,
+                Mark::Triangle { colour: BLACK },
+                chart.backend_coord(&(0.0, 0.0)),
+                8,
+            )?;
+            draw_mark(
+                root,
+                Mark::Ring { colour: START },
+                chart.backend_coord(&project(start, axes)),
+                8,
+            )?;
+            draw_mark(
+                root,
+                Mark::Dot { colour: DESTINATION },
+                chart.backend_coord(&project(desired, axes)),
+                8,
+            )?;
             draw_frame(root, frame)?;
         }
 
@@ -221,7 +244,10 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
         let r = ends.mean_error_m.unwrap_or(0.0) * 1e3;
         let points: Vec<(f64, f64)> = ends.runs.iter().map(|p| mm(*p)).collect();
         let nominal_end = mm(ends.nominal);
-        let extent = points.iter().copied().chain([(0.0, 0.0), (-r, -r), (r, r), nominal_end]);
+        let extent = points
+            .iter()
+            .copied()
+            .chain([(0.0, 0.0), (-r, -r), (r, r), nominal_end]);
         let titles = [
             format!("Δ{} (mm)", axis_name[inset_axes[0]]),
             format!("Δ{} (mm)", axis_name[inset_axes[1]]),
@@ -241,7 +267,12 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
             inset.draw_series(DashedLineSeries::new(ring, 6, 4, COST.stroke_width(2)))?;
         }
         let frame = frame_of(inset.plotting_area().get_pixel_range());
-        draw_mark(root, Mark::Ring { colour: NOMINAL }, inset.backend_coord(&nominal_end), 8)?;
+        draw_mark(
+            root,
+            Mark::Ring { colour: NOMINAL },
+            inset.backend_coord(&nominal_end),
+            8,
+        )?;
         let number = font(NOTE_PX).pos(Pos::new(HPos::Left, VPos::Bottom));
         for (i, end) in points.iter().enumerate() {
             let (x, y) = inset.backend_coord(end);

@@ -130,7 +130,10 @@ mod tests {
         let other = hello(PROTOCOL_VERSION, 8, MODEL_BUILD_ID ^ 1);
         assert!(matches!(admissible(&other, "w", 9, &mut stats), Err(Some(_))));
         assert_eq!(stats.refused_workers, 2);
-        assert_eq!(admissible(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID), "w", 9, &mut stats), Ok(()));
+        assert_eq!(
+            admissible(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID), "w", 9, &mut stats),
+            Ok(())
+        );
         assert_eq!(stats.refused_workers, 2);
     }
 }

@@ -83,7 +83,12 @@ fn port_error<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl 
 impl ShmTransport {
     /// Joins `pool` as its coordinator; refused when the pool has a living
     /// coordinator. Clears what dead members of the pool left behind.
-    pub fn open(pool: PoolName, run_id: u64, seed: u64, problem: Box<ProblemMessage>) -> Result<ShmTransport, RunError> {
+    pub fn open(
+        pool: PoolName,
+        run_id: u64,
+        seed: u64,
+        problem: Box<ProblemMessage>,
+    ) -> Result<ShmTransport, RunError> {
         let nodes = services::pool_nodes(&pool)?;
         if let Some(other) = nodes.iter().find(|n| n.alive && n.name == COORDINATOR_NODE) {
             return Err(RunError::bad_input(format!(

@@ -129,7 +129,11 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     let mut entries = Vec::new();
     for (case, problem) in &cases {
         let robust = !problem.is_deterministic();
-        let centre: Vec<f64> = problem.variables().iter().map(|(_, _, [lo, hi])| 0.5 * (lo + hi)).collect();
+        let centre: Vec<f64> = problem
+            .variables()
+            .iter()
+            .map(|(_, _, [lo, hi])| 0.5 * (lo + hi))
+            .collect();
         let mc_centre = if robust {
             Some(crate::interrupt::monte_carlo(
                 problem,

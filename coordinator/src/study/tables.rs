@@ -80,12 +80,7 @@ pub(crate) fn tables(study: &StudyReport) -> String {
             let _ = writeln!(
                 md,
                 "| {} |{values} {:.4e} | {mc} | {} | {:.3} | {} ({}) |",
-                e.case,
-                e.best_cost_m,
-                e.nof,
-                e.cpu_s,
-                e.seed,
-                e.median_seed
+                e.case, e.best_cost_m, e.nof, e.cpu_s, e.seed, e.median_seed
             );
         }
         md.push('\n');

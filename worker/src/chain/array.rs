@@ -94,10 +94,26 @@ mod tests {
             .collect();
         assert_eq!(
             sizes,
-            [(0, 1), (1, 2), (2, 4), (3, 8), (4, 8), (5, 16), (8, 16), (9, 32), (16, 32), (17, 64), (32, 64), (33, 128)]
+            [
+                (0, 1),
+                (1, 2),
+                (2, 4),
+                (3, 8),
+                (4, 8),
+                (5, 16),
+                (8, 16),
+                (9, 32),
+                (16, 32),
+                (17, 64),
+                (32, 64),
+                (33, 128)
+            ]
         );
         assert_eq!(OrthogonalArray::for_factors(6).unwrap().name(), "L16");
-        assert_eq!(OrthogonalArray::for_factors(0).unwrap().levels(), vec![Vec::<u8>::new()]);
+        assert_eq!(
+            OrthogonalArray::for_factors(0).unwrap().levels(),
+            vec![Vec::<u8>::new()]
+        );
     }
 
     #[test]
@@ -119,7 +135,11 @@ mod tests {
             let column = |f: usize| (0..runs).map(|r| array.factor_level(r, f)).collect::<Vec<u8>>();
             let columns: Vec<Vec<u8>> = (0..k).map(column).collect();
             for (a, ca) in columns.iter().enumerate() {
-                assert_eq!(ca.iter().filter(|&&x| x == 1).count(), runs / 2, "k {k}: factor {a} balanced");
+                assert_eq!(
+                    ca.iter().filter(|&&x| x == 1).count(),
+                    runs / 2,
+                    "k {k}: factor {a} balanced"
+                );
                 for (b, cb) in columns.iter().enumerate().skip(a + 1) {
                     if runs >= 4 {
                         for (la, lb) in [(1, 1), (1, 2), (2, 1), (2, 2)] {

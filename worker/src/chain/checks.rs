@@ -72,16 +72,17 @@ pub fn mass_matrix_check<Q: AsRef<[f64]>>(
     }
     if let Some(c) = &mut check {
         let pivots = articulated_pivots(chain, &worst_q)?;
-        let (link, pivot) = pivots
-            .iter()
-            .enumerate()
-            .fold((0, f64::INFINITY), |best, (i, &d)| {
-                if d.is_nan() || d < best.1 {
-                    (i, d)
-                } else {
-                    best
-                }
-            });
+        let (link, pivot) =
+            pivots.iter().enumerate().fold(
+                (0, f64::INFINITY),
+                |best, (i, &d)| {
+                    if d.is_nan() || d < best.1 {
+                        (i, d)
+                    } else {
+                        best
+                    }
+                },
+            );
         c.weakest_link = link + 1;
         c.weakest_pivot = pivot;
     }
@@ -165,9 +166,14 @@ mod tests {
         // A radius gives it inertia about its axis.
         let mut fixed = links;
         fixed[2] = fixed[2].with_radius(0.02);
-        let check = mass_matrix_check(&Chain::new(&fixed).unwrap(), configurations).unwrap().unwrap();
+        let check = mass_matrix_check(&Chain::new(&fixed).unwrap(), configurations)
+            .unwrap()
+            .unwrap();
         assert!(check.is_positive_definite(), "{check:?}");
-        assert!((check.weakest_pivot - 1.0 * 0.02 * 0.02 / 2.0).abs() < 1e-12, "{check:?}");
+        assert!(
+            (check.weakest_pivot - 1.0 * 0.02 * 0.02 / 2.0).abs() < 1e-12,
+            "{check:?}"
+        );
     }
 
     #[test]

@@ -18,7 +18,9 @@ pub enum CornerError {
     Chain(#[from] ChainError),
     #[error(transparent)]
     TooMany(#[from] TooManyFactors),
-    #[error("noise factors must be distinct and in key-major order (all a, then d, alpha, theta, m): {0} is out of place")]
+    #[error(
+        "noise factors must be distinct and in key-major order (all a, then d, alpha, theta, m): {0} is out of place"
+    )]
     Order(Parameter),
 }
 
@@ -68,14 +70,19 @@ mod tests {
             Link::new(design.l2, 0.0, 0.0, 0.0, design.m2),
         ])
         .unwrap();
-        let factors: Vec<NoiseFactor> = [(ParameterKey::A, 1), (ParameterKey::A, 2), (ParameterKey::M, 1), (ParameterKey::M, 2)]
-            .into_iter()
-            .zip(tolerance)
-            .map(|((key, link), tolerance)| NoiseFactor {
-                parameter: Parameter::new(key, link),
-                tolerance,
-            })
-            .collect();
+        let factors: Vec<NoiseFactor> = [
+            (ParameterKey::A, 1),
+            (ParameterKey::A, 2),
+            (ParameterKey::M, 1),
+            (ParameterKey::M, 2),
+        ]
+        .into_iter()
+        .zip(tolerance)
+        .map(|((key, link), tolerance)| NoiseFactor {
+            parameter: Parameter::new(key, link),
+            tolerance,
+        })
+        .collect();
         let (array, runs) = run_chains(&chain, &factors).unwrap();
         assert_eq!(array.name(), "L8");
         for (run, want) in runs.iter().zip(crate::corners::corner_designs(design, tolerance)) {

@@ -18,7 +18,9 @@ fn scalars<const N: usize>(values: [Lanes<1>; N]) -> Vec<f64> {
 }
 
 fn check(chain: &Chain, named: &[(&'static str, &[f64])]) -> Result<(), ChainError> {
-    named.iter().try_for_each(|(what, values)| chain.check_length(what, values))
+    named
+        .iter()
+        .try_for_each(|(what, values)| chain.check_length(what, values))
 }
 
 /// `τ = M(q) q̈ + c(q, q̇) + B q̇`, N·m (q rad, q̇ rad/s, q̈ rad/s²).

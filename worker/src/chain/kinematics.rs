@@ -182,9 +182,11 @@ pub(crate) mod tests_support {
                 .with_radius(rng.random_range(0.01..0.05))
             })
             .collect();
-        Chain::new(&links)
-            .unwrap()
-            .with_tool([rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)])
+        Chain::new(&links).unwrap().with_tool([
+            rng.random_range(-0.1..0.1),
+            rng.random_range(-0.1..0.1),
+            rng.random_range(-0.1..0.1),
+        ])
     }
 }
 
@@ -210,7 +212,11 @@ mod tests {
                 let m = forward_kinematics(&chain, &minus).unwrap();
                 for r in 0..3 {
                     let fd = (p[r] - m[r]) / (2.0 * h);
-                    assert!((fd - j[(r, i)]).abs() < 1e-8, "n {n} column {i} row {r}: {fd} vs {}", j[(r, i)]);
+                    assert!(
+                        (fd - j[(r, i)]).abs() < 1e-8,
+                        "n {n} column {i} row {r}: {fd} vs {}",
+                        j[(r, i)]
+                    );
                 }
             }
         }
@@ -256,7 +262,10 @@ mod tests {
             let back = forward_kinematics(&chain, &solution.q).unwrap();
             assert!(distance(back, target) <= IK_TOLERANCE);
             let far = inverse_kinematics(&chain, [10.0, 0.0, 0.0], &seed).unwrap_err();
-            assert!(matches!(far, IkError::Unreachable { residual_m } if residual_m > 5.0), "{far}");
+            assert!(
+                matches!(far, IkError::Unreachable { residual_m } if residual_m > 5.0),
+                "{far}"
+            );
         }
     }
 

@@ -33,7 +33,7 @@ pub use lanes::Lanes;
 pub use model::LaneModel;
 pub use plan::{ChainTask, Endpoints, Plan, PlanError};
 pub use simulate::{
-    simulate, simulate_eight, simulate_observed, simulate_runs, simulate_runs_on, simulate_with, FdAlgorithm, Outcome, RunNoise,
-    SimulationError, KERNEL_FD, LANES,
+    simulate, simulate_eight, simulate_observed, simulate_runs, simulate_runs_on, simulate_with, FdAlgorithm, Outcome,
+    RunNoise, SimulationError, KERNEL_FD, LANES,
 };
 pub use spec::{Body, Chain, ChainError, Link, Parameter, ParameterKey, MAX_JOINTS};

@@ -10,7 +10,7 @@
 
 use super::body::link_inertia;
 use super::lanes::Lanes;
-use super::spatial::{AxisRotation, ArticulatedInertia, Mat3, RigidInertia, Spatial, Vec3};
+use super::spatial::{ArticulatedInertia, AxisRotation, Mat3, RigidInertia, Spatial, Vec3};
 use super::spec::Chain;
 use super::unroll::for_joints;
 
@@ -211,7 +211,11 @@ struct ScalarBody {
 
 fn body_in_joint_frame(link: &super::spec::Link, cos_alpha: f64, sin_alpha: f64) -> ScalarBody {
     let body = link_inertia(link);
-    let rx = [[1.0, 0.0, 0.0], [0.0, cos_alpha, -sin_alpha], [0.0, sin_alpha, cos_alpha]];
+    let rx = [
+        [1.0, 0.0, 0.0],
+        [0.0, cos_alpha, -sin_alpha],
+        [0.0, sin_alpha, cos_alpha],
+    ];
     let c = body.com;
     let com = [
         link.a + c[0],

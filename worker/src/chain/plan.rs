@@ -104,7 +104,11 @@ impl Plan {
                 destination,
                 ik_seed,
             } => {
-                let seed = if ik_seed.is_empty() { vec![0.0; n] } else { ik_seed.clone() };
+                let seed = if ik_seed.is_empty() {
+                    vec![0.0; n]
+                } else {
+                    ik_seed.clone()
+                };
                 let solve = |label, point: [f64; 3], seed: &[f64]| {
                     inverse_kinematics(nominal, point, seed).map_err(|source| match source {
                         IkError::Chain(e) => PlanError::Chain(e),
@@ -128,10 +132,13 @@ impl Plan {
             ik_iterations,
             commanded_torque: vec![0.0; steps * n],
         };
-        let isa = if super::dispatch::isa_runs_here(isa) { isa } else { Isa::Baseline };
+        let isa = if super::dispatch::isa_runs_here(isa) {
+            isa
+        } else {
+            Isa::Baseline
+        };
         let mut torque = std::mem::take(&mut plan.commanded_torque);
-        with_joints!(n, N => fill_torque::<N>(isa, &plan, nominal, &mut torque))
-            .ok_or(ChainError::JointCount(n))?;
+        with_joints!(n, N => fill_torque::<N>(isa, &plan, nominal, &mut torque)).ok_or(ChainError::JointCount(n))?;
         plan.commanded_torque = torque;
         Ok(plan)
     }
@@ -159,13 +166,21 @@ impl Plan {
         let [r, dr, ddr] = time_law(self.trajectory, t / self.duration_s);
         let inv_t = 1.0 / self.duration_s;
         let delta = self.destination_q[j] - self.start_q[j];
-        [self.start_q[j] + delta * r, delta * (dr * inv_t), delta * (ddr * inv_t * inv_t)]
+        [
+            self.start_q[j] + delta * r,
+            delta * (dr * inv_t),
+            delta * (ddr * inv_t * inv_t),
+        ]
     }
 
     /// q(t_k) at `t_k = k·dt` for k = 0 … N (both ends), rad: the
     /// configurations the pre-work checks look at.
     pub fn configurations(&self) -> impl Iterator<Item = Vec<f64>> + '_ {
-        (0..=self.steps()).map(move |k| (0..self.joints).map(|j| self.sample(k as f64 * self.dt, j)[0]).collect())
+        (0..=self.steps()).map(move |k| {
+            (0..self.joints)
+                .map(|j| self.sample(k as f64 * self.dt, j)[0])
+                .collect()
+        })
     }
 }
 
@@ -255,7 +270,11 @@ mod tests {
                 let [q, qd, qdd]: [Vec<f64>; 3] =
                     std::array::from_fn(|v| (0..n).map(|j| plan.sample(t, j)[v]).collect());
                 let want = inverse_dynamics(&nominal, &q, &qd, &qdd).unwrap();
-                assert_eq!(&plan.commanded_torque()[k * n..(k + 1) * n], want.as_slice(), "n {n} step {k}");
+                assert_eq!(
+                    &plan.commanded_torque()[k * n..(k + 1) * n],
+                    want.as_slice(),
+                    "n {n} step {k}"
+                );
             }
             for isa in Isa::available() {
                 assert_eq!(Plan::new_on(isa, &nominal, &task(n), 0.001).unwrap(), plan, "{isa:?}");
@@ -272,7 +291,9 @@ mod tests {
             ..task(4)
         };
         let plan = Plan::new(&nominal, &task, 0.001).unwrap();
-        let Endpoints::Joint { destination_q, .. } = &task.endpoints else { unreachable!() };
+        let Endpoints::Joint { destination_q, .. } = &task.endpoints else {
+            unreachable!()
+        };
         assert_eq!(plan.desired_point, forward_kinematics(&nominal, destination_q).unwrap());
         assert_eq!(plan.configurations().count(), plan.steps() + 1);
         let last = plan.configurations().last().unwrap();
@@ -295,7 +316,10 @@ mod tests {
         };
         let e = Plan::new(&nominal, &far, 0.001).unwrap_err();
         assert!(matches!(e, PlanError::Unreachable { label: "start", .. }), "{e}");
-        assert!(matches!(Plan::new(&nominal, &task(3), 0.0), Err(PlanError::Time { field: "dt", .. })));
+        assert!(matches!(
+            Plan::new(&nominal, &task(3), 0.0),
+            Err(PlanError::Time { field: "dt", .. })
+        ));
         assert!(matches!(Plan::new(&nominal, &task(2), 0.001), Err(PlanError::Chain(_))));
     }
 }

@@ -177,7 +177,11 @@ pub enum SimulationError {
     #[error("run {run} has {got} joints, the plan {want}")]
     JointCount { run: usize, got: usize, want: usize },
     #[error("{what} has {got} values, {want} expected")]
-    NoiseShape { what: &'static str, got: usize, want: usize },
+    NoiseShape {
+        what: &'static str,
+        got: usize,
+        want: usize,
+    },
     #[error("{isa:?} is not available on this processor")]
     Isa { isa: Isa },
 }
@@ -342,7 +346,9 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
             want: plan.joints(),
         });
     }
-    chain.validate().map_err(|source| SimulationError::Chain { run, source })
+    chain
+        .validate()
+        .map_err(|source| SimulationError::Chain { run, source })
 }
 
 /// One run on the scalar path: the 1-lane instance of the kernel, reading
@@ -467,7 +473,11 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
     model: &LaneModel<W, N>,
     noise: Option<(&[f64], usize, usize)>,
 ) -> LaneEnd<W, N> {
-    let algorithm = if ABA { FdAlgorithm::Aba } else { FdAlgorithm::CrbaCholesky };
+    let algorithm = if ABA {
+        FdAlgorithm::Aba
+    } else {
+        FdAlgorithm::CrbaCholesky
+    };
     let dt = Lanes::splat(plan.dt);
     let mut q = [Lanes::ZERO; N];
     for (qj, start) in q.iter_mut().zip(&plan.start_q) {
@@ -559,7 +569,9 @@ mod tests {
                     let scalar: Vec<Outcome> = runs
                         .iter()
                         .zip(&noise)
-                        .map(|(run, n)| simulate_with(algorithm, &plan, run, with_noise.then_some(n.as_slice())).unwrap())
+                        .map(|(run, n)| {
+                            simulate_with(algorithm, &plan, run, with_noise.then_some(n.as_slice())).unwrap()
+                        })
                         .collect();
                     for isa in Isa::available() {
                         let mut out = vec![Outcome::default(); runs.len()];
@@ -567,12 +579,17 @@ mod tests {
                         simulate_runs_on(isa, algorithm, &plan, &runs, noise, &mut out).unwrap();
                         for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
                             let bits = |o: &Outcome| {
-                                let mut b: Vec<u64> = o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
+                                let mut b: Vec<u64> =
+                                    o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
                                 b.extend(o.final_position.map(f64::to_bits));
                                 b.push(o.final_error_m.to_bits());
                                 b
                             };
-                            assert_eq!(bits(lane), bits(one), "n {n} {algorithm:?} {isa:?} noise {with_noise} run {r}");
+                            assert_eq!(
+                                bits(lane),
+                                bits(one),
+                                "n {n} {algorithm:?} {isa:?} noise {with_noise} run {r}"
+                            );
                         }
                     }
                 }
@@ -595,7 +612,10 @@ mod tests {
             assert_eq!(seen.len(), plan.steps());
             assert_eq!(seen[0].1, plan.start_q[0]);
             let last = plan.steps() - 1;
-            assert_eq!(seen[last].2, plan.commanded_torque()[last * n + n - 1] + noise[1][last * n + n - 1]);
+            assert_eq!(
+                seen[last].2,
+                plan.commanded_torque()[last * n + n - 1] + noise[1][last * n + n - 1]
+            );
         }
     }
 
@@ -701,7 +721,10 @@ mod tests {
         assert!(simulate(&plan, &runs[0], Some(&noise[0][1..])).is_err());
         let mut bad = runs[0];
         bad.links_mut()[1].m = -1.0;
-        assert!(matches!(simulate(&plan, &bad, None), Err(SimulationError::Chain { .. })));
+        assert!(matches!(
+            simulate(&plan, &bad, None),
+            Err(SimulationError::Chain { .. })
+        ));
         let mut out = vec![Outcome::default(); 2];
         assert!(simulate_runs(&plan, &runs, None, &mut out).is_err());
         let mut out = vec![Outcome::default(); runs.len()];

@@ -459,7 +459,8 @@ mod tests {
         let mut out = Matrix6::zeros();
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&to_mat3(&inertia.a));
         out.fixed_view_mut::<3, 3>(0, 3).copy_from(&to_mat3(&inertia.b));
-        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&to_mat3(&inertia.b).transpose());
+        out.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&to_mat3(&inertia.b).transpose());
         out.fixed_view_mut::<3, 3>(3, 3).copy_from(&to_mat3(&inertia.c));
         out
     }

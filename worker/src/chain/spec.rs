@@ -209,7 +209,11 @@ impl Chain {
         let mut worst: Option<(usize, f64)> = None;
         for (i, (link, &qi)) in self.links().iter().zip(q).enumerate() {
             let [low, high] = link.joint_limits;
-            let excess = if qi.is_nan() { f64::INFINITY } else { (low - qi).max(qi - high) };
+            let excess = if qi.is_nan() {
+                f64::INFINITY
+            } else {
+                (low - qi).max(qi - high)
+            };
             if excess > 0.0 && worst.is_none_or(|(_, w)| excess > w) {
                 worst = Some((i + 1, excess));
             }

@@ -52,7 +52,10 @@ impl Costing {
         }
         let problem = message.problem().map_err(|e| e.to_string());
         if let Err(why) = &problem {
-            eprintln!("robopt-worker: cannot cost the problem of run {:x}: {why}", message.run_id);
+            eprintln!(
+                "robopt-worker: cannot cost the problem of run {:x}: {why}",
+                message.run_id
+            );
         }
         self.problems.push((message.digest, problem));
         if self.problems.len() > KEPT_PROBLEMS {

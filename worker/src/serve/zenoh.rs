@@ -285,13 +285,15 @@ fn serve_session(
             }
         }
         let mut gone = false;
-        waiting.retain(|message| match problems.iter().find(|p| p.digest == message.problem_digest) {
-            Some(problem) => {
-                gone |= queue_tx.send((*message, Arc::clone(problem))).is_err();
-                false
-            }
-            None => true,
-        });
+        waiting.retain(
+            |message| match problems.iter().find(|p| p.digest == message.problem_digest) {
+                Some(problem) => {
+                    gone |= queue_tx.send((*message, Arc::clone(problem))).is_err();
+                    false
+                }
+                None => true,
+            },
+        );
         if gone {
             break Err(ServeError::ThreadsGone);
         }
