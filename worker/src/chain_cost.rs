@@ -118,15 +118,25 @@ pub fn noise_factors(problem: &DhProblem) -> Vec<chain::NoiseFactor> {
         .collect()
 }
 
+/// The array the problem's noise factors pick: the smallest two-level
+/// array of SPEC §7 (L1, one nominal run, without factors).
+fn array_of(problem: &DhProblem) -> OrthogonalArray {
+    // Validation caps the factors at 32 (L64), far inside what an array holds.
+    OrthogonalArray::for_factors(problem.noise_factors().len())
+        .unwrap_or_else(|e| panic!("a validated problem has an array: {e}"))
+}
+
 /// The runs one cost takes: 2^p of the array, or 1 without noise factors.
 pub fn run_count(problem: &DhProblem) -> usize {
-    let k = problem.noise_factors().len();
-    if k == 0 {
-        1
-    } else {
-        // Validation caps k at 32 (L64).
-        OrthogonalArray::for_factors(k).map(|a| a.runs()).unwrap_or(1)
-    }
+    array_of(problem).runs()
+}
+
+/// Why a design vector does not fit the problem.
+pub fn wrong_length(design: &[f64], variables: usize) -> String {
+    format!(
+        "the design has {} values; the problem has {variables} variables",
+        design.len()
+    )
 }
 
 /// Fills `out` (step-major: entry `k·n + j` is n_k of joint j) with one
@@ -166,7 +176,8 @@ pub struct ChainCost {
     seed: u64,
     variables: usize,
     factors: Vec<chain::NoiseFactor>,
-    runs: usize,
+    /// The array the factors pick (L1: the one nominal run).
+    array: OrthogonalArray,
     /// Each run's common realisation (step-major), when the disturbance is
     /// on and common random numbers are used.
     common: Option<Vec<Vec<f64>>>,
@@ -187,7 +198,7 @@ impl ChainCost {
             seed,
             variables: problem.variables().len(),
             factors: noise_factors(problem),
-            runs: run_count(problem),
+            array: array_of(problem),
             common: None,
             fresh: Vec::new(),
             chains: Vec::new(),
@@ -196,7 +207,7 @@ impl ChainCost {
             plan: None,
         };
         if model.disturbed() && problem.common_random_numbers {
-            let realisations = (0..model.runs).map(|run| model.realisation(run, 0)).collect();
+            let realisations = (0..model.runs()).map(|run| model.realisation(run, 0)).collect();
             model.common = Some(realisations);
         }
         model
@@ -216,7 +227,7 @@ impl ChainCost {
     }
 
     pub fn runs(&self) -> usize {
-        self.runs
+        self.array.runs()
     }
 
     pub fn variables(&self) -> usize {
@@ -230,11 +241,7 @@ impl ChainCost {
     /// The nominal chain and plan of `design`, built once per design.
     fn prepare(&mut self, design: &[f64]) -> Result<(&Chain, &Plan), CannotSimulate> {
         if design.len() != self.variables {
-            return Err(CannotSimulate(format!(
-                "the design has {} values; the problem has {} variables",
-                design.len(),
-                self.variables
-            )));
+            return Err(CannotSimulate(wrong_length(design, self.variables)));
         }
         let bits: Vec<u64> = design.iter().map(|x| x.to_bits()).collect();
         if self.plan.as_ref().map(|c| c.design != bits).unwrap_or(true) {
@@ -260,11 +267,7 @@ impl ChainCost {
     /// The chains of every run of `design`, in array row order.
     pub fn run_chains(&self, design: &[f64]) -> Result<Vec<Chain>, CannotSimulate> {
         if design.len() != self.variables {
-            return Err(CannotSimulate(format!(
-                "the design has {} values; the problem has {} variables",
-                design.len(),
-                self.variables
-            )));
+            return Err(CannotSimulate(wrong_length(design, self.variables)));
         }
         let nominal = nominal_chain(&self.problem, design);
         chain::run_chains(&nominal, &self.factors)
@@ -326,19 +329,21 @@ impl ChainCost {
         out: &mut [f64],
     ) -> Result<(), CannotSimulate> {
         for &run in runs {
-            assert!(run < self.runs, "run {run} of {}", self.runs);
+            assert!(run < self.runs(), "run {run} of {}", self.runs());
         }
         let (nominal, _) = self.prepare(design)?;
         let nominal = *nominal;
-        let (_, all) = chain::run_chains(&nominal, &self.factors).map_err(|e| CannotSimulate(e.to_string()))?;
-        // Runs whose chain is not physical (a mass pushed to 0 by its
-        // tolerance) are not simulated: +∞, like a diverged run.
+        // Only the runs asked for are built. Runs whose chain is not
+        // physical (a mass pushed to 0 by its tolerance) are not simulated:
+        // +∞, like a diverged run.
         let mut simulated = Vec::with_capacity(runs.len());
         self.chains.clear();
         for (i, &run) in runs.iter().enumerate() {
-            if all[run].validate().is_ok() {
+            let chain = chain::run_chain(&nominal, &self.factors, &self.array, run)
+                .map_err(|e| CannotSimulate(e.to_string()))?;
+            if chain.validate().is_ok() {
                 simulated.push(i);
-                self.chains.push(all[run]);
+                self.chains.push(chain);
             } else {
                 out[i] = f64::INFINITY;
             }
@@ -398,11 +403,7 @@ pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
     let mut unreachable = None;
     let variables = problem.variables();
     if design.len() != variables.len() {
-        let why = format!(
-            "the design has {} values; the problem has {} variables",
-            design.len(),
-            variables.len()
-        );
+        let why = wrong_length(design, variables.len());
         return Feasibility {
             violation: f64::MAX,
             reasons: vec![why.clone()],

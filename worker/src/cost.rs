@@ -190,10 +190,7 @@ fn planar_design(design: &[f64]) -> Option<Design> {
 }
 
 fn wrong_length(design: &[f64], wanted: usize) -> Feasibility {
-    let why = format!(
-        "the design has {} values; the problem has {wanted} variables",
-        design.len()
-    );
+    let why = crate::chain_cost::wrong_length(design, wanted);
     Feasibility {
         violation: f64::MAX,
         reasons: vec![why.clone()],

@@ -177,10 +177,9 @@ fn chain(
     use crate::chain::{simulate_runs, Outcome, Plan};
     use crate::chain_cost::{chain_task, fill_ar1_joints, noise_factors, nominal_chain};
     if design.len() != problem.variables().len() {
-        return Err(McError::Unreachable(format!(
-            "the design has {} values; the problem has {} variables",
-            design.len(),
-            problem.variables().len()
+        return Err(McError::Unreachable(crate::chain_cost::wrong_length(
+            design,
+            problem.variables().len(),
         )));
     }
     let nominal = nominal_chain(problem, design);

@@ -24,6 +24,26 @@ pub enum CornerError {
     Order(Parameter),
 }
 
+/// The chain of run `run` of `array` (made for `factors`): each factor at
+/// `nominal − t` (level 1) or `nominal + t` (level 2).
+pub fn run_chain(
+    nominal: &Chain,
+    factors: &[NoiseFactor],
+    array: &OrthogonalArray,
+    run: usize,
+) -> Result<Chain, ChainError> {
+    let mut chain = *nominal;
+    for (f, factor) in factors.iter().enumerate() {
+        let value = nominal.get(factor.parameter)?;
+        let corner = match array.factor_level(run, f) {
+            1 => value - factor.tolerance,
+            _ => value + factor.tolerance,
+        };
+        chain.set(factor.parameter, corner)?;
+    }
+    Ok(chain)
+}
+
 /// The array for `factors` (key-major, as the SPEC orders them) and the
 /// chain of every run: level 1 sets a factor to `nominal − t`, level 2 to
 /// `nominal + t`. Masses are not checked here (a corner with m ≤ 0 is
@@ -34,23 +54,9 @@ pub fn run_chains(nominal: &Chain, factors: &[NoiseFactor]) -> Result<(Orthogona
             return Err(CornerError::Order(pair[1].parameter));
         }
     }
-    let centre = factors
-        .iter()
-        .map(|f| nominal.get(f.parameter))
-        .collect::<Result<Vec<f64>, _>>()?;
     let array = OrthogonalArray::for_factors(factors.len())?;
     let runs = (0..array.runs())
-        .map(|run| {
-            let mut chain = *nominal;
-            for (f, (factor, value)) in factors.iter().zip(&centre).enumerate() {
-                let corner = match array.factor_level(run, f) {
-                    1 => value - factor.tolerance,
-                    _ => value + factor.tolerance,
-                };
-                chain.set(factor.parameter, corner)?;
-            }
-            Ok(chain)
-        })
+        .map(|run| run_chain(nominal, factors, &array, run))
         .collect::<Result<Vec<Chain>, ChainError>>()?;
     Ok((array, runs))
 }
