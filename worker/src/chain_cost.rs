@@ -353,7 +353,8 @@ impl ChainCost {
         }
         let (steps, joints) = (self.problem.steps(), self.problem.joints());
         let noise = if self.disturbed() {
-            self.noise.resize(self.chains.len(), steps, joints);
+            // Every run of the batch is set below.
+            self.noise.reshape(self.chains.len(), steps, joints);
             for (lane, &i) in simulated.iter().enumerate() {
                 let run = runs[i];
                 let realisation = match &self.common {

@@ -203,7 +203,7 @@ fn chain(
             s.chains.push(if *ok { sample } else { nominal });
         }
         if disturbed {
-            s.noise.resize(LANES, steps, joints);
+            s.noise.reshape(LANES, steps, joints);
             s.realisation.resize(steps * joints, 0.0);
             for l in 0..LANES {
                 let mut rng = disturbance::stream(seed, NOISE_STREAM, (first + l) as u32);

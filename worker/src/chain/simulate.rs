@@ -113,11 +113,25 @@ impl RunNoise {
 
     /// Reshapes to all zeros, reusing the buffer.
     pub fn resize(&mut self, runs: usize, steps: usize, joints: usize) {
+        self.reshape(runs, steps, joints);
+        self.values.fill(0.0);
+    }
+
+    /// Reshapes for `runs` runs whose every value the caller then sets by
+    /// [`RunNoise::set_run`]: only the padding lanes past the last run are
+    /// zeroed (clearing the whole buffer each candidate, 0.9 MB for the
+    /// UR5-like arm's 64 runs, took 6 % of a run's time).
+    pub fn reshape(&mut self, runs: usize, steps: usize, joints: usize) {
         self.runs = runs;
         self.steps = steps;
         self.joints = joints;
-        self.values.clear();
         self.values.resize(runs.div_ceil(LANES) * LANES * steps * joints, 0.0);
+        if runs % LANES != 0 {
+            let last = runs / LANES;
+            for slot in self.values[last * LANES * steps * joints..].chunks_exact_mut(LANES) {
+                slot[runs % LANES..].fill(0.0);
+            }
+        }
     }
 
     pub fn runs(&self) -> usize {
@@ -147,9 +161,13 @@ impl RunNoise {
                 want: self.steps * self.joints,
             });
         }
-        for (kj, value) in realisation.iter().enumerate() {
-            let (k, j) = (kj / self.joints, kj % self.joints);
-            self.set(run, k, j, *value);
+        // Run r's values of step k are every 8th of the batch's step block.
+        let (batch, lane) = (run / LANES, run % LANES);
+        let block = self.joints * LANES;
+        let start = batch * self.steps * block;
+        let values = &mut self.values[start..start + self.steps * block];
+        for (to, from) in values.chunks_exact_mut(LANES).zip(realisation) {
+            to[lane] = *from;
         }
         Ok(())
     }
@@ -705,6 +723,39 @@ mod tests {
                     assert!((general.final_q()[j] - planar.final_q[j]).abs() < 1e-12);
                     assert!((general.final_position[j] - planar.final_position[j]).abs() < 1e-13);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn a_reshaped_noise_has_each_runs_values_and_zeros_past_the_last_run() {
+        let (steps, joints) = (5, 3);
+        let value = |r: usize, k: usize, j: usize| 1.0 + (r * 100 + k * 10 + j) as f64;
+        let mut noise = RunNoise::new(16, steps, joints);
+        for r in 0..16 {
+            let run: Vec<f64> = (0..steps * joints)
+                .map(|kj| -value(r, kj / joints, kj % joints))
+                .collect();
+            noise.set_run(r, &run).unwrap();
+        }
+        // Fewer runs of a new candidate over the old buffer: 9 set, 7 padding.
+        noise.reshape(9, steps, joints);
+        for r in 0..9 {
+            let run: Vec<f64> = (0..steps * joints)
+                .map(|kj| value(r, kj / joints, kj % joints))
+                .collect();
+            noise.set_run(r, &run).unwrap();
+        }
+        for k in 0..steps {
+            for j in 0..joints {
+                for r in 0..9 {
+                    assert_eq!(noise.get(r, k, j), value(r, k, j), "run {r} step {k} joint {j}");
+                }
+                let padding = &noise.batch(1)[(k * joints + j) * LANES..][..LANES];
+                assert!(
+                    padding[1..].iter().all(|x| *x == 0.0),
+                    "step {k} joint {j}: {padding:?}"
+                );
             }
         }
     }
