@@ -12,6 +12,12 @@ use robopt_protocol::error::cause_chain;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Checked before any work, in every command (a worker started by `run`
+    // inherits the variable, and checks it too).
+    if let Err(message) = robopt_worker::kernel::Isa::chosen() {
+        eprintln!("robopt: {message}");
+        return ExitCode::from(robopt_coordinator::error::EXIT_BAD_INPUT);
+    }
     if !matches!(cli.command, Command::Worker(_)) {
         if let Err(error) = robopt_coordinator::interrupt::install() {
             eprintln!("robopt: {}", cause_chain(&error));

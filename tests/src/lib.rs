@@ -30,8 +30,14 @@ pub struct Proc {
 
 impl Proc {
     pub fn start(program: &str, args: &[&str]) -> Proc {
+        Proc::start_with_env(program, args, &[])
+    }
+
+    /// [`Proc::start`] with environment variables `env` (name, value) set.
+    pub fn start_with_env(program: &str, args: &[&str], env: &[(&str, &str)]) -> Proc {
         let child = Command::new(bin(program))
             .args(args)
+            .envs(env.iter().copied())
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

@@ -205,6 +205,59 @@ fn a_six_joint_run_has_the_same_numbers_with_0_1_or_2_workers_and_with_ga() {
     assert_eq!(json(&stdout)["mean_error_m"], alone["best_cost_m"]);
 }
 
+/// `ROBOPT_ISA=baseline` runs every run alone through the scalar path (the
+/// 1-lane instance of the kernel), in the worker that inherits it: the same
+/// numbers as the 8-lane kernel, bit for bit. A value that names no
+/// instruction set, or one this processor lacks, is refused before any work.
+#[test]
+fn the_scalar_path_gives_a_six_joint_run_the_same_numbers_as_the_kernel() {
+    let dir = scratch("chain-isa");
+    let ur5 = example("ur5-like-6r.toml");
+    let kernel = run_for(&ur5, "2", &dir.join("kernel"), &["--workers", "0"]);
+    let out = dir.join("scalar");
+    let pool = unique_pool("chainisa");
+    let args = [
+        "run",
+        "--problem",
+        &ur5,
+        "--population",
+        "12",
+        "--generations",
+        "2",
+        "--seed",
+        "5",
+        "--workers",
+        "1",
+        "--pool",
+        &pool,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (code, _, stderr) = Proc::start_with_env("robopt", &args, &[("ROBOPT_ISA", "baseline")]).finish(TIMEOUT);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(result_numbers(&read_result(&out)), result_numbers(&kernel));
+    assert_pool_gone(&pool);
+    let no_such = dir.join("none");
+    for value in ["sse9", "avx512"] {
+        if value == "avx512" && std::arch::is_x86_feature_detected!("avx512f") {
+            continue;
+        }
+        let args = [
+            "run",
+            "--problem",
+            &ur5,
+            "--workers",
+            "0",
+            "--out",
+            no_such.to_str().unwrap(),
+        ];
+        let (code, stdout, stderr) = Proc::start_with_env("robopt", &args, &[("ROBOPT_ISA", value)]).finish(TIMEOUT);
+        assert_eq!(code, Some(2), "{value}: {stderr}");
+        assert!(stderr.contains("ROBOPT_ISA") && stderr.contains(value), "{stderr}");
+        assert!(stdout.is_empty() && !no_such.exists(), "{value}");
+    }
+}
+
 #[test]
 fn a_worker_killed_mid_run_on_a_six_joint_arm_changes_no_number() {
     let dir = scratch("chain-kill");

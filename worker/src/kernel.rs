@@ -112,6 +112,10 @@ impl LaneNoise {
     }
 }
 
+/// The environment variable that picks the kernels' instruction set
+/// (`avx512`, `avx2` or `baseline`) instead of the best one.
+pub const ISA_VARIABLE: &str = "ROBOPT_ISA";
+
 /// The instruction sets the kernel is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
@@ -135,12 +139,48 @@ impl Isa {
         }
     }
 
-    /// The best one this processor has.
+    /// The one the kernels use: the best this processor has, or the one
+    /// [`ISA_VARIABLE`] names ([`Isa::chosen`]; a value that names none this
+    /// processor runs is ignored here, and refused by the programs'
+    /// start-up check).
     pub fn detect() -> Isa {
+        static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| Isa::chosen().ok().flatten().unwrap_or_else(Isa::best))
+    }
+
+    /// The best one this processor has.
+    pub fn best() -> Isa {
         [Isa::Avx512, Isa::Avx2]
             .into_iter()
             .find(|isa| isa.is_supported())
             .unwrap_or(Isa::Baseline)
+    }
+
+    /// The instruction set [`ISA_VARIABLE`] asks for, if set: every one
+    /// gives the same bits, so this only changes the speed (`baseline`
+    /// runs the chain's runs one by one on the scalar path).
+    pub fn chosen() -> Result<Option<Isa>, String> {
+        let Some(value) = std::env::var_os(ISA_VARIABLE) else {
+            return Ok(None);
+        };
+        let value = value.to_string_lossy();
+        let isa = match value.as_ref() {
+            "avx512" => Isa::Avx512,
+            "avx2" => Isa::Avx2,
+            "baseline" => Isa::Baseline,
+            _ => return Err(format!("{ISA_VARIABLE} = '{value}': not one of avx512, avx2, baseline")),
+        };
+        if !isa.is_supported() {
+            return Err(format!(
+                "{ISA_VARIABLE} = '{value}': this processor does not run it (it runs {})",
+                Isa::available()
+                    .iter()
+                    .map(|isa| isa.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        Ok(Some(isa))
     }
 
     /// Every one this processor can run.

@@ -46,21 +46,10 @@ pub(crate) use with_joints;
 /// Whether this processor runs the code compiled for `isa`: AVX-512F for
 /// [`Isa::Avx512`], AVX2 and FMA both for [`Isa::Avx2`].
 pub fn isa_runs_here(isa: Isa) -> bool {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
-        Isa::Baseline => true,
-        #[cfg(not(target_arch = "x86_64"))]
-        _ => false,
-    }
+    isa.is_supported()
 }
 
-/// The best instruction set this processor runs.
+/// The instruction set the chain kernel uses: [`Isa::detect`].
 pub fn best_isa() -> Isa {
-    [Isa::Avx512, Isa::Avx2]
-        .into_iter()
-        .find(|isa| isa_runs_here(*isa))
-        .unwrap_or(Isa::Baseline)
+    Isa::detect()
 }
