@@ -82,10 +82,16 @@ struct WorkerSlot {
     /// Missed a deadline and has not answered since: gets no new work while
     /// another worker can take it.
     suspect: bool,
-    /// Seconds a batch spends in transit (there and back, queueing
-    /// included), besides its costing: falls at once to a lower sample,
-    /// rises slowly.
+    /// Seconds a batch spends in transit (there and back), besides its
+    /// costing: falls at once to a lower sample, rises slowly.
     transit_s: Option<f64>,
+    /// The first item of the last batch sent while nothing was outstanding:
+    /// only its round trip measures the transit. A later batch also waits
+    /// in the worker's queue for the ones before it; counted as transit,
+    /// that wait made a worker's batches grow with their own size, until
+    /// one of two workers took 4/5 of every generation and the other
+    /// idled (seen on the UR5-like 6R: 2 workers no faster than 1).
+    probe: Option<usize>,
     /// Answered anything during the current call.
     answered: bool,
     /// Messages its queues hold, if they can overflow.
@@ -100,6 +106,7 @@ impl WorkerSlot {
             outstanding: BTreeMap::new(),
             suspect: false,
             transit_s: None,
+            probe: None,
             answered: false,
         }
     }
@@ -115,6 +122,9 @@ impl WorkerSlot {
     ) -> Result<u64, RunError> {
         let batch: Vec<WorkItem> = chosen.iter().map(|&i| items[i]).collect();
         transport.send(id, &batch)?;
+        if self.outstanding.is_empty() {
+            self.probe = chosen.first().copied();
+        }
         let now = Instant::now();
         for &index in chosen {
             self.outstanding.insert(index, now);
@@ -335,17 +345,18 @@ impl Dispatcher {
         Ok(done.into_iter().map(|r| r.unwrap_or(ResultItem::EMPTY)).collect())
     }
 
-    /// A batch came back: its round trip less its costing is the worker's
-    /// transit time.
+    /// A batch came back: if it holds the probe, its round trip less its
+    /// costing is the worker's transit time.
     fn observe_round_trip(&mut self, worker: WorkerId, base: u64, results: &[ResultItem], compute_s: f64) {
         let Some(slot) = self.workers.get_mut(&worker) else {
             return;
         };
-        let sent = results
-            .iter()
-            .filter_map(|r| slot.outstanding.get(&(r.item_id.wrapping_sub(base) as usize)))
-            .min();
-        if let Some(sent) = sent {
+        let Some(probe) = slot.probe else { return };
+        if !results.iter().any(|r| r.item_id.wrapping_sub(base) as usize == probe) {
+            return;
+        }
+        slot.probe = None;
+        if let Some(sent) = slot.outstanding.get(&probe) {
             slot.observe_transit(sent.elapsed().as_secs_f64() - compute_s);
         }
     }
@@ -799,6 +810,32 @@ mod tests {
         assert_eq!(slot.transit_s, Some(0.001));
         slot.observe_transit(0.011);
         assert!((slot.transit_s.unwrap() - 0.002).abs() < 1e-12);
+    }
+
+    #[test]
+    fn only_a_batch_sent_to_an_idle_worker_measures_the_transit() {
+        let mut d = Dispatcher::new(false);
+        d.workers.insert(7, WorkerSlot::new(1, None));
+        let mut t = transport(&[]);
+        let mut all = items(4);
+        for (i, item) in all.iter_mut().enumerate() {
+            item.item_id = i as u64;
+        }
+        let slot = d.workers.get_mut(&7).unwrap();
+        slot.send(&mut t, 7, &all, &[0, 1]).unwrap();
+        slot.send(&mut t, 7, &all, &[2, 3]).unwrap();
+        std::thread::sleep(Duration::from_millis(30));
+        // The second batch waited in the worker's queue behind the first:
+        // its 30 ms are not transit.
+        d.observe_round_trip(7, 0, &[answer(&all[2])], 1e-4);
+        assert_eq!(d.workers[&7].transit_s, None);
+        // The first one's round trip less its costing is.
+        d.observe_round_trip(7, 0, &[answer(&all[0])], 0.025);
+        let transit = d.workers[&7].transit_s.unwrap();
+        assert!((0.0..0.02).contains(&transit), "{transit}");
+        // Measured once per idle start.
+        d.observe_round_trip(7, 0, &[answer(&all[0])], 0.0);
+        assert_eq!(d.workers[&7].transit_s, Some(transit));
     }
 
     #[test]
