@@ -3,7 +3,7 @@
 
 use super::lanes::Lanes;
 use super::model::LaneModel;
-use super::spatial::{AxisRotation, Spatial};
+use super::spatial::{cross, rotate_in, AxisRotation, Spatial};
 use super::unroll::{for_joints, for_joints_rev};
 
 /// `τ = M(q) q̈ + c(q, q̇) + B q̇` (N·m) at the configuration whose joint
@@ -45,31 +45,28 @@ fn newton_euler<const W: usize, const N: usize>(
     qd: &[Lanes<W>; N],
     qdd: Option<&[Lanes<W>; N]>,
 ) -> [Lanes<W>; N] {
-    let mut base = Spatial::default();
-    for k in 0..3 {
-        base.linear[k] = -model.gravity[k];
-    }
-    let mut velocity = Spatial::default();
-    let mut acceleration = base;
+    let (mut velocity, mut acceleration) = (Spatial::default(), Spatial::default());
     let mut force = [Spatial::default(); N];
     for_joints!(N, i => {
-        let mut v = if i == 0 {
-            Spatial::default()
+        if i == 0 {
+            let qdd = match qdd {
+                Some(qdd) => Some(qdd[0]),
+                None => None,
+            };
+            (velocity, acceleration, force[0]) = first_body(model, &rotations[0], qd[0], qdd);
         } else {
-            model.motion_in(i, &rotations[i], &velocity)
-        };
-        v.angular[2] += qd[i];
-        let mut a = model.motion_in(i, &rotations[i], &acceleration);
-        if let Some(qdd) = qdd {
-            a.angular[2] += qdd[i];
+            let mut v = model.motion_in(i, &rotations[i], &velocity);
+            v.angular[2] += qd[i];
+            let mut a = model.motion_in(i, &rotations[i], &acceleration);
+            if let Some(qdd) = qdd {
+                a.angular[2] += qdd[i];
+            }
+            a.add_cross_joint_rate(&v, qd[i]);
+            let body = &model.joints[i].body;
+            force[i] = body.apply(&a).add(&v.cross_force(&body.apply(&v)));
+            velocity = v;
+            acceleration = a;
         }
-        if i > 0 {
-            a = a.add(&v.cross_joint_rate(qd[i]));
-        }
-        let body = &model.joints[i].body;
-        force[i] = body.apply(&a).add(&v.cross_force(&body.apply(&v)));
-        velocity = v;
-        acceleration = a;
     });
     let mut tau = [Lanes::ZERO; N];
     let mut child = Spatial::default();
@@ -84,4 +81,61 @@ fn newton_euler<const W: usize, const N: usize>(
         }
     });
     tau
+}
+
+/// Body 1's velocity, acceleration and force, `v_1 = (0, 0, w; 0, 0, 0)`
+/// (w = q̇_1) and `a_1 = (0, 0, q̈_1; R_zᵀ (−g))` (the shift along z moves
+/// nothing while ω = 0), without their exact zeros: the general steps
+/// multiply and add them, and IEEE arithmetic forbids the compiler to drop
+/// them (0·x is NaN for infinite x, −0 + 0 is +0). Every other term is
+/// rounded as in those steps, so the values are theirs but for the sign of
+/// a zero.
+#[inline(always)]
+fn first_body<const W: usize, const N: usize>(
+    model: &LaneModel<W, N>,
+    rotation: &AxisRotation<W>,
+    w: Lanes<W>,
+    qdd: Option<Lanes<W>>,
+) -> (Spatial<W>, Spatial<W>, Spatial<W>) {
+    // No closures (`array::map`) here: they were not inlined into the
+    // 8-lane loop (31 calls a step in its disassembly), which halved the
+    // 6R kernel's speed.
+    let body = &model.joints[0].body;
+    let (inertia, h, m) = (&body.rotational, body.first_moment, body.mass);
+    let [gx, gy, gz] = model.gravity;
+    let g = rotate_in::<2, W>(rotation, [-gx, -gy, -gz]);
+    let zero = Lanes::ZERO;
+    let alpha = match qdd {
+        Some(alpha) => alpha,
+        None => zero,
+    };
+    let velocity = Spatial {
+        angular: [zero, zero, w],
+        linear: [zero; 3],
+    };
+    let acceleration = Spatial {
+        angular: [zero, zero, alpha],
+        linear: g,
+    };
+    // I a = (Ī a_ω + h × a_v, m a_v − h × a_ω).
+    let hg = cross(h, g);
+    let mut force = Spatial {
+        angular: hg,
+        linear: [m * g[0], m * g[1], m * g[2]],
+    };
+    if qdd.is_some() {
+        for k in 0..3 {
+            force.angular[k] = (inertia[k][2] * alpha) + hg[k];
+        }
+        force.linear[0] = m.mul_add(g[0], -(h[1] * alpha));
+        force.linear[1] = m.mul_add(g[1], h[0] * alpha);
+    }
+    // v ×* I v with I v = (Ī e_z w, −h × e_z w) = (n, p): (ω × n, ω × p).
+    let n = [inertia[0][2] * w, inertia[1][2] * w];
+    let p = [-(h[1] * w), h[0] * w];
+    force.angular[0] += -(w * n[1]);
+    force.angular[1] += w * n[0];
+    force.linear[0] += -(w * p[1]);
+    force.linear[1] += w * p[0];
+    (velocity, acceleration, force)
 }

@@ -217,6 +217,16 @@ impl<const W: usize> Spatial<W> {
         }
     }
 
+    /// `self += v ×m S·rate` ([`Spatial::cross_joint_rate`]) without adding
+    /// its two exact zeros.
+    #[inline(always)]
+    pub fn add_cross_joint_rate(&mut self, v: &Spatial<W>, rate: Lanes<W>) {
+        self.angular[0] += v.angular[1] * rate;
+        self.angular[1] += -(v.angular[0] * rate);
+        self.linear[0] += v.linear[1] * rate;
+        self.linear[1] += -(v.linear[0] * rate);
+    }
+
     /// `a·ω + b·v` summed as `a0ω0 + a1ω1 + a2ω2 + b0v0 + b1v1 + b2v2`.
     #[inline(always)]
     pub fn dot(&self, other: &Spatial<W>) -> Lanes<W> {
