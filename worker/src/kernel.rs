@@ -164,23 +164,27 @@ impl Isa {
             return Ok(None);
         };
         let value = value.to_string_lossy();
-        let isa = match value.as_ref() {
-            "avx512" => Isa::Avx512,
-            "avx2" => Isa::Avx2,
-            "baseline" => Isa::Baseline,
-            _ => return Err(format!("{ISA_VARIABLE} = '{value}': not one of avx512, avx2, baseline")),
+        let spellings = |isas: &[Isa]| isas.iter().map(|isa| isa.key()).collect::<Vec<_>>().join(", ");
+        let all = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
+        let Some(isa) = all.into_iter().find(|isa| isa.key() == value) else {
+            return Err(format!("{ISA_VARIABLE} = '{value}': not one of {}", spellings(&all)));
         };
         if !isa.is_supported() {
             return Err(format!(
                 "{ISA_VARIABLE} = '{value}': this processor does not run it (it runs {})",
-                Isa::available()
-                    .iter()
-                    .map(|isa| isa.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                spellings(&Isa::available())
             ));
         }
         Ok(Some(isa))
+    }
+
+    /// How [`ISA_VARIABLE`] names it.
+    pub fn key(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2 => "avx2",
+            Isa::Baseline => "baseline",
+        }
     }
 
     /// Every one this processor can run.
