@@ -49,6 +49,8 @@ fn newton_euler<const W: usize, const N: usize>(
     let mut force = [Spatial::default(); N];
     for_joints!(N, i => {
         if i == 0 {
+            // Not `Option::map`: no closures in the kernel (see `first_body`).
+            #[allow(clippy::manual_map)]
             let qdd = match qdd {
                 Some(qdd) => Some(qdd[0]),
                 None => None,

@@ -126,7 +126,7 @@ impl RunNoise {
         self.steps = steps;
         self.joints = joints;
         self.values.resize(runs.div_ceil(LANES) * LANES * steps * joints, 0.0);
-        if runs % LANES != 0 {
+        if !runs.is_multiple_of(LANES) {
             let last = runs / LANES;
             for slot in self.values[last * LANES * steps * joints..].chunks_exact_mut(LANES) {
                 slot[runs % LANES..].fill(0.0);
