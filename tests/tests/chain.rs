@@ -143,6 +143,12 @@ fn run(problem: &str, out: &Path, extra: &[&str]) -> Value {
 }
 
 fn run_for(problem: &str, generations: &str, out: &Path, extra: &[&str]) -> Value {
+    run_with_env(problem, generations, out, extra, &[])
+}
+
+/// [`run_for`] with environment variables `env` set for robopt (and the
+/// workers it starts).
+fn run_with_env(problem: &str, generations: &str, out: &Path, extra: &[&str], env: &[(&str, &str)]) -> Value {
     let out_arg = out.to_string_lossy().into_owned();
     let mut args = vec![
         "run",
@@ -158,7 +164,7 @@ fn run_for(problem: &str, generations: &str, out: &Path, extra: &[&str]) -> Valu
         &out_arg,
     ];
     args.extend_from_slice(extra);
-    let (code, _, stderr) = robopt(&args);
+    let (code, _, stderr) = Proc::start_with_env("robopt", &args, env).finish(TIMEOUT);
     assert_eq!(code, Some(0), "{args:?}: {stderr}");
     read_result(out)
 }
@@ -214,28 +220,15 @@ fn the_scalar_path_gives_a_six_joint_run_the_same_numbers_as_the_kernel() {
     let dir = scratch("chain-isa");
     let ur5 = example("ur5-like-6r.toml");
     let kernel = run_for(&ur5, "2", &dir.join("kernel"), &["--workers", "0"]);
-    let out = dir.join("scalar");
     let pool = unique_pool("chainisa");
-    let args = [
-        "run",
-        "--problem",
+    let scalar = run_with_env(
         &ur5,
-        "--population",
-        "12",
-        "--generations",
         "2",
-        "--seed",
-        "5",
-        "--workers",
-        "1",
-        "--pool",
-        &pool,
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    let (code, _, stderr) = Proc::start_with_env("robopt", &args, &[("ROBOPT_ISA", "baseline")]).finish(TIMEOUT);
-    assert_eq!(code, Some(0), "{stderr}");
-    assert_eq!(result_numbers(&read_result(&out)), result_numbers(&kernel));
+        &dir.join("scalar"),
+        &["--workers", "1", "--pool", &pool],
+        &[("ROBOPT_ISA", "baseline")],
+    );
+    assert_eq!(result_numbers(&scalar), result_numbers(&kernel));
     assert_pool_gone(&pool);
     let no_such = dir.join("none");
     for value in ["sse9", "avx512"] {

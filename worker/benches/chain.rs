@@ -231,7 +231,7 @@ fn fd_on<const W: usize, const N: usize>(
     m: &LaneModel<W, N>,
     s: &[[Lanes<W>; N]; 3],
 ) -> [Lanes<W>; N] {
-    assert!(chain::isa_runs_here(isa));
+    assert!(isa.is_supported());
     match isa {
         // SAFETY: checked above.
         #[cfg(target_arch = "x86_64")]

@@ -1,8 +1,6 @@
 //! From run-time facts to compile-time code: the joint count n to the
-//! const-generic N = 1 … 7 instance, and an instruction set to the code
-//! compiled for it.
-
-use crate::kernel::Isa;
+//! const-generic N = 1 … 7 instance (the instruction set is
+//! [`crate::kernel::Isa`]'s).
 
 /// `with_joints!(n, N => expr)` evaluates `expr` with a `const N: usize`
 /// equal to n (1 … 7), `None` for any other n.
@@ -42,14 +40,3 @@ macro_rules! with_joints {
     };
 }
 pub(crate) use with_joints;
-
-/// Whether this processor runs the code compiled for `isa`: AVX-512F for
-/// [`Isa::Avx512`], AVX2 and FMA both for [`Isa::Avx2`].
-pub fn isa_runs_here(isa: Isa) -> bool {
-    isa.is_supported()
-}
-
-/// The instruction set the chain kernel uses: [`Isa::detect`].
-pub fn best_isa() -> Isa {
-    Isa::detect()
-}

@@ -26,7 +26,6 @@ pub use array::OrthogonalArray;
 pub use body::{link_inertia, LinkInertia};
 pub use checks::{euler_check, mass_matrix_check, EulerCheck, MassMatrixCheck};
 pub use corners::{run_chain, run_chains, CornerError, NoiseFactor};
-pub use dispatch::{best_isa, isa_runs_here};
 pub use dynamics::{articulated_pivots, energy, forward_dynamics, inverse_dynamics, mass_matrix};
 pub use kinematics::{distance, forward_kinematics, inverse_kinematics, jacobian, IkError, IkSolution};
 pub use lanes::Lanes;

@@ -5,7 +5,7 @@
 
 use robopt_protocol::Trajectory;
 
-use super::dispatch::{best_isa, with_joints};
+use super::dispatch::with_joints;
 use super::kinematics::{forward_kinematics, inverse_kinematics, IkError};
 use super::lanes::Lanes;
 use super::model::LaneModel;
@@ -79,7 +79,7 @@ impl Plan {
     /// `N = round(Tg/dt)`; `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))` at
     /// `t = k·dt`, k = 0 … N−1, along `q(t) = qs + (qf − qs) r(t/Tg)`.
     pub fn new(nominal: &Chain, task: &ChainTask, dt: f64) -> Result<Plan, PlanError> {
-        Plan::new_on(best_isa(), nominal, task, dt)
+        Plan::new_on(Isa::detect(), nominal, task, dt)
     }
 
     /// [`Plan::new`] computing the torque with the code for `isa` (the same
@@ -132,11 +132,7 @@ impl Plan {
             ik_iterations,
             commanded_torque: vec![0.0; steps * n],
         };
-        let isa = if super::dispatch::isa_runs_here(isa) {
-            isa
-        } else {
-            Isa::Baseline
-        };
+        let isa = if isa.is_supported() { isa } else { Isa::Baseline };
         let mut torque = std::mem::take(&mut plan.commanded_torque);
         with_joints!(n, N => fill_torque::<N>(isa, &plan, nominal, &mut torque)).ok_or(ChainError::JointCount(n))?;
         plan.commanded_torque = torque;

@@ -49,12 +49,6 @@ fn newton_euler<const W: usize, const N: usize>(
     let mut force = [Spatial::default(); N];
     for_joints!(N, i => {
         if i == 0 {
-            // Not `Option::map`: no closures in the kernel (see `first_body`).
-            #[allow(clippy::manual_map)]
-            let qdd = match qdd {
-                Some(qdd) => Some(qdd[0]),
-                None => None,
-            };
             (velocity, acceleration, force[0]) = first_body(model, &rotations[0], qd[0], qdd);
         } else {
             let mut v = model.motion_in(i, &rotations[i], &velocity);
@@ -97,7 +91,7 @@ fn first_body<const W: usize, const N: usize>(
     model: &LaneModel<W, N>,
     rotation: &AxisRotation<W>,
     w: Lanes<W>,
-    qdd: Option<Lanes<W>>,
+    qdd: Option<&[Lanes<W>; N]>,
 ) -> (Spatial<W>, Spatial<W>, Spatial<W>) {
     // No closures (`array::map`) here: they were not inlined into the
     // 8-lane loop (31 calls a step in its disassembly), which halved the
@@ -107,10 +101,7 @@ fn first_body<const W: usize, const N: usize>(
     let [gx, gy, gz] = model.gravity;
     let g = rotate_in::<2, W>(rotation, [-gx, -gy, -gz]);
     let zero = Lanes::ZERO;
-    let alpha = match qdd {
-        Some(alpha) => alpha,
-        None => zero,
-    };
+    let alpha = if let Some(qdd) = qdd { qdd[0] } else { zero };
     let velocity = Spatial {
         angular: [zero, zero, w],
         linear: [zero; 3],

@@ -12,7 +12,7 @@
 
 use super::aba;
 use super::crba;
-use super::dispatch::{best_isa, isa_runs_here, with_joints};
+use super::dispatch::with_joints;
 use super::kinematics::{distance_lanes, tool_position_lanes};
 use super::lanes::Lanes;
 use super::model::LaneModel;
@@ -300,7 +300,7 @@ pub fn simulate_runs(
     noise: Option<&RunNoise>,
     out: &mut [Outcome],
 ) -> Result<(), SimulationError> {
-    simulate_runs_on(best_isa(), KERNEL_FD, plan, runs, noise, out)
+    simulate_runs_on(Isa::detect(), KERNEL_FD, plan, runs, noise, out)
 }
 
 /// [`simulate_runs`] on a given instruction set and algorithm (tests and
@@ -313,7 +313,7 @@ pub fn simulate_runs_on(
     noise: Option<&RunNoise>,
     out: &mut [Outcome],
 ) -> Result<(), SimulationError> {
-    if !isa_runs_here(isa) {
+    if !isa.is_supported() {
         return Err(SimulationError::Isa { isa });
     }
     if out.len() != runs.len() {
