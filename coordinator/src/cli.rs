@@ -107,21 +107,17 @@ pub struct RunArgs {
     #[command(flatten)]
     pub problem: ProblemArgs,
     /// Continue the killed run whose output folder is DIR from its last checkpoint.
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["problem", "task", "optimizer", "settings", "population", "generations", "seed", "out", "force"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["problem", "task", "optimizer", "settings", "population", "generations", "nof", "seed", "out", "force"])]
     pub resume: Option<PathBuf>,
-    /// The optimizer.
-    #[arg(long, value_enum, default_value_t = OptimizerKind::De)]
-    pub optimizer: OptimizerKind,
-    /// A setting of the optimizer, KEY=VALUE (repeatable); each optimizer's keys and
-    /// defaults are listed under --optimizer.
+    /// The optimizer (default de, or the problem file's [optimizer] name).
+    #[arg(long, value_enum)]
+    pub optimizer: Option<OptimizerKind>,
+    /// A setting of the optimizer, KEY=VALUE (repeatable; over the problem file's
+    /// [optimizer] keys); each optimizer's keys and defaults are listed under --optimizer.
     #[arg(long = "setting", value_name = "KEY=VALUE")]
     pub settings: Vec<String>,
-    /// Population size NP.
-    #[arg(long, default_value_t = 40)]
-    pub population: usize,
-    /// Generations after the initial population.
-    #[arg(long, default_value_t = 50)]
-    pub generations: usize,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
     /// Seed of the optimizer and of the disturbance streams.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -133,6 +129,59 @@ pub struct RunArgs {
     pub force: bool,
     #[command(flatten)]
     pub pool: PoolArgs,
+}
+
+/// How large a run starts and how much it may spend. Flags win over the
+/// problem file's `[optimizer]` section, which wins over the defaults.
+#[derive(Debug, Clone, Default, Args)]
+pub struct BudgetArgs {
+    /// Initial population (NP of DE and GA; default the optimizer's own: 40 for de, ga
+    /// and jde, 100 for shade, 18 per variable for lshade, 4 + 3 ln D for cmaes).
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Generations after the initial population: a budget of NP x (generations + 1).
+    #[arg(long, conflicts_with = "nof")]
+    pub generations: Option<usize>,
+    /// Budget in function evaluations (every candidate asked for, the initial population
+    /// included); default 2040, the study's NP 40 x 51. Equal NOF makes optimizers comparable.
+    #[arg(long)]
+    pub nof: Option<u64>,
+}
+
+impl BudgetArgs {
+    /// The settings of a run of `optimizer` with `seed` on a box of
+    /// `dimension` variables, from these flags over `file` (the problem
+    /// file's `[optimizer]` section).
+    pub fn settings(
+        &self,
+        optimizer: OptimizerKind,
+        dimension: usize,
+        seed: u64,
+        file: &crate::input::OptimizerSection,
+    ) -> Result<crate::run::RunSettings, crate::RunError> {
+        let population = self
+            .population
+            .or(file.population)
+            .unwrap_or_else(|| optimizer.default_population(dimension));
+        let generations = self
+            .generations
+            .or(if self.nof.is_some() { None } else { file.generations });
+        let settings = match (generations, self.nof.or(file.nof)) {
+            (Some(0), _) => {
+                return Err(crate::RunError::bad_input(
+                    "--generations 0: a run needs at least one generation after the initial population",
+                ))
+            }
+            (Some(generations), _) => crate::run::RunSettings::by_generations(optimizer, population, generations, seed),
+            (None, nof) => crate::run::RunSettings {
+                optimizer,
+                population,
+                budget_nof: nof.unwrap_or(crate::run::DEFAULT_BUDGET_NOF),
+                seed,
+            },
+        };
+        Ok(settings)
+    }
 }
 
 /// Who costs the designs: workers started for the command, workers started by
@@ -203,12 +252,8 @@ pub struct StudyArgs {
     /// The optimizers to compare, comma-separated; the first is the one the others are tested against.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [OptimizerKind::De, OptimizerKind::Ga])]
     pub optimizers: Vec<OptimizerKind>,
-    /// Population size NP of every run.
-    #[arg(long, default_value_t = 40)]
-    pub population: usize,
-    /// Generations after the initial population of every run.
-    #[arg(long, default_value_t = 50)]
-    pub generations: usize,
+    #[command(flatten)]
+    pub budget: BudgetArgs,
     /// Monte Carlo samples per optimum (every seed's, robust cases).
     #[arg(long, default_value_t = 10_000)]
     pub mc: usize,

@@ -16,6 +16,107 @@ pub struct LoadedProblem {
     pub label: String,
     /// `paper:cubic-i` or the file path, for people.
     pub source: String,
+    /// The problem file's `[optimizer]` section (empty for a built-in task).
+    pub optimizer: OptimizerSection,
+}
+
+/// A problem file's `[optimizer]` section: which optimizer, how large a
+/// start, how much budget, and that optimizer's own settings (every other
+/// key). The flags override each.
+///
+/// ```toml
+/// [optimizer]
+/// name = "lshade"
+/// nof = 8160
+/// memory_size = 6
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OptimizerSection {
+    pub name: Option<crate::optimizer::OptimizerKind>,
+    pub population: Option<usize>,
+    pub generations: Option<usize>,
+    pub nof: Option<u64>,
+    /// The optimizer's own keys, as `--setting` gives them.
+    pub settings: crate::optimizer::SettingsTable,
+}
+
+impl OptimizerSection {
+    /// Reads the section; every error names `optimizer.KEY` and the value.
+    pub fn from_value(value: toml::Value) -> Result<OptimizerSection, String> {
+        let toml::Value::Table(mut table) = value else {
+            return Err(format!("[optimizer] = {value}: must be a section (a table)"));
+        };
+        let mut section = OptimizerSection::default();
+        if let Some(name) = table.remove("name") {
+            let kind = name
+                .as_str()
+                .and_then(crate::optimizer::OptimizerKind::from_name)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = crate::optimizer::OptimizerKind::ALL.iter().map(|k| k.name()).collect();
+                    format!("optimizer.name = {name}: the optimizers are {}", names.join(", "))
+                })?;
+            section.name = Some(kind);
+        }
+        let count = |table: &mut toml::Table, key: &str, least: i64| -> Result<Option<u64>, String> {
+            match table.remove(key) {
+                None => Ok(None),
+                Some(toml::Value::Integer(n)) if n >= least => Ok(Some(n as u64)),
+                Some(other) => Err(format!("optimizer.{key} = {other}: must be a whole number >= {least}")),
+            }
+        };
+        section.population = count(&mut table, "population", 1)?.map(|n| n as usize);
+        section.generations = count(&mut table, "generations", 1)?.map(|n| n as usize);
+        section.nof = count(&mut table, "nof", 1)?;
+        if section.generations.is_some() && section.nof.is_some() {
+            return Err("optimizer.generations and optimizer.nof: give the budget one way, not both".to_string());
+        }
+        section.settings = table;
+        Ok(section)
+    }
+
+    /// The settings to run with: `--setting` pairs over this section's.
+    pub fn settings_with(&self, flags: &[String]) -> Result<crate::optimizer::SettingsTable, String> {
+        let mut settings = self.settings.clone();
+        settings.extend(crate::optimizer::parse_settings(flags)?);
+        Ok(settings)
+    }
+}
+
+/// A problem file, its `[optimizer]` section taken out (the problem's
+/// schema is the arm's and the task's; the optimizer is the coordinator's).
+fn read_problem_file(path: &Path) -> Result<(Problem, OptimizerSection), RunError> {
+    let refused = |e: robopt_protocol::ProblemError| match e {
+        robopt_protocol::ProblemError::Invalid { .. } => {
+            RunError::bad_input(format!("{e} (in problem file {})", path.display()))
+        }
+        other => RunError::bad_input(other),
+    };
+    // Unreadable files and TOML syntax errors are reported as the problem
+    // reader reports them.
+    let Some(mut table) = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| toml::from_str::<toml::Table>(&text).ok())
+    else {
+        return Err(Problem::from_file(path).err().map_or_else(
+            || RunError::bad_input(format!("{}: unreadable", path.display())),
+            refused,
+        ));
+    };
+    let section = match table.remove("optimizer") {
+        Some(value) => OptimizerSection::from_value(value)
+            .map_err(|e| RunError::bad_input(format!("{e} (in problem file {})", path.display())))?,
+        None => OptimizerSection::default(),
+    };
+    let problem = Problem::from_table(table)
+        .map_err(|e| match e {
+            robopt_protocol::ProblemError::Syntax { message, .. } => robopt_protocol::ProblemError::Syntax {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })
+        .map_err(refused)?;
+    Ok((problem, section))
 }
 
 /// `--problem FILE` or `--task NAME` (clap makes them exclusive); with
@@ -23,12 +124,7 @@ pub struct LoadedProblem {
 pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedProblem, RunError> {
     match (file, task) {
         (Some(path), _) => {
-            let problem = Problem::from_file(path).map_err(|e| match e {
-                robopt_protocol::ProblemError::Invalid { .. } => {
-                    RunError::bad_input(format!("{e} (in problem file {})", path.display()))
-                }
-                other => RunError::bad_input(other),
-            })?;
+            let (problem, optimizer) = read_problem_file(path)?;
             let label = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -37,18 +133,25 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
                 problem,
                 label,
                 source: path.display().to_string(),
+                optimizer,
             })
         }
         (None, Some(name)) => {
             let problem = paper::case(name).map_err(|e| RunError::bad_input(format!("{e} (in --task)")))?;
             let label = name.strip_prefix("paper:").unwrap_or(name).to_string();
             let source = format!("paper:{label}");
-            Ok(LoadedProblem { problem, label, source })
+            Ok(LoadedProblem {
+                problem,
+                label,
+                source,
+                optimizer: OptimizerSection::default(),
+            })
         }
         (None, None) => Ok(LoadedProblem {
             problem: Problem::default(),
             label: "default".into(),
             source: "defaults (SPEC §3)".into(),
+            optimizer: OptimizerSection::default(),
         }),
     }
 }

@@ -12,7 +12,7 @@ use crate::RunError;
 
 pub struct Progress {
     pub bar: indicatif::ProgressBar,
-    generations: usize,
+    budget_nof: u64,
     estimate: TimeLeft,
     started: Instant,
     nof_at_start: u64,
@@ -20,16 +20,16 @@ pub struct Progress {
 
 impl Progress {
     pub fn new(state: &RunState) -> Progress {
-        let generations = state.settings.generations;
-        let bar = indicatif::ProgressBar::new(generations as u64 + 1);
-        bar.set_position(state.next_generation as u64);
+        let budget_nof = state.settings.budget_nof;
+        let bar = indicatif::ProgressBar::new(budget_nof);
+        bar.set_position(state.nof);
         bar.set_style(
             indicatif::ProgressStyle::with_template("{bar:30} {msg}")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         Progress {
             bar,
-            generations,
+            budget_nof,
             estimate: TimeLeft::default(),
             started: Instant::now(),
             nof_at_start: state.nof,
@@ -40,20 +40,23 @@ impl Progress {
 impl RunObserver for Progress {
     fn generation_done(&mut self, record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
         let rate = (record.nof - self.nof_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
-        let left = self.estimate.after(record.generation, self.generations, Instant::now());
-        self.bar
-            .set_message(progress_line(record, self.generations, rate, left));
-        self.bar.inc(1);
+        let left = self.estimate.after(record.nof, self.budget_nof, Instant::now());
+        self.bar.set_message(progress_line(record, self.budget_nof, rate, left));
+        self.bar.set_position(record.nof);
         Ok(())
     }
 }
 
-/// The line after generation `record.generation` of `generations`.
-pub fn progress_line(record: &GenerationRecord, generations: usize, rate: f64, left: Option<Duration>) -> String {
+/// The line after generation `record.generation`, with `record.nof` of
+/// `budget_nof` evaluations spent.
+pub fn progress_line(record: &GenerationRecord, budget_nof: u64, rate: f64, left: Option<Duration>) -> String {
     let stage = if record.generation == 0 {
-        "initial population".to_string()
+        format!("initial population  {}/{budget_nof} evaluations", record.nof)
     } else {
-        format!("generation {}/{generations}", record.generation)
+        format!(
+            "generation {}  {}/{budget_nof} evaluations",
+            record.generation, record.nof
+        )
     };
     let left = left.map_or("time left: estimating".to_string(), |d| format!("{} left", clock(d)));
     format!(
@@ -72,23 +75,23 @@ fn clock(d: Duration) -> String {
     }
 }
 
-/// The time left, from the generations this process has run since the end
-/// of its first one.
+/// The time left, from the evaluations this process has spent since the end
+/// of its first generation.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct TimeLeft {
-    /// The first generation done here and when.
-    first: Option<(usize, Instant)>,
+    /// The evaluations spent when this process's first generation ended, and when.
+    first: Option<(u64, Instant)>,
 }
 
 impl TimeLeft {
-    /// After generation `done` of `generations` ended at `now`: `None` until
-    /// a second generation has ended.
-    pub fn after(&mut self, done: usize, generations: usize, now: Instant) -> Option<Duration> {
+    /// With `done` of `budget` evaluations spent at `now`: `None` until a
+    /// second generation has ended.
+    pub fn after(&mut self, done: u64, budget: u64, now: Instant) -> Option<Duration> {
         let &mut (first, at) = self.first.get_or_insert((done, now));
         let run = done.checked_sub(first).filter(|&n| n > 0)?;
-        let per_generation = now.duration_since(at).as_secs_f64() / run as f64;
+        let per_evaluation = now.duration_since(at).as_secs_f64() / run as f64;
         Some(Duration::from_secs_f64(
-            per_generation * generations.saturating_sub(done) as f64,
+            per_evaluation * budget.saturating_sub(done) as f64,
         ))
     }
 }
@@ -110,10 +113,13 @@ mod tests {
 
     #[test]
     fn the_line_counts_generations_after_the_initial_population() {
-        let line = progress_line(&record(1009), 3000, 16000.0, Some(Duration::from_secs(125)));
-        assert!(line.starts_with("generation 1009/3000  best 1.5000e-4 m"), "{line}");
+        let line = progress_line(&record(1009), 40 * 3001, 16000.0, Some(Duration::from_secs(125)));
+        assert!(
+            line.starts_with("generation 1009  40400/120040 evaluations  best 1.5000e-4 m"),
+            "{line}"
+        );
         assert!(line.ends_with("2 min 05 s left"), "{line}");
-        let first = progress_line(&record(0), 3000, 0.0, None);
+        let first = progress_line(&record(0), 40 * 3001, 0.0, None);
         assert!(
             first.starts_with("initial population") && first.contains("estimating"),
             "{first}"
@@ -123,13 +129,16 @@ mod tests {
     #[test]
     fn the_time_left_settles_within_a_few_generations_despite_a_slow_start() {
         // The initial population takes 2 s (the pool starting), then every
-        // generation 0.1 s: 50 generations.
+        // generation of 40 evaluations 0.1 s: 50 generations.
         let t0 = Instant::now();
-        let end = |g: usize| t0 + Duration::from_millis(2000 + 100 * g as u64);
+        let end = |g: u64| t0 + Duration::from_millis(2000 + 100 * g);
+        let nof = |g: u64| 40 * (g + 1);
         let mut estimate = TimeLeft::default();
-        assert_eq!(estimate.after(0, 50, end(0)), None);
+        assert_eq!(estimate.after(nof(0), nof(50), end(0)), None);
         for g in 1..=3 {
-            let left = estimate.after(g, 50, end(g)).expect("an estimate from generation 1 on");
+            let left = estimate
+                .after(nof(g), nof(50), end(g))
+                .expect("an estimate from generation 1 on");
             let truth = 0.1 * (50 - g) as f64;
             assert!((left.as_secs_f64() - truth).abs() < 1e-6 * truth, "after {g}: {left:?}");
         }

@@ -7,7 +7,9 @@ use robopt_worker::cost::feasibility;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluator::{Evaluator, Job};
-use crate::optimizer::{optimizer_rng, Fitness, OptimizerKind, OptimizerSnapshot, Point, SearchBox, SettingsTable};
+use crate::optimizer::{
+    optimizer_rng, Fitness, OptimizerKind, OptimizerSnapshot, Point, SearchBox, SettingsTable, Start,
+};
 use crate::RunError;
 
 /// Most uniform draws spent looking for one feasible initial member.
@@ -16,11 +18,31 @@ pub const INITIAL_DRAWS_PER_MEMBER: usize = 100_000;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunSettings {
     pub optimizer: OptimizerKind,
-    /// NP; default 40.
+    /// The initial population (for the generational methods NP); default
+    /// the optimizer's own, 40 for DE and GA.
     pub population: usize,
-    /// Generations after the initial one; default 50.
-    pub generations: usize,
+    /// The budget: candidates asked for, the initial population included
+    /// (NOF); default 2 040, the study's NP 40 × 51. The run stops when it
+    /// is spent; a last generation that would overspend it is cut short
+    /// (its first candidates costed, the optimizer not told).
+    pub budget_nof: u64,
     pub seed: u64,
+}
+
+/// The study's budget: NP 40, the initial population and 50 generations.
+pub const DEFAULT_BUDGET_NOF: u64 = 40 * 51;
+
+impl RunSettings {
+    /// The budget of `generations` generations after an initial population
+    /// of `population`, for a method whose generations are its population.
+    pub fn by_generations(optimizer: OptimizerKind, population: usize, generations: usize, seed: u64) -> RunSettings {
+        RunSettings {
+            optimizer,
+            population,
+            budget_nof: (population as u64).saturating_mul(generations as u64 + 1),
+            seed,
+        }
+    }
 }
 
 /// One line of the history: the population after a generation's selection.
@@ -53,6 +75,8 @@ pub struct RunOutcome {
     /// random numbers).
     pub best_replicate: u32,
     pub nof: u64,
+    /// Generations after the initial population.
+    pub generations: usize,
     pub corner_simulations: u64,
     /// Candidates rejected as infeasible without simulation.
     pub infeasible_candidates: u64,
@@ -183,8 +207,8 @@ pub fn check_memory(population: usize, steps: usize, workers: usize) -> Result<(
     Ok(())
 }
 
-/// Checks the settings before any work: the population, the generations,
-/// and the optimizer's own settings `given` (`--setting KEY=VALUE`).
+/// Checks the settings before any work: the population, the budget, and
+/// the optimizer's own settings `given` (`--setting KEY=VALUE`).
 pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(), RunError> {
     let minimum = settings.optimizer.minimum_population();
     if settings.population < minimum {
@@ -194,10 +218,11 @@ pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(
             settings.optimizer.name()
         )));
     }
-    if settings.generations == 0 {
-        return Err(RunError::bad_input(
-            "--generations 0: a run needs at least one generation after the initial population",
-        ));
+    if settings.budget_nof <= settings.population as u64 {
+        return Err(RunError::bad_input(format!(
+            "--nof {}: the budget must exceed the initial population ({}) so that the optimizer asks for something",
+            settings.budget_nof, settings.population
+        )));
     }
     settings.optimizer.check_settings(given).map_err(RunError::bad_input)
 }
@@ -243,29 +268,37 @@ impl RunState {
         let bounds = search_box(problem);
         let mut rng = optimizer_rng(settings.seed);
         let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;
+        let start = Start {
+            bounds,
+            initial,
+            rng,
+            budget_nof: settings.budget_nof,
+        };
         Ok(RunState {
             settings: *settings,
-            optimizer: settings
-                .optimizer
-                .build(given, bounds, initial, rng)
-                .map_err(RunError::bad_input)?,
+            optimizer: settings.optimizer.build(given, start).map_err(RunError::bad_input)?,
             next_generation: 0,
             best: None,
             nof: 0,
             infeasible_candidates: 0,
             diverged_candidates: 0,
-            history: Vec::with_capacity(settings.generations + 1),
+            history: Vec::new(),
         })
     }
 
     pub fn is_finished(&self) -> bool {
-        self.next_generation > self.settings.generations
+        self.nof >= self.settings.budget_nof
     }
 
-    /// One generation: ask, reject the infeasible, cost the rest, tell.
+    /// One generation: ask, reject the infeasible, cost the rest, tell. A
+    /// generation that would overspend the budget is cut to what is left
+    /// and not told: the run ends with it.
     pub fn step(&mut self, problem: &Problem, evaluator: &mut dyn Evaluator) -> Result<GenerationRecord, RunError> {
         let optimizer = self.optimizer.as_optimizer();
-        let points = optimizer.ask();
+        let mut points = optimizer.ask();
+        let left = usize::try_from(self.settings.budget_nof.saturating_sub(self.nof)).unwrap_or(usize::MAX);
+        let cut_short = points.len() > left;
+        points.truncate(left);
         let fresh_noise = !problem.common_random_numbers();
         let mut fitness: Vec<Fitness> = Vec::with_capacity(points.len());
         let mut jobs = Vec::new();
@@ -318,7 +351,9 @@ impl RunState {
         }
         self.nof += points.len() as u64;
         let optimizer = self.optimizer.as_optimizer();
-        optimizer.tell(&fitness);
+        if !cut_short {
+            optimizer.tell(&fitness);
+        }
 
         let feasible: Vec<f64> = optimizer
             .population()
@@ -361,6 +396,7 @@ impl RunState {
             best_cost_m: best.cost_m,
             best_replicate: best.replicate,
             nof: self.nof,
+            generations: self.history.len().saturating_sub(1),
             corner_simulations: costed * corners_per_job,
             infeasible_candidates: self.infeasible_candidates,
             diverged_candidates: self.diverged_candidates,
@@ -401,12 +437,7 @@ mod tests {
     use crate::evaluator::InProcess;
 
     fn run_settings(optimizer: OptimizerKind, population: usize, generations: usize, seed: u64) -> RunSettings {
-        RunSettings {
-            optimizer,
-            population,
-            generations,
-            seed,
-        }
+        RunSettings::by_generations(optimizer, population, generations, seed)
     }
 
     fn quick(problem: &Problem, optimizer: OptimizerKind, seed: u64) -> RunOutcome {
@@ -430,7 +461,7 @@ mod tests {
     #[test]
     fn the_same_seed_gives_the_same_run_bit_for_bit() {
         let problem = short_task();
-        for kind in [OptimizerKind::De, OptimizerKind::Ga] {
+        for &kind in OptimizerKind::ALL {
             let a = quick(&problem, kind, 3);
             let b = quick(&problem, kind, 3);
             assert_eq!(a, b);
@@ -441,10 +472,15 @@ mod tests {
     #[test]
     fn the_best_cost_never_rises_and_nof_counts_every_candidate() {
         let problem = short_task();
-        for kind in [OptimizerKind::De, OptimizerKind::Ga] {
+        for &kind in OptimizerKind::ALL {
             let outcome = quick(&problem, kind, 1);
-            assert_eq!(outcome.history.len(), 9);
-            assert_eq!(outcome.nof, 12 * 9);
+            if matches!(kind, OptimizerKind::De | OptimizerKind::Ga) {
+                assert_eq!(outcome.history.len(), 9, "{kind}: a generation is the population");
+            }
+            let nofs: Vec<u64> = outcome.history.iter().map(|r| r.nof).collect();
+            assert_eq!(nofs[0], 12, "{kind}: the initial population");
+            assert!(nofs.windows(2).all(|w| w[1] > w[0]), "{kind}: {nofs:?}");
+            assert_eq!(outcome.nof, 12 * 9, "{kind}: the budget is spent exactly");
             assert_eq!(
                 outcome.corner_simulations,
                 (outcome.nof - outcome.infeasible_candidates) * 8
@@ -463,6 +499,39 @@ mod tests {
         let outcome = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap();
         assert_eq!(outcome.nof, 2040);
         assert_eq!(outcome.corner_simulations, 2040 - outcome.infeasible_candidates);
+    }
+
+    #[test]
+    fn a_budget_that_is_no_multiple_of_the_population_is_spent_exactly() {
+        // 12 + 7 × 12 = 96, then 4 of the 12 trials of the last generation.
+        let problem = short_task();
+        for optimizer in [OptimizerKind::De, OptimizerKind::Ga] {
+            let settings = RunSettings {
+                optimizer,
+                population: 12,
+                budget_nof: 100,
+                seed: 1,
+            };
+            let outcome = optimise(&problem, &settings, &mut InProcess::new(&problem, 1), &mut Silent).unwrap();
+            assert_eq!(outcome.nof, 100, "{optimizer}");
+            assert_eq!(outcome.generations, 8, "{optimizer}");
+            let nofs: Vec<u64> = outcome.history.iter().map(|r| r.nof).collect();
+            assert_eq!(nofs, [12, 24, 36, 48, 60, 72, 84, 96, 100], "{optimizer}");
+            // The same seed over the whole 9th generation agrees up to the
+            // 8th, where the two runs are the same run.
+            let longer = optimise(
+                &problem,
+                &RunSettings {
+                    budget_nof: 108,
+                    ..settings
+                },
+                &mut InProcess::new(&problem, 1),
+                &mut Silent,
+            )
+            .unwrap();
+            assert_eq!(longer.history[..8], outcome.history[..8], "{optimizer}");
+            assert!(longer.best_cost_m <= outcome.best_cost_m);
+        }
     }
 
     #[test]
@@ -501,7 +570,7 @@ mod tests {
     #[test]
     fn a_run_continued_from_a_snapshot_ends_where_an_uninterrupted_one_does() {
         let problem = short_task();
-        for optimizer in [OptimizerKind::De, OptimizerKind::Ga] {
+        for &optimizer in OptimizerKind::ALL {
             let settings = run_settings(optimizer, 12, 8, 6);
             let whole = optimise(&problem, &settings, &mut InProcess::new(&problem, 6), &mut Silent).unwrap();
             let mut state = RunState::new(&problem, &settings).unwrap();

@@ -207,6 +207,100 @@ fn bad_run_settings_are_refused_and_leave_no_result() {
     );
 }
 
+/// The problem file's `[optimizer]` section runs what the same flags run;
+/// a flag wins over the file; a bad key or value is refused by name.
+#[test]
+fn the_problem_files_optimizer_section_is_the_flags_in_a_file() {
+    let dir = scratch("section");
+    let dir = dir.path();
+    let task = "[task]\nduration = 0.3\n";
+    let with_section = write(
+        dir,
+        "with.toml",
+        &format!("{task}[optimizer]\nname = \"ga\"\npopulation = 10\nnof = 95\nmutation_probability = 0.3\n"),
+    );
+    let plain = write(dir, "plain.toml", task);
+    let run = |name: &str, args: &[&str]| -> Value {
+        let out = dir.join(name);
+        let o = out.to_str().unwrap();
+        let output = robopt(&[&["run", "--workers", "0", "--out", o][..], args].concat());
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+    };
+    let from_file = run("file", &["--problem", &with_section]);
+    let from_flags = run(
+        "flags",
+        &[
+            "--problem",
+            &plain,
+            "--optimizer",
+            "ga",
+            "--population",
+            "10",
+            "--nof",
+            "95",
+            "--setting",
+            "mutation_probability=0.3",
+        ],
+    );
+    assert_eq!(from_file["nof"], 95);
+    assert_eq!(from_file["budget_nof"], 95);
+    assert_eq!(from_file["optimizer"], "ga");
+    assert_eq!(from_file["optimizer_settings"]["mutation_probability"], 0.3);
+    for key in ["best_design", "best_cost_m", "history", "optimizer_settings"] {
+        assert_eq!(from_file[key], from_flags[key], "{key}");
+    }
+    let overridden = run(
+        "over",
+        &[
+            "--problem",
+            &with_section,
+            "--nof",
+            "40",
+            "--setting",
+            "mutation_probability=0.2",
+        ],
+    );
+    assert_eq!(overridden["nof"], 40);
+    assert_eq!(overridden["optimizer_settings"]["mutation_probability"], 0.2);
+    for (section, expected) in [
+        ("name = \"pso\"", "optimizer.name = \"pso\""),
+        ("population = 0", "optimizer.population = 0"),
+        ("nof = 1.5", "optimizer.nof = 1.5"),
+        ("generations = 3\nnof = 100", "not both"),
+        (
+            "name = \"de\"\nmutation_probability = 0.3",
+            "unknown field `mutation_probability`",
+        ),
+    ] {
+        let bad = write(dir, "bad.toml", &format!("{task}[optimizer]\n{section}\n"));
+        let out = dir.join("bad-out");
+        assert_refused(
+            &robopt(&[
+                "run",
+                "--workers",
+                "0",
+                "--problem",
+                &bad,
+                "--out",
+                out.to_str().unwrap(),
+            ]),
+            expected,
+        );
+        assert!(!out.exists(), "{section}: nothing written");
+    }
+    // Other commands read the same file and leave the section to `run`.
+    let cost = json(&robopt(&[
+        "cost",
+        "--problem",
+        &with_section,
+        "--design",
+        "0.4,0.4,2,2",
+        "--json",
+    ]));
+    assert!(cost["mean_error_m"].as_f64().is_some());
+}
+
 fn numbers_of(result: &Value) -> Value {
     let mut v = result.clone();
     for timing in [

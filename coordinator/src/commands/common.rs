@@ -104,6 +104,7 @@ impl FinishedRun {
                 problem,
                 label,
                 source: format!("the run {}", path.display()),
+                optimizer: Default::default(),
             },
             design,
             seed,

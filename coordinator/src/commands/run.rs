@@ -13,7 +13,7 @@ use crate::evaluator::InProcess;
 use crate::pool::PoolEvaluator;
 use crate::progress::Progress;
 use crate::report::{self, RunReport};
-use crate::run::{run_to_end, GenerationRecord, RunObserver, RunSettings, RunState};
+use crate::run::{run_to_end, GenerationRecord, RunObserver, RunState};
 use crate::RunError;
 
 /// Progress and checkpoints, after every generation.
@@ -50,13 +50,14 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         }
         None => {
             let loaded = problem_of(&args.problem)?;
-            let settings = RunSettings {
-                optimizer: args.optimizer,
-                population: args.population,
-                generations: args.generations,
-                seed: args.seed,
-            };
-            let given = crate::optimizer::parse_settings(&args.settings).map_err(RunError::bad_input)?;
+            let file = &loaded.optimizer;
+            let optimizer = args
+                .optimizer
+                .or(file.name)
+                .unwrap_or(crate::optimizer::OptimizerKind::De);
+            let dimension = loaded.problem.variables().len();
+            let settings = args.budget.settings(optimizer, dimension, args.seed, file)?;
+            let given = file.settings_with(&args.settings).map_err(RunError::bad_input)?;
             crate::run::check_memory(settings.population, loaded.problem.steps(), args.pool.spawned())?;
             let state = RunState::with_settings(&loaded.problem, &settings, &given)?;
             let out_dir = args.out.clone().unwrap_or_else(|| {

@@ -9,10 +9,9 @@
 //! so every trial lies in the box and keeps the target's side of it.
 
 use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox};
+use super::{Algorithm, Fitness, Generations, Member, Optimizer, Point, Start};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -52,11 +51,10 @@ impl Algorithm for DifferentialEvolution {
         Ok(())
     }
 
-    /// `initial` needs at least 4 points, all inside `bounds`.
-    fn new(settings: DeSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
+    fn new(settings: DeSettings, start: Start) -> Self {
         DifferentialEvolution {
             settings,
-            g: Generations::new(bounds, initial, rng, Self::MINIMUM_POPULATION),
+            g: Generations::new(start, Self::MINIMUM_POPULATION),
         }
     }
 
@@ -65,51 +63,54 @@ impl Algorithm for DifferentialEvolution {
     }
 }
 
-impl DifferentialEvolution {
-
-    fn trial(&mut self, i: usize) -> Point {
-        let np = self.g.population.len();
-        let mut pick = |taken: &[usize]| loop {
-            let r = self.g.rng.random_range(0..np);
-            if !taken.contains(&r) {
-                return r;
+/// DE/rand/1/bin's trial for target `i` of `g`'s population, with weight
+/// `f` and crossover rate `cr` (jDE gives each target its own).
+pub(super) fn rand_1_bin(g: &mut Generations, i: usize, f: f64, cr: f64) -> Point {
+    let np = g.population.len();
+    let mut pick = |taken: &[usize]| loop {
+        let r = g.rng.random_range(0..np);
+        if !taken.contains(&r) {
+            return r;
+        }
+    };
+    let r1 = pick(&[i]);
+    let r2 = pick(&[i, r1]);
+    let r3 = pick(&[i, r1, r2]);
+    let dimension = g.bounds.dimension();
+    let j_rand = g.rng.random_range(0..dimension);
+    let target = &g.population[i].point;
+    let (a, b, c) = (&g.population[r1].point, &g.population[r2].point, &g.population[r3].point);
+    (0..dimension)
+        .map(|j| {
+            let crossover = g.rng.random::<f64>() < cr || j == j_rand;
+            if !crossover {
+                return target[j];
             }
-        };
-        let r1 = pick(&[i]);
-        let r2 = pick(&[i, r1]);
-        let r3 = pick(&[i, r1, r2]);
-        let dimension = self.g.bounds.dimension();
-        let j_rand = self.g.rng.random_range(0..dimension);
-        let target = &self.g.population[i].point;
-        let (a, b, c) = (
-            &self.g.population[r1].point,
-            &self.g.population[r2].point,
-            &self.g.population[r3].point,
-        );
-        (0..dimension)
-            .map(|j| {
-                let crossover = self.g.rng.random::<f64>() < self.settings.cr || j == j_rand;
-                if !crossover {
-                    return target[j];
-                }
-                let mutant = a[j] + self.settings.f * (b[j] - c[j]);
-                let (lo, hi) = (self.g.bounds.lower[j], self.g.bounds.upper[j]);
-                if mutant < lo {
-                    0.5 * (target[j] + lo)
-                } else if mutant > hi {
-                    0.5 * (target[j] + hi)
-                } else {
-                    mutant
-                }
-            })
-            .collect()
+            into_box(a[j] + f * (b[j] - c[j]), target[j], g.bounds.lower[j], g.bounds.upper[j])
+        })
+        .collect()
+}
+
+/// The bound rule of DE, JADE and SHADE: a mutant component below its lower
+/// bound goes midway between the target's component and that bound
+/// (likewise above), so the trial lies in the box on the target's side.
+pub(super) fn into_box(mutant: f64, target: f64, lo: f64, hi: f64) -> f64 {
+    if mutant < lo {
+        0.5 * (target + lo)
+    } else if mutant > hi {
+        0.5 * (target + hi)
+    } else {
+        mutant
     }
 }
 
 impl Optimizer for DifferentialEvolution {
     fn ask(&mut self) -> Vec<Point> {
         if self.g.initialised() {
-            let trials = (0..self.g.population.len()).map(|i| self.trial(i)).collect();
+            let (f, cr) = (self.settings.f, self.settings.cr);
+            let trials = (0..self.g.population.len())
+                .map(|i| rand_1_bin(&mut self.g, i, f, cr))
+                .collect();
             self.g.set_trials(trials);
         }
         self.g.asked()

@@ -8,10 +8,9 @@
 //! f = 3.70 for one seed in five.)
 
 use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{best_index, Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox};
+use super::{best_index, Algorithm, Fitness, Generations, Member, Optimizer, Point, Start};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -69,11 +68,10 @@ impl Algorithm for GeneticAlgorithm {
         Ok(())
     }
 
-    /// `initial` needs at least 2 points, all inside `bounds`.
-    fn new(settings: GaSettings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self {
+    fn new(settings: GaSettings, start: Start) -> Self {
         GeneticAlgorithm {
             settings,
-            g: Generations::new(bounds, initial, rng, Self::MINIMUM_POPULATION),
+            g: Generations::new(start, Self::MINIMUM_POPULATION),
         }
     }
 
@@ -221,7 +219,7 @@ impl Optimizer for GeneticAlgorithm {
 #[cfg(test)]
 mod tests {
     use super::super::test_problems::*;
-    use super::super::{best_index, optimizer_rng, Fitness, OptimizerKind};
+    use super::super::{best_index, optimizer_rng, Fitness, OptimizerKind, Start};
 
     #[test]
     fn ga_reaches_the_minimum_of_the_sphere() {
@@ -243,7 +241,8 @@ mod tests {
         let bounds = cube(4, -5.0, 5.0);
         let mut rng = optimizer_rng(5);
         let initial = (0..20).map(|_| bounds.sample(&mut rng)).collect();
-        let mut snapshot = OptimizerKind::Ga.build(&Default::default(), bounds.clone(), initial, rng).unwrap();
+        let start = Start { bounds: bounds.clone(), initial, rng, budget_nof: 20 * 101 };
+        let mut snapshot = OptimizerKind::Ga.build(&Default::default(), start).unwrap();
         let ga = snapshot.as_optimizer();
         let mut previous = f64::INFINITY;
         for _ in 0..100 {

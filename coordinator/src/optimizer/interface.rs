@@ -115,6 +115,16 @@ pub fn optimizer_rng(seed: u64) -> ChaCha8Rng {
     rng
 }
 
+/// A standard normal value from two uniforms of `rng` (Box–Muller, first
+/// value): the optimizers' normal draws are this file's, so they stay the
+/// same whatever the version of the distribution crates.
+pub fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    use rand::RngExt;
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
 /// The index of the best member under Deb's rules (the first among equals).
 pub fn best_index(population: &[Member]) -> Option<usize> {
     (0..population.len()).reduce(|best, i| {
@@ -124,6 +134,19 @@ pub fn best_index(population: &[Member]) -> Option<usize> {
             best
         }
     })
+}
+
+/// What a run hands an optimizer to start from: the box, the initial
+/// population (drawn and checked feasible by the run loop, at least the
+/// optimizer's minimum, all inside the box), the optimizer's random stream,
+/// and the run's budget in NOF (every candidate asked for, the initial
+/// population included), which schedules such as L-SHADE's need.
+#[derive(Debug, Clone)]
+pub struct Start {
+    pub bounds: SearchBox,
+    pub initial: Vec<Point>,
+    pub rng: ChaCha8Rng,
+    pub budget_nof: u64,
 }
 
 /// The bookkeeping every generational optimizer shares: the box, its random
@@ -140,15 +163,18 @@ pub struct Generations {
 }
 
 impl Generations {
-    /// `initial` needs at least `minimum` points, all inside `bounds`
-    /// (the run loop checks the population against the optimizer's minimum).
-    pub fn new(bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng, minimum: usize) -> Generations {
-        assert!(initial.len() >= minimum, "a population of at least {minimum} is needed");
+    /// `start.initial` needs at least `minimum` points (the run loop checks
+    /// the population against the optimizer's minimum).
+    pub fn new(start: Start, minimum: usize) -> Generations {
+        assert!(
+            start.initial.len() >= minimum,
+            "a population of at least {minimum} is needed"
+        );
         Generations {
-            bounds,
-            rng,
+            bounds: start.bounds,
+            rng: start.rng,
             population: Vec::new(),
-            pending: initial,
+            pending: start.initial,
             initialised: false,
         }
     }
@@ -198,13 +224,19 @@ pub trait Algorithm: Optimizer + Clone + std::fmt::Debug + Serialize + Deseriali
     const ABOUT: &'static str;
     /// The smallest population the method works with.
     const MINIMUM_POPULATION: usize;
+    /// The initial population when the user names none, for a box of
+    /// `dimension` variables: 40 (the study's NP) unless the method's
+    /// authors give their own.
+    fn default_population(_dimension: usize) -> usize {
+        40
+    }
     /// Its settings: every field has a default, unknown keys are refused.
     type Settings: Clone + std::fmt::Debug + Default + Serialize + DeserializeOwned;
     /// Why `settings` cannot work, naming the key and the value.
     fn check(settings: &Self::Settings) -> Result<(), String>;
-    /// A fresh run from `initial` (at least [`Self::MINIMUM_POPULATION`]
-    /// points inside `bounds`), drawing from `rng`.
-    fn new(settings: Self::Settings, bounds: SearchBox, initial: Vec<Point>, rng: ChaCha8Rng) -> Self;
+    /// A fresh run from `start` (an initial population of at least
+    /// [`Self::MINIMUM_POPULATION`] points).
+    fn new(settings: Self::Settings, start: Start) -> Self;
     fn settings(&self) -> &Self::Settings;
 }
 

@@ -11,7 +11,10 @@ mod interface;
 #[cfg(test)]
 pub(crate) mod test_problems;
 
-pub use interface::{best_index, optimizer_rng, Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox};
+pub use interface::{
+    best_index, optimizer_rng, standard_normal, Algorithm, Fitness, Generations, Member, Optimizer, Point, SearchBox,
+    Start,
+};
 pub use registry::{parse_settings, SettingsTable};
 
 optimizers! {

@@ -6,7 +6,7 @@
 
 use serde::de::DeserializeOwned;
 
-use super::{Algorithm, Point, SearchBox};
+use super::{Algorithm, Start};
 
 /// Settings as the user gave them (`--setting KEY=VALUE`), before the
 /// optimizer reads them into its own type.
@@ -50,13 +50,8 @@ fn read<T: DeserializeOwned>(given: &SettingsTable) -> Result<T, String> {
 }
 
 /// A fresh `A` from the user's settings.
-pub fn build<A: Algorithm>(
-    given: &SettingsTable,
-    bounds: SearchBox,
-    initial: Vec<Point>,
-    rng: rand_chacha::ChaCha8Rng,
-) -> Result<A, String> {
-    Ok(A::new(settings_of::<A>(given)?, bounds, initial, rng))
+pub fn build<A: Algorithm>(given: &SettingsTable, start: Start) -> Result<A, String> {
+    Ok(A::new(settings_of::<A>(given)?, start))
 }
 
 /// `optimizers! { De => de::DifferentialEvolution, … }`: one line per
@@ -98,6 +93,13 @@ macro_rules! optimizers {
                 }
             }
 
+            /// The initial population when the user names none.
+            pub fn default_population(self, dimension: usize) -> usize {
+                match self {
+                    $(OptimizerKind::$variant => <$ty as Algorithm>::default_population(dimension),)+
+                }
+            }
+
             /// The kind called `name`.
             pub fn from_name(name: &str) -> Option<OptimizerKind> {
                 OptimizerKind::ALL.iter().copied().find(|k| k.name() == name)
@@ -110,18 +112,12 @@ macro_rules! optimizers {
                 }
             }
 
-            /// A fresh optimizer from `initial`, with `given` settings
+            /// A fresh optimizer from `start`, with `given` settings
             /// (defaults for the rest).
-            pub fn build(
-                self,
-                given: &registry::SettingsTable,
-                bounds: SearchBox,
-                initial: Vec<Point>,
-                rng: rand_chacha::ChaCha8Rng,
-            ) -> Result<OptimizerSnapshot, String> {
+            pub fn build(self, given: &registry::SettingsTable, start: Start) -> Result<OptimizerSnapshot, String> {
                 match self {
                     $(OptimizerKind::$variant => Ok(OptimizerSnapshot::$variant(
-                        registry::build::<$ty>(given, bounds, initial, rng)?,
+                        registry::build::<$ty>(given, start)?,
                     )),)+
                 }
             }
@@ -217,7 +213,13 @@ mod tests {
         let bounds = test_problems::cube(2, 0.0, 1.0);
         let mut rng = optimizer_rng(1);
         let initial = (0..4).map(|_| bounds.sample(&mut rng)).collect();
-        let snapshot = OptimizerKind::De.build(&given, bounds, initial, rng).unwrap();
+        let start = Start {
+            bounds,
+            initial,
+            rng,
+            budget_nof: 40,
+        };
+        let snapshot = OptimizerKind::De.build(&given, start).unwrap();
         assert_eq!(snapshot.settings_json(), serde_json::json!({"f": 0.5, "cr": 0.9}));
         assert_eq!(snapshot.kind(), OptimizerKind::De);
         for (pairs, expected) in [

@@ -85,8 +85,10 @@ pub struct StudyReport {
     pub note: Option<&'static str>,
     pub seeds: usize,
     pub optimizers: Vec<String>,
-    pub population: usize,
-    pub generations: usize,
+    /// Each optimizer's initial population, in the order of `optimizers`.
+    pub populations: Vec<usize>,
+    /// Every run's budget, function evaluations.
+    pub budget_nof: u64,
     pub mc_samples: usize,
     pub workers: usize,
     pub wall_s: f64,

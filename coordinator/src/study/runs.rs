@@ -25,8 +25,9 @@ use super::{figures, tables::tables};
 struct Bar(indicatif::ProgressBar);
 
 impl RunObserver for Bar {
-    fn generation_done(&mut self, _record: &GenerationRecord, _state: &RunState) -> Result<(), RunError> {
-        self.0.inc(1);
+    fn generation_done(&mut self, record: &GenerationRecord, state: &RunState) -> Result<(), RunError> {
+        let before = state.history.iter().rev().nth(1).map_or(0, |r| r.nof);
+        self.0.inc(record.nof - before);
         Ok(())
     }
 }
@@ -83,18 +84,17 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
         }
         optimizers.push(kind);
     }
-    let (population, generations) = (args.population, args.generations);
+    // Each optimizer starts from its own population (the flag's, or its
+    // authors' default for the box) and spends the same NOF.
+    let dimension = cases[0].1.variables().len();
+    let no_section = crate::input::OptimizerSection::default();
+    let mut plans: Vec<RunSettings> = Vec::with_capacity(optimizers.len());
     for &optimizer in &optimizers {
-        crate::run::check_settings(
-            &RunSettings {
-                optimizer,
-                population,
-                generations,
-                seed: 1,
-            },
-            &Default::default(),
-        )?;
+        let settings = args.budget.settings(optimizer, dimension, 1, &no_section)?;
+        crate::run::check_settings(&settings, &Default::default())?;
+        plans.push(settings);
     }
+    let population = plans.iter().map(|s| s.population).max().unwrap_or(0);
     let steps = cases.iter().map(|(_, p)| p.steps()).max().unwrap_or(0);
     crate::run::check_memory(population, steps, args.pool.spawned())?;
     let out = args.out.clone().unwrap_or_else(|| {
@@ -114,10 +114,10 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     report::prepare_output(&out, true)?;
 
     let started = Instant::now();
-    let total_generations = (cases.len() * optimizers.len() * args.seeds * (generations + 1)) as u64;
-    let bar = indicatif::ProgressBar::new(total_generations);
+    let total_nof: u64 = plans.iter().map(|s| s.budget_nof).sum::<u64>() * (cases.len() * args.seeds) as u64;
+    let bar = indicatif::ProgressBar::new(total_nof);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} generations  {msg}  {eta} left")
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations  {msg}  {eta} left")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut progress = Bar(bar);
@@ -145,17 +145,12 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
         } else {
             None
         };
-        for &optimizer in &optimizers {
+        for (&optimizer, plan) in optimizers.iter().zip(&plans) {
             progress.0.set_message(format!("{case} {optimizer}"));
             let mut runs: Vec<SeedRun> = Vec::with_capacity(args.seeds);
             let mut last = None;
             for seed in 1..=args.seeds as u64 {
-                let settings = RunSettings {
-                    optimizer,
-                    population,
-                    generations,
-                    seed,
-                };
+                let settings = RunSettings { seed, ..*plan };
                 let (wall0, cpu0) = (Instant::now(), report::cpu_seconds());
                 let (outcome, worker_cpu) = match pool.as_mut() {
                     Some(pool) => {
@@ -212,8 +207,8 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
         study: name,
         seeds: args.seeds,
         optimizers: optimizers.iter().map(|o| o.name().to_string()).collect(),
-        population,
-        generations,
+        populations: plans.iter().map(|s| s.population).collect(),
+        budget_nof: plans.first().map_or(0, |s| s.budget_nof),
         mc_samples: args.mc,
         workers,
         wall_s,

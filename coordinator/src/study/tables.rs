@@ -34,12 +34,18 @@ pub(crate) fn tables(study: &StudyReport) -> String {
     }
     let _ = writeln!(
         md,
-        "NP {}, {} generations, {} seeds per case and optimizer. Costs are mean positional errors at the destination in m. \
+        "A budget of {} function evaluations per run (initial population {}), {} seeds per case and optimizer. Costs are mean positional errors at the destination in m. \
          The design shown per case is chosen by Monte Carlo truth: of the seeds' optima, the one with the lowest mean error over \
          {} random builds and fresh disturbances (deterministic cases: the lowest cost, which is exact); the seed is named. \
          A variable marked ↓ or ↑ ends within 1 % of the range of its lower or upper bound: the optimum may lie outside the box.{}\n",
-        study.population,
-        study.generations,
+        study.budget_nof,
+        study
+            .optimizers
+            .iter()
+            .zip(&study.populations)
+            .map(|(o, n)| format!("{o} {n}"))
+            .collect::<Vec<_>>()
+            .join(", "),
         study.seeds,
         study.mc_samples,
         study.note.map_or(String::new(), |n| format!(" Note: {n}."))
