@@ -20,4 +20,5 @@ pub use registry::{parse_settings, SettingsTable};
 optimizers! {
     De => de::DifferentialEvolution,
     Ga => ga::GeneticAlgorithm,
+    Jde => jde::Jde,
 }
