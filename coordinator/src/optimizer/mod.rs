@@ -21,4 +21,5 @@ optimizers! {
     De => de::DifferentialEvolution,
     Ga => ga::GeneticAlgorithm,
     Jde => jde::Jde,
+    Shade => shade::Shade,
 }
