@@ -22,4 +22,5 @@ optimizers! {
     Ga => ga::GeneticAlgorithm,
     Jde => jde::Jde,
     Shade => shade::Shade,
+    Lshade => lshade::Lshade,
 }
