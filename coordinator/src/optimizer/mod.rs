@@ -23,4 +23,5 @@ optimizers! {
     Jde => jde::Jde,
     Shade => shade::Shade,
     Lshade => lshade::Lshade,
+    Cmaes => cmaes::Cmaes,
 }
