@@ -400,3 +400,51 @@ fn a_worker_started_by_hand_serves_one_run_after_another_until_stopped() {
     assert_eq!(stderr.matches("joined the coordinator").count(), 3, "{stderr}");
     assert_pool_gone(&pool);
 }
+
+/// Every optimizer gives the same numbers in this process and on 1 or 3
+/// workers of a fresh pool (a NOF budget that no population divides, so
+/// the cut-short last generation is covered too).
+#[test]
+fn every_optimizer_gives_the_same_numbers_whatever_the_workers() {
+    let scratch = scratch("every-optimizer");
+    let dir: &Path = scratch.as_ref();
+    for optimizer in ["de", "ga", "jde", "shade", "lshade", "cmaes"] {
+        let results: Vec<Value> = ["0", "1", "3"]
+            .iter()
+            .map(|workers| {
+                let pool = unique_pool(&format!("opt-{optimizer}-{workers}"));
+                let mut extra = vec!["--optimizer", optimizer, "--nof", "301", "--workers", workers];
+                if *workers != "0" {
+                    extra.extend(["--pool", &pool]);
+                }
+                let result = run_nof(dir, &format!("{optimizer}-{workers}"), &extra);
+                if *workers != "0" {
+                    assert_pool_gone(&pool);
+                }
+                result
+            })
+            .collect();
+        assert_eq!(results[0]["nof"], 301, "{optimizer}");
+        assert_eq!(results[0]["optimizer"], optimizer);
+        for other in &results[1..] {
+            assert_eq!(
+                numbers(&results[0]),
+                numbers(other),
+                "{optimizer}: in-process vs {} workers",
+                other["workers"]
+            );
+        }
+    }
+}
+
+/// [`run`] with the budget in NOF instead of generations.
+fn run_nof(dir: &Path, name: &str, extra: &[&str]) -> Value {
+    let out = dir.join(name);
+    let problem = short_problem(dir);
+    let out_str = out.to_string_lossy().into_owned();
+    let mut args = vec!["run", "--problem", &problem, "--seed", "11", "--out", &out_str];
+    args.extend_from_slice(extra);
+    let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
+    assert_eq!(code, Some(0), "robopt {args:?} failed: {stderr}");
+    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+}
