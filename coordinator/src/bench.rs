@@ -275,10 +275,60 @@ pub fn end_to_end(worker_counts: &[usize], rounds: usize, scratch: &Path) -> Res
         .collect())
 }
 
+/// `robopt bench --optimizers`: every optimizer on the benchmark
+/// functions, the quartiles of the best value over the seeds.
+fn optimizer_benchmark(seeds: u64, as_json: bool) -> Result<String, RunError> {
+    use crate::optimizer::benchmark::{benchmark_runs, BENCHMARK};
+    use crate::optimizer::OptimizerKind;
+    if seeds == 0 {
+        return Err(RunError::bad_input("--seeds 0: quartiles need at least one seed"));
+    }
+    let mut rows = Vec::new();
+    for &kind in OptimizerKind::ALL {
+        for n in [4usize, 10] {
+            for (name, function) in BENCHMARK {
+                crate::interrupt::check()?;
+                let started = Instant::now();
+                let best = benchmark_runs(kind, function, n, seeds);
+                let q = |p| crate::stats::quantile(&best, p);
+                rows.push(json!({
+                    "optimizer": kind.name(), "function": name, "dimension": n,
+                    "budget_nof": 10_000 * n, "population": kind.default_population(n),
+                    "q25": q(0.25), "median": q(0.5), "q75": q(0.75), "seeds": seeds,
+                    "wall_s": started.elapsed().as_secs_f64(),
+                }));
+            }
+        }
+    }
+    if as_json {
+        return Ok(serde_json::to_string_pretty(&json!({ "optimizer_benchmark": rows })).unwrap_or_default());
+    }
+    let mut out = format!(
+        "optimizers on [-5, 5]^n, 10 000 n evaluations, best value over seeds 1..={seeds}: median [q25, q75]\n"
+    );
+    for row in &rows {
+        let _ = writeln!(
+            out,
+            "{:<7} {:>2} D {:<11} {:>10.3e} [{:.2e}, {:.2e}]  {:.2} s",
+            row["optimizer"].as_str().unwrap_or(""),
+            row["dimension"],
+            row["function"].as_str().unwrap_or(""),
+            row["median"].as_f64().unwrap_or(f64::NAN),
+            row["q25"].as_f64().unwrap_or(f64::NAN),
+            row["q75"].as_f64().unwrap_or(f64::NAN),
+            row["wall_s"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    Ok(out)
+}
+
 /// `robopt bench`.
 pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
     if args.rounds == 0 {
         return Err(RunError::bad_input("--rounds 0: a median needs at least one round"));
+    }
+    if args.optimizers {
+        return optimizer_benchmark(args.seeds, args.json);
     }
     let kernel = kernel(64, args.rounds.max(3) * 3)?;
     let chains = chain_kernel(16, args.rounds.max(3) * 3)?;

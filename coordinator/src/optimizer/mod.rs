@@ -7,6 +7,7 @@
 
 #[macro_use]
 mod registry;
+pub mod benchmark;
 mod interface;
 #[cfg(test)]
 pub(crate) mod test_problems;
