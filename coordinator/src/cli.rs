@@ -234,6 +234,14 @@ pub struct BenchArgs {
     /// Only the kernel, not the end-to-end runs.
     #[arg(long)]
     pub kernel_only: bool,
+    /// Only the optimizers' benchmark: each optimizer's best value on the shifted sphere,
+    /// ellipsoid, Rosenbrock and Rastrigin in 4 and 10 dimensions at 10 000 n evaluations,
+    /// quartiles over seeds 1..=--seeds.
+    #[arg(long, conflicts_with = "kernel_only")]
+    pub optimizers: bool,
+    /// Seeds of the optimizers' benchmark.
+    #[arg(long, default_value_t = 11, requires = "optimizers")]
+    pub seeds: u64,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -241,17 +249,23 @@ pub struct BenchArgs {
 
 #[derive(Debug, Clone, Args)]
 pub struct StudyArgs {
-    /// "paper": the source study's 13 cases. Leave it out and give --problem or --task to
-    /// run the same comparison on your own problem.
+    /// "paper": the source study's 13 cases with DE and GA. "optimizers": every optimizer on
+    /// those cases (or on --problem) at each of --budgets, tested against DE. Leave it out and
+    /// give --problem or --task to run the paper's comparison on your own problem.
     pub name: Option<String>,
     #[command(flatten)]
     pub problem: ProblemArgs,
-    /// Seeds per case and optimizer.
-    #[arg(long, default_value_t = 5)]
-    pub seeds: usize,
-    /// The optimizers to compare, comma-separated; the first is the one the others are tested against.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [OptimizerKind::De, OptimizerKind::Ga])]
+    /// Seeds per case and optimizer (default 5; 11 for the optimizers study).
+    #[arg(long)]
+    pub seeds: Option<usize>,
+    /// The optimizers to compare, comma-separated; the first is the one the others are tested
+    /// against (default de,ga; every optimizer for the optimizers study).
+    #[arg(long, value_enum, value_delimiter = ',')]
     pub optimizers: Vec<OptimizerKind>,
+    /// The optimizers study's budgets, NOF, comma-separated (default 2040,8160: the study's and
+    /// four times it).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["nof", "generations"])]
+    pub budgets: Vec<u64>,
     #[command(flatten)]
     pub budget: BudgetArgs,
     /// Monte Carlo samples per optimum (every seed's, robust cases).

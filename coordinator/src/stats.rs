@@ -1,5 +1,5 @@
 //! Statistics for the study: the Wilcoxon signed-rank test (exact for up
-//! to 20 pairs). Quantiles are the model's one
+//! to 20 pairs) and Holm's correction for a family of tests. Quantiles are the model's one
 //! ([`robopt_worker::stats::quantile`]).
 
 pub use robopt_worker::stats::quantile;
@@ -49,9 +49,39 @@ pub fn wilcoxon_signed_rank(a: &[f64], b: &[f64]) -> Option<(f64, f64)> {
     Some((w_plus, p.min(1.0)))
 }
 
+/// Holm's step-down adjustment of the p-values of a family of tests (Holm
+/// 1979): sorted ascending, the i-th (from 0) of m becomes the largest of
+/// min(1, (m − j) p_(j)) over j ≤ i; returned in the order given. A test
+/// is rejected at level α when its adjusted p is ≤ α.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut adjusted = vec![0.0; m];
+    let mut running = 0.0f64;
+    for (i, &k) in order.iter().enumerate() {
+        running = running.max(((m - i) as f64 * p[k]).min(1.0));
+        adjusted[k] = running;
+    }
+    adjusted
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn holm_steps_down_and_keeps_the_order() {
+        // By hand: sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1 is 0.02,
+        // 0.03, 0.06, 0.04, made non-decreasing: 0.02, 0.03, 0.06, 0.06.
+        let adjusted = holm(&[0.01, 0.04, 0.03, 0.005]);
+        for (a, e) in adjusted.iter().zip([0.03, 0.06, 0.06, 0.02]) {
+            assert!((a - e).abs() < 1e-15, "{adjusted:?}");
+        }
+        // 2 × 0.8 is capped at 1, and the larger p cannot fall below it.
+        assert_eq!(holm(&[0.9, 0.8]), vec![1.0, 1.0]);
+        assert!(holm(&[]).is_empty());
+    }
 
     #[test]
     fn wilcoxon_matches_the_exact_tables() {

@@ -89,3 +89,114 @@ fn the_study_reports_every_case_and_its_costs_reproduce() {
     ]);
     assert_eq!(code, Some(2), "{stderr}");
 }
+
+/// `robopt study optimizers` on one's own (short) problem: every optimizer
+/// at two budgets, each budget's study in its folder, and a summary whose
+/// every figure comes from those studies: medians of the seeds' costs,
+/// Holm-adjusted p-values no smaller than the raw ones, ranks 1..6.
+#[test]
+fn the_optimizers_study_sets_every_optimizer_against_de_at_each_budget() {
+    let dir = scratch("study-optimizers");
+    let problem = dir.join("short.toml");
+    std::fs::write(&problem, "[task]\nduration = 0.3\n").unwrap();
+    let out = dir.join("opt");
+    let args = |extra: &[&'static str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "study",
+            "optimizers",
+            "--problem",
+            problem.to_str().unwrap(),
+            "--seeds",
+            "3",
+            "--mc",
+            "32",
+            "--workers",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let given = args(&["--budgets", "150,300"]);
+    let given: Vec<&str> = given.iter().map(String::as_str).collect();
+    let (code, stdout, stderr) = run(&given);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(stdout.contains("at NOF 150 and 300"), "{stdout}");
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(out.join("optimizers.json")).unwrap()).unwrap();
+    let optimizers: Vec<&str> = summary["optimizers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o.as_str().unwrap())
+        .collect();
+    assert_eq!(optimizers, ["de", "ga", "jde", "shade", "lshade", "cmaes"]);
+    let tables = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    assert!(
+        tables.contains("## Which to use") && tables.contains("## NOF 300"),
+        "{tables}"
+    );
+    for (b, budget) in summary["budgets"].as_array().unwrap().iter().zip([150u64, 300]) {
+        assert_eq!(b["budget_nof"], budget);
+        let study: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join(format!("nof-{budget}/study.json"))).unwrap())
+                .unwrap();
+        for e in study["entries"].as_array().unwrap() {
+            assert_eq!(e["nof"], budget, "every optimizer spends the budget exactly");
+        }
+        let cost = &b["measures"][0];
+        assert_eq!(cost["measure"], "best_cost");
+        for cell in cost["cells"].as_array().unwrap() {
+            let e = study["entries"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|e| e["optimizer"] == cell["optimizer"])
+                .unwrap();
+            let mut costs: Vec<f64> = e["seed_best_costs_m"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_f64().unwrap())
+                .collect();
+            costs.sort_by(f64::total_cmp);
+            assert_eq!(
+                cell["median_m"].as_f64().unwrap(),
+                costs[1],
+                "the median of three seeds"
+            );
+            let rank = cell["rank"].as_f64().unwrap();
+            assert!((1.0..=6.0).contains(&rank));
+            if cell["optimizer"] == "de" {
+                assert!(cell["p"].is_null());
+            } else {
+                let (p, holm) = (cell["p"].as_f64().unwrap(), cell["p_holm"].as_f64().unwrap());
+                assert!(holm >= p && holm <= 1.0, "{cell}");
+            }
+        }
+        assert!(out.join(format!("nof-{budget}/compare.svg")).is_file());
+    }
+    // A finished study is not overwritten without --force; bad budgets are refused.
+    let (code, _, stderr) = run(&given);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("--force"), "{stderr}");
+    for (extra, expected) in [
+        (
+            &["--budgets", "300,300", "--force"][..],
+            "--budgets: 300 is named twice",
+        ),
+        (&["--budgets", "10", "--force"][..], "--nof 10"),
+    ] {
+        let a = args(extra);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let (code, _, stderr) = run(&a);
+        assert_eq!(code, Some(2), "{extra:?}: {stderr}");
+        assert!(stderr.contains(expected), "{extra:?}: {stderr}");
+    }
+    let (code, _, stderr) = run(&["study", "paper", "--budgets", "100"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("--budgets"), "{stderr}");
+}

@@ -38,7 +38,11 @@ pub(crate) fn write_figures(out: &Path, study: &StudyReport, cases: &[(String, P
             continue;
         }
         let names: Vec<&str> = optimizers.iter().map(|(name, _)| name.as_str()).collect();
-        let title = format!("{case}: {}, best cost per function evaluation", names.join(" and "));
+        let listed = match names.split_last() {
+            Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+            _ => names.join(""),
+        };
+        let title = format!("{case}: {listed}, best cost per function evaluation");
         let name = if study.is_paper() {
             format!("compare-{case}.svg")
         } else {

@@ -4,6 +4,7 @@
 
 mod claims;
 mod figures;
+mod optimizers;
 mod report;
 mod runs;
 mod tables;

@@ -40,7 +40,7 @@ fn median_iqr(values: &[f64]) -> (f64, f64) {
 fn cases_of(args: &StudyArgs) -> Result<(String, Vec<(String, Problem)>), RunError> {
     let own = args.problem.problem.is_some() || args.problem.task.is_some();
     match (args.name.as_deref(), own) {
-        (Some("paper"), false) => {
+        (Some("paper" | "optimizers"), false) => {
             let cases = paper::case_names()
                 .into_iter()
                 .map(|name| paper::case(&name).map(|p| (name, p)))
@@ -51,8 +51,12 @@ fn cases_of(args: &StudyArgs) -> Result<(String, Vec<(String, Problem)>), RunErr
         (Some("paper"), true) => Err(RunError::bad_input(
             "study paper runs the study's own 13 cases: leave out --problem/--task, or the name paper to study your problem",
         )),
+        (Some("optimizers"), true) => {
+            let loaded = load_problem(args.problem.problem.as_deref(), args.problem.task.as_deref())?;
+            Ok((loaded.source, vec![(loaded.label, loaded.problem)]))
+        }
         (Some(other), _) => Err(RunError::bad_input(format!(
-            "study {other:?}: the one study built in is \"paper\"; for your own problem give --problem FILE (or --task NAME) without a name"
+            "study {other:?}: the studies built in are \"paper\" and \"optimizers\"; for your own problem give --problem FILE (or --task NAME) without a name"
         ))),
         (None, true) => {
             let loaded = load_problem(args.problem.problem.as_deref(), args.problem.task.as_deref())?;
@@ -64,10 +68,49 @@ fn cases_of(args: &StudyArgs) -> Result<(String, Vec<(String, Problem)>), RunErr
     }
 }
 
+/// What a study runs: its name, its cases, the optimizers (the first is
+/// the one the others are tested against), seeds, Monte Carlo samples.
+pub(crate) struct StudyPlan {
+    pub name: String,
+    pub cases: Vec<(String, Problem)>,
+    pub optimizers: Vec<OptimizerKind>,
+    pub seeds: usize,
+    pub mc: usize,
+}
+
+impl StudyPlan {
+    /// The settings of each optimizer's runs at the flags' budget, or at
+    /// `budget_nof` when given: each optimizer starts from its own
+    /// population (the flag's, or its authors' default for the box) and
+    /// spends the same NOF.
+    fn run_settings(&self, args: &StudyArgs, budget_nof: Option<u64>) -> Result<Vec<RunSettings>, RunError> {
+        let dimension = self.cases[0].1.variables().len();
+        let no_section = crate::input::OptimizerSection::default();
+        let budget = crate::cli::BudgetArgs {
+            nof: budget_nof.or(args.budget.nof),
+            generations: if budget_nof.is_some() {
+                None
+            } else {
+                args.budget.generations
+            },
+            ..args.budget.clone()
+        };
+        let mut plans = Vec::with_capacity(self.optimizers.len());
+        for &optimizer in &self.optimizers {
+            let settings = budget.settings(optimizer, dimension, 1, &no_section)?;
+            crate::run::check_settings(&settings, &Default::default())?;
+            plans.push(settings);
+        }
+        Ok(plans)
+    }
+}
+
 /// `robopt study`.
 pub fn study(args: &StudyArgs) -> Result<String, RunError> {
+    let optimizers_study = args.name.as_deref() == Some("optimizers");
     let (name, cases) = cases_of(args)?;
-    if args.seeds == 0 {
+    let seeds = args.seeds.unwrap_or(if optimizers_study { 11 } else { 5 });
+    if seeds == 0 {
         return Err(RunError::bad_input(
             "--seeds 0: a study needs at least one seed per case",
         ));
@@ -77,34 +120,68 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
     }
+    let chosen: &[OptimizerKind] = match (&args.optimizers[..], optimizers_study) {
+        ([], true) => OptimizerKind::ALL,
+        ([], false) => &[OptimizerKind::De, OptimizerKind::Ga],
+        (given, _) => given,
+    };
     let mut optimizers: Vec<OptimizerKind> = Vec::new();
-    for &kind in &args.optimizers {
+    for &kind in chosen {
         if optimizers.contains(&kind) {
             return Err(RunError::bad_input(format!("--optimizers: {kind} is named twice")));
         }
         optimizers.push(kind);
     }
-    // Each optimizer starts from its own population (the flag's, or its
-    // authors' default for the box) and spends the same NOF.
-    let dimension = cases[0].1.variables().len();
-    let no_section = crate::input::OptimizerSection::default();
-    let mut plans: Vec<RunSettings> = Vec::with_capacity(optimizers.len());
-    for &optimizer in &optimizers {
-        let settings = args.budget.settings(optimizer, dimension, 1, &no_section)?;
-        crate::run::check_settings(&settings, &Default::default())?;
-        plans.push(settings);
-    }
-    let population = plans.iter().map(|s| s.population).max().unwrap_or(0);
-    let steps = cases.iter().map(|(_, p)| p.steps()).max().unwrap_or(0);
+    let budgets: Vec<Option<u64>> = match (&args.budgets[..], optimizers_study) {
+        ([], true) => vec![
+            Some(crate::run::DEFAULT_BUDGET_NOF),
+            Some(4 * crate::run::DEFAULT_BUDGET_NOF),
+        ],
+        ([], false) => vec![None],
+        (_, false) => {
+            return Err(RunError::bad_input(
+                "--budgets: only the optimizers study runs several budgets; give one with --nof",
+            ))
+        }
+        (given, true) => {
+            let mut budgets = Vec::new();
+            for &b in given {
+                if budgets.contains(&Some(b)) {
+                    return Err(RunError::bad_input(format!("--budgets: {b} is named twice")));
+                }
+                budgets.push(Some(b));
+            }
+            budgets
+        }
+    };
+    let plan = StudyPlan {
+        name,
+        cases,
+        optimizers,
+        seeds,
+        mc: args.mc,
+    };
+    let settings: Vec<Vec<RunSettings>> = budgets
+        .iter()
+        .map(|&b| plan.run_settings(args, b))
+        .collect::<Result<_, _>>()?;
+    let population = settings.iter().flatten().map(|s| s.population).max().unwrap_or(0);
+    let steps = plan.cases.iter().map(|(_, p)| p.steps()).max().unwrap_or(0);
     crate::run::check_memory(population, steps, args.pool.spawned())?;
     let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(if name == "paper" {
-            "study-paper".to_string()
-        } else {
-            format!("study-{}", cases[0].0)
+        PathBuf::from("runs").join(match (optimizers_study, plan.name.as_str()) {
+            (true, "paper") => "study-optimizers".to_string(),
+            (true, _) => format!("study-optimizers-{}", plan.cases[0].0),
+            (false, "paper") => "study-paper".to_string(),
+            (false, _) => format!("study-{}", plan.cases[0].0),
         })
     });
-    if out.join("study.json").exists() && !args.force {
+    let finished = if optimizers_study {
+        "optimizers.json"
+    } else {
+        "study.json"
+    };
+    if out.join(finished).exists() && !args.force {
         return Err(RunError::bad_input(format!(
             "--out {}: it already holds a finished study; pass --force to overwrite it",
             out.display()
@@ -114,7 +191,8 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     report::prepare_output(&out, true)?;
 
     let started = Instant::now();
-    let total_nof: u64 = plans.iter().map(|s| s.budget_nof).sum::<u64>() * (cases.len() * args.seeds) as u64;
+    let total_nof: u64 =
+        settings.iter().flatten().map(|s| s.budget_nof).sum::<u64>() * (plan.cases.len() * plan.seeds) as u64;
     let bar = indicatif::ProgressBar::new(total_nof);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} evaluations  {msg}  {eta} left")
@@ -122,12 +200,90 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
     );
     let mut progress = Bar(bar);
     let mut pool = match &options {
-        Some(options) => Some(PoolEvaluator::start(&cases[0].1, 1, options)?),
+        Some(options) => Some(PoolEvaluator::start(&plan.cases[0].1, 1, options)?),
         None => None,
     };
+    let mut studies = Vec::with_capacity(settings.len());
+    for runs in &settings {
+        let study = run_study(&plan, runs, workers, &mut pool, &mut progress);
+        let study = match study {
+            Ok(study) => study,
+            Err(e) => {
+                if let Some(mut pool) = pool.take() {
+                    pool.finish();
+                }
+                return Err(e);
+            }
+        };
+        let folder = if optimizers_study {
+            out.join(format!("nof-{}", runs[0].budget_nof))
+        } else {
+            out.clone()
+        };
+        if optimizers_study {
+            report::prepare_output(&folder, true)?;
+        }
+        write_study(&folder, &study, &plan.cases)?;
+        studies.push(study);
+    }
+    if let Some(mut pool) = pool.take() {
+        pool.finish();
+    }
+    progress.0.finish_and_clear();
+    let wall_s = started.elapsed().as_secs_f64();
+    if optimizers_study {
+        super::optimizers::write_summary(&out, &studies, wall_s)?;
+    }
+    Ok(format!(
+        "study of {} case{} × {} × {} seeds{} (Monte Carlo {} samples) in {wall_s:.1} s\nwrote {}/{}\n",
+        plan.cases.len(),
+        if plan.cases.len() == 1 { "" } else { "s" },
+        plan.optimizers.iter().map(|o| o.name()).collect::<Vec<_>>().join(", "),
+        plan.seeds,
+        if optimizers_study {
+            format!(
+                " at NOF {}",
+                settings
+                    .iter()
+                    .map(|s| s[0].budget_nof.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            )
+        } else {
+            String::new()
+        },
+        plan.mc,
+        out.display(),
+        if optimizers_study {
+            "tables.md, optimizers.json, and per budget nof-*/ with study.json, tables.md and figures"
+        } else {
+            "study.json, tables.md and figures"
+        }
+    ))
+}
 
+/// study.json, tables.md and the figures of `study` into `out`.
+fn write_study(out: &std::path::Path, study: &StudyReport, cases: &[(String, Problem)]) -> Result<(), RunError> {
+    let json = serde_json::to_string_pretty(study).map_err(RunError::because("cannot encode the study"))?;
+    figures::write_figures(out, study, cases)?;
+    write_atomically(&out.join("tables.md"), tables(study).as_bytes())
+        .map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
+    write_atomically(&out.join("study.json"), json.as_bytes())
+        .map_err(RunError::io(format!("cannot write study.json in {}", out.display())))
+}
+
+/// Every case with every optimizer (its runs' settings in `runs`, in the
+/// plan's order) over the seeds, and the Monte Carlo check of each optimum.
+fn run_study(
+    plan: &StudyPlan,
+    runs: &[RunSettings],
+    workers: usize,
+    pool: &mut Option<PoolEvaluator>,
+    progress: &mut Bar,
+) -> Result<StudyReport, RunError> {
+    let started = Instant::now();
     let mut entries = Vec::new();
-    for (case, problem) in &cases {
+    for (case, problem) in &plan.cases {
         let robust = !problem.is_deterministic();
         let centre: Vec<f64> = problem
             .variables()
@@ -138,31 +294,33 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
             Some(crate::interrupt::monte_carlo(
                 problem,
                 &centre,
-                args.mc,
+                plan.mc,
                 1,
                 RunError::failed,
             )?)
         } else {
             None
         };
-        for (&optimizer, plan) in optimizers.iter().zip(&plans) {
-            progress.0.set_message(format!("{case} {optimizer}"));
-            let mut runs: Vec<SeedRun> = Vec::with_capacity(args.seeds);
+        for (&optimizer, settings) in plan.optimizers.iter().zip(runs) {
+            progress
+                .0
+                .set_message(format!("{case} {optimizer} NOF {}", settings.budget_nof));
+            let mut seed_runs: Vec<SeedRun> = Vec::with_capacity(plan.seeds);
             let mut last = None;
-            for seed in 1..=args.seeds as u64 {
-                let settings = RunSettings { seed, ..*plan };
+            for seed in 1..=plan.seeds as u64 {
+                let settings = RunSettings { seed, ..*settings };
                 let (wall0, cpu0) = (Instant::now(), report::cpu_seconds());
                 let (outcome, worker_cpu) = match pool.as_mut() {
                     Some(pool) => {
                         pool.retarget(problem, seed)?;
                         let before = pool.worker_compute_s();
-                        let outcome = optimise(problem, &settings, pool, &mut progress)?;
+                        let outcome = optimise(problem, &settings, pool, progress)?;
                         (outcome, pool.worker_compute_s() - before)
                     }
                     None => {
                         let mut evaluator = InProcess::new(problem, seed);
                         (
-                            optimise(problem, &settings, &mut evaluator as &mut dyn Evaluator, &mut progress)?,
+                            optimise(problem, &settings, &mut evaluator as &mut dyn Evaluator, progress)?,
                             0.0,
                         )
                     }
@@ -173,14 +331,14 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                     Some(crate::interrupt::monte_carlo(
                         problem,
                         &outcome.best_design,
-                        args.mc,
+                        plan.mc,
                         seed,
                         RunError::failed,
                     )?)
                 } else {
                     None
                 };
-                runs.push(SeedRun {
+                seed_runs.push(SeedRun {
                     seed,
                     best_design: crate::report::NamedDesign::new(problem, &outcome.best_design),
                     best_cost_m: outcome.best_cost_m,
@@ -192,43 +350,23 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
                 last = Some(outcome);
             }
             let outcome = last.ok_or_else(|| RunError::failed("no seed ran"))?;
-            entries.push(entry_of(case, problem, optimizer, runs, &outcome, mc_centre));
+            entries.push(entry_of(case, problem, optimizer, seed_runs, &outcome, mc_centre));
         }
     }
-    if let Some(mut pool) = pool.take() {
-        pool.finish();
-    }
-    progress.0.finish_and_clear();
-    let wall_s = started.elapsed().as_secs_f64();
-    let study = StudyReport {
+    Ok(StudyReport {
         version: env!("CARGO_PKG_VERSION"),
-        note: (name == "paper" || cases.iter().any(|(_, p)| report::reconstructed_note(p).is_some()))
+        note: (plan.name == "paper" || plan.cases.iter().any(|(_, p)| report::reconstructed_note(p).is_some()))
             .then_some(RECONSTRUCTED_NOTE),
-        study: name,
-        seeds: args.seeds,
-        optimizers: optimizers.iter().map(|o| o.name().to_string()).collect(),
-        populations: plans.iter().map(|s| s.population).collect(),
-        budget_nof: plans.first().map_or(0, |s| s.budget_nof),
-        mc_samples: args.mc,
+        study: plan.name.clone(),
+        seeds: plan.seeds,
+        optimizers: plan.optimizers.iter().map(|o| o.name().to_string()).collect(),
+        populations: runs.iter().map(|s| s.population).collect(),
+        budget_nof: runs.first().map_or(0, |s| s.budget_nof),
+        mc_samples: plan.mc,
         workers,
-        wall_s,
+        wall_s: started.elapsed().as_secs_f64(),
         entries,
-    };
-    let json = serde_json::to_string_pretty(&study).map_err(RunError::because("cannot encode the study"))?;
-    figures::write_figures(&out, &study, &cases)?;
-    write_atomically(&out.join("tables.md"), tables(&study).as_bytes())
-        .map_err(RunError::io(format!("cannot write tables.md in {}", out.display())))?;
-    write_atomically(&out.join("study.json"), json.as_bytes())
-        .map_err(RunError::io(format!("cannot write study.json in {}", out.display())))?;
-    Ok(format!(
-        "study of {} case{} × {} × {} seeds (Monte Carlo {} samples) in {wall_s:.1} s\nwrote {}/study.json, tables.md and figures\n",
-        cases.len(),
-        if cases.len() == 1 { "" } else { "s" },
-        study.optimizers.join(", "),
-        args.seeds,
-        args.mc,
-        out.display()
-    ))
+    })
 }
 
 /// One case × optimizer from its seeds' runs: the reported design is the
