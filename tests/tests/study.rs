@@ -177,6 +177,26 @@ fn the_optimizers_study_sets_every_optimizer_against_de_at_each_budget() {
                 assert!(holm >= p && holm <= 1.0, "{cell}");
             }
         }
+        // Holm over the case's five tests against DE, by hand.
+        let tested: Vec<&Value> = cost["cells"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| !c["p"].is_null())
+            .collect();
+        assert_eq!(tested.len(), 5);
+        let mut order: Vec<usize> = (0..5).collect();
+        order.sort_by(|&a, &b| {
+            tested[a]["p"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&tested[b]["p"].as_f64().unwrap())
+        });
+        let mut running = 0.0f64;
+        for (i, &k) in order.iter().enumerate() {
+            running = running.max(((5 - i) as f64 * tested[k]["p"].as_f64().unwrap()).min(1.0));
+            assert_eq!(tested[k]["p_holm"].as_f64().unwrap(), running, "{}", tested[k]);
+        }
         assert!(out.join(format!("nof-{budget}/compare.svg")).is_file());
     }
     // A finished study is not overwritten without --force; bad budgets are refused.

@@ -3,8 +3,8 @@
 //! folder `nof-B/` holds that budget's study.json, tables.md and figures);
 //! here each optimizer is set against DE/rand/1/bin, paired by seed, by a
 //! Wilcoxon signed-rank test on the best cost and on the Monte Carlo truth
-//! of each seed's optimum, with Holm's correction over every (case,
-//! optimizer) test of a budget and measure, and ranked per case.
+//! of each seed's optimum, with Holm's correction over each case's tests
+//! (its optimizers against DE) per budget and measure, and ranked per case.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -150,18 +150,22 @@ fn summarise(study: &StudyReport, measure: Measure) -> MeasureSummary {
             });
         }
     }
-    let tested: Vec<usize> = (0..cells.len()).filter(|&i| cells[i].p.is_some()).collect();
-    let adjusted = holm(&tested.iter().filter_map(|&i| cells[i].p).collect::<Vec<_>>());
-    for (&i, &p) in tested.iter().zip(&adjusted) {
-        let cell = &mut cells[i];
-        cell.p_holm = Some(p);
-        let reference_median = cells_median(study, &cell.case, &base, measure);
-        if p <= ALPHA {
-            cell.verdict = if cell.median_m < reference_median {
-                "better"
-            } else {
-                "worse"
-            };
+    // One family per case: its comparisons against DE. (Over every case at
+    // once, 13 × 5 tests, no difference could count with 11 seeds: the
+    // smallest exact p, 2/2¹¹, times 65 is 0.063.)
+    let seeds = study.seeds;
+    for case in study.cases() {
+        let tested: Vec<usize> = (0..cells.len())
+            .filter(|&i| cells[i].case == case && cells[i].p.is_some())
+            .collect();
+        let adjusted = holm(&tested.iter().filter_map(|&i| cells[i].p).collect::<Vec<_>>());
+        for (&i, &p) in tested.iter().zip(&adjusted) {
+            let cell = &mut cells[i];
+            cell.p_holm = Some(p);
+            if p <= ALPHA {
+                // The direction of the paired differences: below DE on most seeds.
+                cell.verdict = if 2 * cell.below_de > seeds { "better" } else { "worse" };
+            }
         }
     }
     let standings = study
@@ -182,10 +186,6 @@ fn summarise(study: &StudyReport, measure: Measure) -> MeasureSummary {
         cells,
         standings,
     }
-}
-
-fn cells_median(study: &StudyReport, case: &str, optimizer: &str, measure: Measure) -> f64 {
-    entry(study, case, optimizer).map_or(f64::NAN, |e| crate::stats::quantile(&measure.of(e), 0.5))
 }
 
 /// Writes optimizers.json and tables.md for the studies of each budget.
@@ -242,8 +242,9 @@ fn markdown(summary: &Summary) -> String {
         md,
         "Every optimizer ran every case with seeds 1–{} at each budget, counted in function evaluations (NOF: every candidate asked for), \
          from its own default initial population. Each seed's optimum was checked by Monte Carlo ({} samples). Each optimizer is set against {base} \
-         paired by seed: Wilcoxon signed-rank test, two-sided (exact), Holm's correction over all its budget's tests of one measure; \
-         \"better\"/\"worse\" means a Holm-adjusted p ≤ {ALPHA}. Ranks are of the medians per case (1 best), averaged over the cases. \
+         paired by seed: Wilcoxon signed-rank test, two-sided (exact), Holm's correction over each case's tests (every optimizer against {base}) per budget and measure; \
+         \"better\"/\"worse\" means a Holm-adjusted p ≤ {ALPHA}, in the direction of most seeds (the test pairs the seeds; \
+         the medians may lie the other way). Ranks are of the medians per case (1 best), averaged over the cases. \
          The whole study took {:.0} s. Each budget's own tables and figures (the convergence of every optimizer, median and IQR band \
          against NOF, per case) are in `nof-<budget>/`.\n",
         summary.seeds, summary.mc_samples, summary.wall_s
