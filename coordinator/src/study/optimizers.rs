@@ -251,6 +251,36 @@ fn markdown(summary: &Summary) -> String {
     );
     let _ = writeln!(md, "## Which to use\n");
     for b in &summary.budgets {
+        let first = |measure: Measure| {
+            b.measures
+                .iter()
+                .find(|m| m.measure == measure)
+                .and_then(|m| m.standings.iter().min_by(|x, y| x.mean_rank.total_cmp(&y.mean_rank)))
+        };
+        if let (Some(truth), Some(cost)) = (first(Measure::MonteCarloTruth), first(Measure::BestCost)) {
+            let _ = writeln!(
+                md,
+                "**At NOF {}, use {}**: its optima have the best Monte Carlo truth on average over the cases (mean rank {:.2} of {}; \
+                 better than {base} in {} cases, worse in {}, after Holm). {}\n",
+                b.budget_nof,
+                truth.optimizer.to_uppercase(),
+                truth.mean_rank,
+                summary.optimizers.len(),
+                truth.better_than_de,
+                truth.worse_than_de,
+                if cost.optimizer == truth.optimizer {
+                    "It also reaches the lowest cost.".to_string()
+                } else {
+                    format!(
+                        "By the cost the optimizers minimise, {} ranks first ({:.2}): a lower 8-run cost is not a truer optimum.",
+                        cost.optimizer.to_uppercase(),
+                        cost.mean_rank
+                    )
+                }
+            );
+        }
+    }
+    for b in &summary.budgets {
         let mut line = format!("- **NOF {}**:", b.budget_nof);
         for m in &b.measures {
             let mut order: Vec<&Standing> = m.standings.iter().collect();
