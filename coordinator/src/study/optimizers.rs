@@ -251,30 +251,42 @@ fn markdown(summary: &Summary) -> String {
     );
     let _ = writeln!(md, "## Which to use\n");
     for b in &summary.budgets {
-        let first = |measure: Measure| {
-            b.measures
-                .iter()
-                .find(|m| m.measure == measure)
-                .and_then(|m| m.standings.iter().min_by(|x, y| x.mean_rank.total_cmp(&y.mean_rank)))
+        // Truly better than DE in the most cases (net of the cases where it
+        // is worse, after Holm), then the best mean rank: a rank alone moves
+        // with differences no test can tell from the seeds' luck.
+        let pick = |measure: Measure| {
+            b.measures.iter().find(|m| m.measure == measure).and_then(|m| {
+                m.standings.iter().min_by(|x, y| {
+                    let net = |s: &Standing| s.better_than_de as i64 - s.worse_than_de as i64;
+                    net(y).cmp(&net(x)).then(x.mean_rank.total_cmp(&y.mean_rank))
+                })
+            })
         };
-        if let (Some(truth), Some(cost)) = (first(Measure::MonteCarloTruth), first(Measure::BestCost)) {
+        if let (Some(truth), Some(cost)) = (pick(Measure::MonteCarloTruth), pick(Measure::BestCost)) {
+            let why = if truth.better_than_de == truth.worse_than_de && truth.better_than_de == 0 {
+                "no test tells it from DE, and it has the best mean rank".to_string()
+            } else {
+                "the most net wins of any".to_string()
+            };
             let _ = writeln!(
                 md,
-                "**At NOF {}, use {}**: its optima have the best Monte Carlo truth on average over the cases (mean rank {:.2} of {}; \
-                 better than {base} in {} cases, worse in {}, after Holm). {}\n",
+                "**At NOF {}, use {}**: by the Monte Carlo truth of its optima it is better than {base} in {} cases and worse in {} \
+                 (after Holm), {why}, mean rank {:.2} of {}. {}\n",
                 b.budget_nof,
                 truth.optimizer.to_uppercase(),
-                truth.mean_rank,
-                summary.optimizers.len(),
                 truth.better_than_de,
                 truth.worse_than_de,
+                truth.mean_rank,
+                summary.optimizers.len(),
                 if cost.optimizer == truth.optimizer {
-                    "It also reaches the lowest cost.".to_string()
+                    "It also wins most by the cost it minimises.".to_string()
                 } else {
                     format!(
-                        "By the cost the optimizers minimise, {} ranks first ({:.2}): a lower 8-run cost is not a truer optimum.",
+                        "By the 8-run cost the optimizers minimise, {} wins most (better than {base} in {} cases, worse in {}): \
+                         a lower cost is not a truer optimum.",
                         cost.optimizer.to_uppercase(),
-                        cost.mean_rank
+                        cost.better_than_de,
+                        cost.worse_than_de
                     )
                 }
             );
