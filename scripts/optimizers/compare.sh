@@ -11,7 +11,8 @@
 # robopt: `robopt bench --optimizers --json --seeds SEEDS`. Printed: the
 # median and quartiles of the best value per optimizer, side by side.
 #
-#   scripts/optimizers/compare.sh [SEEDS]     (default 11; about 2 minutes)
+#   scripts/optimizers/compare.sh [SEEDS]     (default 11; 20 min here, most of it
+#                                             pycma and pygmo in Python)
 #
 # Environment: ROBOPT (a robopt executable; default: cargo build --release
 # here), ROBOPT_OPT_CACHE (the venv; default ~/.cache/robopt-optimizers).
