@@ -131,6 +131,9 @@ pub struct RunArgs {
     pub pool: PoolArgs,
 }
 
+/// The generations of a run whose population is given and budget is not.
+pub const DEFAULT_GENERATIONS: usize = 50;
+
 /// How large a run starts and how much it may spend. Flags win over the
 /// problem file's `[optimizer]` section, which wins over the defaults.
 #[derive(Debug, Clone, Default, Args)]
@@ -143,7 +146,8 @@ pub struct BudgetArgs {
     #[arg(long, conflicts_with = "nof")]
     pub generations: Option<usize>,
     /// Budget in function evaluations (every candidate asked for, the initial population
-    /// included); default 2040, the study's NP 40 x 51. Equal NOF makes optimizers comparable.
+    /// included); default 2040, the study's NP 40 x 51, or with --population NP x 51 (50
+    /// generations). Equal NOF makes optimizers comparable.
     #[arg(long)]
     pub nof: Option<u64>,
 }
@@ -173,10 +177,22 @@ impl BudgetArgs {
                 ))
             }
             (Some(generations), _) => crate::run::RunSettings::by_generations(optimizer, population, generations, seed),
-            (None, nof) => crate::run::RunSettings {
+            (None, Some(nof)) => crate::run::RunSettings {
                 optimizer,
                 population,
-                budget_nof: nof.unwrap_or(crate::run::DEFAULT_BUDGET_NOF),
+                budget_nof: nof,
+                seed,
+            },
+            // No budget given: 50 generations of a population the user
+            // chose (as before budgets were counted in NOF), else the
+            // study's 2040 whatever the optimizer's own population.
+            (None, None) if self.population.or(file.population).is_some() => {
+                crate::run::RunSettings::by_generations(optimizer, population, DEFAULT_GENERATIONS, seed)
+            }
+            (None, None) => crate::run::RunSettings {
+                optimizer,
+                population,
+                budget_nof: crate::run::DEFAULT_BUDGET_NOF,
                 seed,
             },
         };
