@@ -17,23 +17,19 @@ fn short_problem(dir: &Path) -> String {
     path.to_string_lossy().into_owned()
 }
 
+/// A run of the short problem with seed 11, NP 16 over 12 generations
+/// (put a budget of one's own in `extra` with [`run_budget`]).
 fn run(dir: &Path, name: &str, extra: &[&str]) -> Value {
+    run_budget(dir, name, &["--population", "16", "--generations", "12"], extra)
+}
+
+fn run_budget(dir: &Path, name: &str, budget: &[&str], extra: &[&str]) -> Value {
     let out = dir.join(name);
     let problem = short_problem(dir);
-    let mut args = vec![
-        "run",
-        "--problem",
-        &problem,
-        "--population",
-        "16",
-        "--generations",
-        "12",
-        "--seed",
-        "11",
-        "--out",
-    ];
     let out_str = out.to_string_lossy().into_owned();
-    args.push(&out_str);
+    let mut args = vec!["run", "--problem", &problem];
+    args.extend_from_slice(budget);
+    args.extend_from_slice(&["--seed", "11", "--out", &out_str]);
     args.extend_from_slice(extra);
     let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
     assert_eq!(code, Some(0), "robopt {args:?} failed: {stderr}");
@@ -413,11 +409,11 @@ fn every_optimizer_gives_the_same_numbers_whatever_the_workers() {
             .iter()
             .map(|workers| {
                 let pool = unique_pool(&format!("opt-{optimizer}-{workers}"));
-                let mut extra = vec!["--optimizer", optimizer, "--nof", "301", "--workers", workers];
+                let mut extra = vec!["--optimizer", optimizer, "--workers", workers];
                 if *workers != "0" {
                     extra.extend(["--pool", &pool]);
                 }
-                let result = run_nof(dir, &format!("{optimizer}-{workers}"), &extra);
+                let result = run_budget(dir, &format!("{optimizer}-{workers}"), &["--nof", "301"], &extra);
                 if *workers != "0" {
                     assert_pool_gone(&pool);
                 }
@@ -435,16 +431,4 @@ fn every_optimizer_gives_the_same_numbers_whatever_the_workers() {
             );
         }
     }
-}
-
-/// [`run`] with the budget in NOF instead of generations.
-fn run_nof(dir: &Path, name: &str, extra: &[&str]) -> Value {
-    let out = dir.join(name);
-    let problem = short_problem(dir);
-    let out_str = out.to_string_lossy().into_owned();
-    let mut args = vec!["run", "--problem", &problem, "--seed", "11", "--out", &out_str];
-    args.extend_from_slice(extra);
-    let (code, _, stderr) = Proc::start("robopt", &args).finish(RUN_TIMEOUT);
-    assert_eq!(code, Some(0), "robopt {args:?} failed: {stderr}");
-    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
 }

@@ -109,11 +109,7 @@ impl Lshade {
 
 impl Optimizer for Lshade {
     fn ask(&mut self) -> Vec<Point> {
-        if self.engine.g.initialised() {
-            let trials = self.engine.trials();
-            self.engine.g.set_trials(trials);
-        }
-        self.engine.g.asked()
+        self.engine.ask()
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {

@@ -118,8 +118,17 @@ impl Engine {
         (cr, f)
     }
 
+    /// The initial population until it is told, then each generation's trials.
+    pub fn ask(&mut self) -> Vec<Point> {
+        if self.g.initialised() {
+            let trials = self.trials();
+            self.g.set_trials(trials);
+        }
+        self.g.asked()
+    }
+
     /// This generation's trials.
-    pub fn trials(&mut self) -> Vec<Point> {
+    fn trials(&mut self) -> Vec<Point> {
         let np = self.g.population.len();
         let mut order: Vec<usize> = (0..np).collect();
         let population = &self.g.population;
@@ -309,11 +318,7 @@ pub(super) fn check_common(memory_size: usize, archive_rate: f64) -> Result<(), 
 
 impl Optimizer for Shade {
     fn ask(&mut self) -> Vec<Point> {
-        if self.engine.g.initialised() {
-            let trials = self.engine.trials();
-            self.engine.g.set_trials(trials);
-        }
-        self.engine.g.asked()
+        self.engine.ask()
     }
 
     fn tell(&mut self, fitness: &[Fitness]) {

@@ -36,11 +36,7 @@ impl Measure {
     fn of(self, e: &StudyEntry) -> Vec<f64> {
         match self {
             Measure::BestCost => e.seed_best_costs_m.clone(),
-            Measure::MonteCarloTruth => e
-                .seed_runs
-                .iter()
-                .map(|r| r.mc.map_or(r.best_cost_m, |m| m.mean_m))
-                .collect(),
+            Measure::MonteCarloTruth => e.seed_runs.iter().map(|r| r.truth_m()).collect(),
         }
     }
 

@@ -25,6 +25,14 @@ pub struct SeedRun {
     pub history: Vec<GenerationRecord>,
 }
 
+impl SeedRun {
+    /// The truth of its optimum: the Monte Carlo mean (robust cases), else
+    /// its cost, which is exact (deterministic cases).
+    pub fn truth_m(&self) -> f64 {
+        self.mc.map_or(self.best_cost_m, |m| m.mean_m)
+    }
+}
+
 /// How a study picked the design it reports.
 pub const CHOSEN_BY_MONTE_CARLO: &str = "the lowest Monte Carlo mean error among the seeds' optima";
 pub const CHOSEN_BY_COST: &str = "the lowest cost among the seeds' optima (a deterministic case: the cost is exact)";

@@ -380,9 +380,8 @@ fn entry_of(
     outcome: &crate::run::RunOutcome,
     mc_centre: Option<robopt_worker::montecarlo::McStats>,
 ) -> StudyEntry {
-    let truth = |r: &SeedRun| r.mc.map_or(r.best_cost_m, |m| m.mean_m);
     let chosen = (0..runs.len())
-        .min_by(|&a, &b| truth(&runs[a]).total_cmp(&truth(&runs[b])))
+        .min_by(|&a, &b| runs[a].truth_m().total_cmp(&runs[b].truth_m()))
         .unwrap_or(0);
     let costs: Vec<f64> = runs.iter().map(|r| r.best_cost_m).collect();
     let (median, iqr) = median_iqr(&costs);
