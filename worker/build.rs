@@ -37,7 +37,7 @@ fn main() {
     // The worker's model: everything but the process around it.
     sources(&manifest.join("src"), &["serve", "bin"], &mut files);
     // The problem definition it reads.
-    for name in ["problem.rs", "design.rs", "paper.rs"] {
+    for name in ["problem.rs", "planar.rs", "dh.rs", "robust.rs", "design.rs", "paper.rs"] {
         files.push(manifest.join("../protocol/src").join(name));
     }
     files.push(manifest.join("../Cargo.lock"));

@@ -177,7 +177,7 @@ pub fn chain_kernel(designs: usize, rounds: usize) -> Result<Vec<ChainFigures>, 
             }
             rates.push(work * points.len() as f64 / started.elapsed().as_secs_f64());
         }
-        let cost = ChainCost::new(dh, 1);
+        let mut cost = ChainCost::new(dh, 1);
         let mut scalar = Vec::new();
         for _ in 0..rounds.div_ceil(3) {
             let started = Instant::now();

@@ -49,6 +49,24 @@ pub struct ProblemArgs {
     /// A built-in case: paper:cubic-i … paper:cubic-v, paper:quintic-i … paper:quintic-vi, paper:det-cubic, paper:det-quintic.
     #[arg(long, value_name = "NAME")]
     pub task: Option<String>,
+    /// The robust cost's estimator, over the problem's [robust]: oa (the study's array), full-factorial, mc, lhs, sobol.
+    #[arg(long, value_name = "NAME")]
+    pub estimator: Option<String>,
+    /// N, the points of a sampling estimator (mc, lhs; sobol: a power of two).
+    #[arg(long, value_name = "N")]
+    pub samples: Option<i64>,
+    /// R, the disturbance realisations each run is simulated under.
+    #[arg(long, value_name = "R")]
+    pub replicates: Option<i64>,
+    /// The objective over the simulations' errors: mean, mean+ks (with --k), max, quantile (with --q), sn.
+    #[arg(long, value_name = "NAME")]
+    pub objective: Option<String>,
+    /// k of mean+ks: mean + k·standard deviation.
+    #[arg(long, value_name = "K")]
+    pub k: Option<f64>,
+    /// q of quantile, in (0, 1).
+    #[arg(long, value_name = "Q")]
+    pub q: Option<f64>,
 }
 
 /// The design a command looks at: given, or the best of a finished run.
@@ -266,7 +284,8 @@ pub struct BenchArgs {
 #[derive(Debug, Clone, Args)]
 pub struct StudyArgs {
     /// "paper": the source study's 13 cases with DE and GA. "optimizers": every optimizer on
-    /// those cases (or on --problem) at each of --budgets, tested against DE. Leave it out and
+    /// those cases (or on --problem) at each of --budgets, tested against DE. "estimators": every
+    /// robust-cost estimator at each of --simulations, judged by Monte Carlo. Leave it out and
     /// give --problem or --task to run the paper's comparison on your own problem.
     pub name: Option<String>,
     #[command(flatten)]
@@ -287,6 +306,12 @@ pub struct StudyArgs {
     /// Monte Carlo samples per optimum (every seed's, robust cases).
     #[arg(long, default_value_t = 10_000)]
     pub mc: usize,
+    /// The estimators study's budgets, simulations per candidate, comma-separated (default 8,16,64).
+    #[arg(long, value_delimiter = ',')]
+    pub simulations: Vec<usize>,
+    /// The estimators study's designs per case for the rank correlation (default 200).
+    #[arg(long)]
+    pub designs: Option<usize>,
     /// Output folder (default runs/study-paper, or runs/study-<problem>).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,

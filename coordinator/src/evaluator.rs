@@ -3,7 +3,7 @@
 //! their costs back in the same order; it does not know where they ran.
 
 use robopt_protocol::Problem;
-use robopt_worker::{mean_error, CostModel};
+use robopt_worker::CostModel;
 
 use crate::RunError;
 
@@ -17,10 +17,11 @@ pub struct Job {
 }
 
 pub trait Evaluator {
-    /// Mean corner errors (m) of `jobs`, in order. Every job is feasible.
+    /// The costs of `jobs` (the problem's objective over each job's
+    /// simulations), in order. Every job is feasible.
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError>;
-    /// Simulations per job: the runs of the problem's orthogonal array, or
-    /// 1 in the deterministic case.
+    /// Simulations per job: the estimator's runs times the replicates, or 1
+    /// in the deterministic case.
     fn runs(&self) -> usize;
 }
 
@@ -48,7 +49,7 @@ impl Evaluator for InProcess {
                 self.model
                     .corner_errors(&job.design, job.replicate, &self.corners, &mut self.errors)
                     .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
-                Ok(mean_error(&self.errors))
+                Ok(self.model.cost_of(&self.errors))
             })
             .collect()
     }

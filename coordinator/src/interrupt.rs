@@ -62,10 +62,23 @@ pub fn monte_carlo(
     seed: u64,
     bad_input: impl FnOnce(String) -> RunError,
 ) -> Result<robopt_worker::montecarlo::McStats, RunError> {
-    use robopt_worker::montecarlo::{monte_carlo_until, McError};
+    let mut errors = monte_carlo_errors(problem, design, samples, seed, bad_input)?;
+    Ok(robopt_worker::montecarlo::McStats::of(&mut errors))
+}
+
+/// Each Monte Carlo sample's final error, m (+∞ where it diverged), on
+/// every core, stopped by Ctrl-C like [`monte_carlo`].
+pub fn monte_carlo_errors(
+    problem: &robopt_protocol::Problem,
+    design: &[f64],
+    samples: usize,
+    seed: u64,
+    bad_input: impl FnOnce(String) -> RunError,
+) -> Result<Vec<f64>, RunError> {
+    use robopt_worker::montecarlo::{monte_carlo_errors_until, McError};
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    match monte_carlo_until(problem, design, samples, seed, threads, &|| requested().is_some()) {
-        Ok(stats) => Ok(stats),
+    match monte_carlo_errors_until(problem, design, samples, seed, threads, &|| requested().is_some()) {
+        Ok(errors) => Ok(errors),
         Err(McError::Unreachable(e)) => Err(bad_input(e)),
         Err(McError::Stopped) => Err(check()
             .err()

@@ -72,6 +72,8 @@ pub struct RunReport {
     /// Peak resident memory of the largest worker process it started, kB.
     pub worker_peak_rss_kb: u64,
     pub evaluations_per_s: f64,
+    /// How each candidate was costed: estimator, objective, simulations.
+    pub robust: serde_json::Value,
     /// The problem in the schema of its file, defaults filled in.
     pub problem: serde_json::Value,
     /// Variables of the best design at (within 1 % of the range of) a bound.
@@ -83,6 +85,29 @@ pub struct RunReport {
     /// What the worker pool did (absent with --workers 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pool: Option<crate::pool::PoolReport>,
+}
+
+/// How a candidate of `problem` is costed, for result.json and `cost
+/// --json`: the estimator ("nominal" for the one run of a deterministic
+/// problem), its samples and replicates, the objective (its name, its label
+/// and k or q), the unit of the cost, the simulations per candidate and the
+/// redraw rule; with `cost` given under objective `sn`, its S/N in dB.
+pub fn robust_json(problem: &Problem, cost: Option<f64>) -> serde_json::Value {
+    let robust = problem.robust();
+    let mut value = serde_json::json!({
+        "estimator": if problem.is_deterministic() { "nominal" } else { robust.estimator.name() },
+        "samples": robust.samples,
+        "replicates": robust.replicates,
+        "objective": robust.objective,
+        "objective_label": robust.objective.label(),
+        "cost_unit": robust.objective.unit(),
+        "simulations_per_candidate": robopt_worker::cost::runs(problem),
+        "common_random_numbers": problem.redraw(),
+    });
+    if let (robopt_protocol::Objective::Sn, Some(cost), Some(map)) = (robust.objective, cost, value.as_object_mut()) {
+        map.insert("sn_db".into(), serde_json::json!(robopt_worker::sn_db(cost)));
+    }
+    value
 }
 
 /// Whether an output rests on the reconstructed defaults of SPEC §3.
@@ -136,6 +161,7 @@ impl RunReport {
     ) -> RunReport {
         let (peak_rss_kb, worker_peak_rss_kb) = peak_rss_kb();
         let flags = at_bounds(problem, &outcome.best_design);
+        let outcome_cost = outcome.best_cost_m;
         RunReport {
             version: env!("CARGO_PKG_VERSION"),
             task: label.to_string(),
@@ -150,6 +176,7 @@ impl RunReport {
             cpu_s,
             peak_rss_kb,
             worker_peak_rss_kb,
+            robust: robust_json(problem, Some(outcome_cost)),
             problem: problem.to_json(),
             at_bounds: flags,
             note: reconstructed_note(problem),

@@ -2,7 +2,7 @@
 //! no algorithm (that is the [`Optimizer`]'s) and no transport (that is the
 //! [`Evaluator`]'s); progress and history hook in through [`RunObserver`].
 
-use robopt_protocol::Problem;
+use robopt_protocol::{Problem, Redraw};
 use robopt_worker::cost::feasibility;
 use serde::{Deserialize, Serialize};
 
@@ -299,7 +299,7 @@ impl RunState {
         let left = usize::try_from(self.settings.budget_nof.saturating_sub(self.nof)).unwrap_or(usize::MAX);
         let cut_short = points.len() > left;
         points.truncate(left);
-        let fresh_noise = !problem.common_random_numbers();
+        let redraw = problem.redraw();
         let mut fitness: Vec<Fitness> = Vec::with_capacity(points.len());
         let mut jobs = Vec::new();
         let mut job_slots = Vec::new();
@@ -310,12 +310,12 @@ impl RunState {
             let design = point.clone();
             let check = feasibility(problem, &design);
             if check.is_feasible() {
-                // Each evaluation's own realisation is numbered by its place
-                // in the run (1, 2, …), never by where or when it ran.
-                let replicate = if fresh_noise {
-                    u32::try_from(self.nof + i as u64 + 1).unwrap_or(u32::MAX)
-                } else {
-                    0
+                // An evaluation's draw is numbered by its place in the run
+                // (1, 2, …) or its generation, never by where or when it ran.
+                let replicate = match redraw {
+                    Redraw::Never => 0,
+                    Redraw::PerGeneration => u32::try_from(self.next_generation).unwrap_or(u32::MAX),
+                    Redraw::PerEvaluation => u32::try_from(self.nof + i as u64 + 1).unwrap_or(u32::MAX),
                 };
                 jobs.push(Job { design, replicate });
                 job_slots.push(i);

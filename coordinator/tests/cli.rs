@@ -558,3 +558,123 @@ fn bad_remote_settings_are_refused_before_anything_starts() {
         stderr(&output)
     );
 }
+
+#[test]
+fn bad_robust_sections_and_flags_are_refused_and_leave_nothing() {
+    let scratch = scratch("robust");
+    let dir = scratch.path();
+    let out = dir.join("out");
+    let out_str = out.to_str().unwrap();
+    let cases = [
+        ("estimator = \"latin\"", "robust.estimator = \"latin\""),
+        ("objective = \"median\"", "robust.objective = \"median\""),
+        ("estimator = \"mc\"\nsamples = 1", "robust.samples = 1"),
+        ("estimator = \"sobol\"\nsamples = 24", "robust.samples = 24"),
+        (
+            "estimator = \"lhs\"\nobjective = \"quantile\"\nq = 1.5",
+            "robust.q = 1.5",
+        ),
+        ("replicates = 0", "robust.replicates = 0"),
+        ("objective = \"quantile\"\nq = 0.9", "robust.objective = \"quantile\""),
+    ];
+    for (section, expected) in cases {
+        let bad = write(dir, "bad.toml", &format!("[robust]\n{section}\n"));
+        for command in [
+            vec!["run", "--workers", "0", "--problem", &bad, "--out", out_str],
+            vec!["cost", "--problem", &bad, "--design", "0.4,0.4,2,2", "--json"],
+            vec!["verify", "--problem", &bad, "--design", "0.4,0.4,2,2", "--mc", "10"],
+        ] {
+            assert_refused(&robopt(&command), expected);
+            assert!(!out.exists(), "{section}: nothing written");
+        }
+    }
+    // The same keys by flag, on a DH arm too; the message names the value.
+    let dh = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/elbow-3r.toml");
+    for (flags, expected) in [
+        (vec!["--estimator", "sobol", "--samples", "12"], "robust.samples = 12"),
+        (
+            vec!["--estimator", "oa", "--objective", "quantile", "--q", "0.5"],
+            "robust.objective = \"quantile\"",
+        ),
+        (vec!["--replicates", "0"], "robust.replicates = 0"),
+        (vec!["--estimator", "nope"], "robust.estimator = \"nope\""),
+    ] {
+        let mut command = vec!["run", "--workers", "0", "--problem", dh, "--out", out_str];
+        command.extend(flags);
+        assert_refused(&robopt(&command), expected);
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn cost_and_verify_say_which_estimator_and_objective_and_agree_with_each_other() {
+    let scratch = scratch("estimators");
+    let dir = scratch.path();
+    let problem = write(
+        dir,
+        "p.toml",
+        "[robust]\nestimator = \"lhs\"\nsamples = 24\nreplicates = 2\nobjective = \"sn\"\n",
+    );
+    let cost = json(&robopt(&[
+        "cost",
+        "--problem",
+        &problem,
+        "--design",
+        "0.45,0.4,2,1.5",
+        "--json",
+    ]));
+    assert_eq!(cost["robust"]["estimator"], "lhs");
+    assert_eq!(cost["robust"]["simulations_per_candidate"], 48);
+    assert_eq!(cost["robust"]["objective"]["name"], "sn");
+    assert_eq!(cost["robust"]["cost_unit"], "m²");
+    let errors: Vec<f64> = cost["corner_errors_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_f64().unwrap())
+        .collect();
+    assert_eq!(errors.len(), 48);
+    let mean_square = errors.iter().map(|e| e * e).sum::<f64>() / 48.0;
+    assert!((cost["cost"].as_f64().unwrap() - mean_square).abs() <= 1e-15 * mean_square);
+    let db = cost["robust"]["sn_db"].as_f64().unwrap();
+    assert!((db + 10.0 * mean_square.log10()).abs() < 1e-9, "{db}");
+
+    let verify = json(&robopt(&[
+        "verify",
+        "--problem",
+        &problem,
+        "--design",
+        "0.45,0.4,2,1.5",
+        "--mc",
+        "2000",
+        "--json",
+    ]));
+    let estimators = verify["estimators"].as_array().unwrap();
+    assert_eq!(estimators.len(), 5);
+    let lhs = estimators
+        .iter()
+        .find(|e| e["estimator"] == "lhs 24")
+        .expect("the problem's own estimator");
+    assert_eq!(lhs["cost"], cost["cost"], "verify costs as cost does");
+    let truth = &verify["truth"];
+    assert!(truth["low"].as_f64().unwrap() < truth["value"].as_f64().unwrap());
+    assert!(truth["value"].as_f64().unwrap() < truth["high"].as_f64().unwrap());
+    // A run's result.json says how it costed.
+    let out = dir.join("run");
+    let run = robopt(&[
+        "run",
+        "--problem",
+        &problem,
+        "--workers",
+        "0",
+        "--nof",
+        "80",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let result: Value = serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["robust"]["simulations_per_candidate"], 48);
+    assert_eq!(result["problem"]["robust"]["estimator"], "lhs");
+    assert!(result["robust"]["sn_db"].as_f64().unwrap() > 0.0);
+}

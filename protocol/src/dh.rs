@@ -12,6 +12,7 @@
 use std::fmt::Write as _;
 
 use crate::planar::{Trajectory, MAX_STEPS, MIN_STEPS};
+use crate::robust::{Redraw, Robust};
 use crate::ProblemError;
 
 /// Joints a chain may have.
@@ -189,9 +190,13 @@ pub struct DhProblem {
     pub torque_sigma: Vec<f64>,
     /// AR(1) weight; default 0.8.
     pub phi: f64,
-    pub common_random_numbers: bool,
+    /// When the realisations are drawn anew; default never (common random
+    /// numbers).
+    pub common_random_numbers: Redraw,
     /// Euler step, s; default 0.001.
     pub dt: f64,
+    /// How the robust cost is estimated and scored.
+    pub robust: Robust,
 }
 
 impl DhProblem {
@@ -252,7 +257,7 @@ impl DhProblem {
     pub fn from_table(root: &toml::Table) -> Result<DhProblem, ProblemError> {
         for key in root.keys() {
             match key.as_str() {
-                "arm" | "task" | "disturbance" | "simulation" => {}
+                "arm" | "task" | "disturbance" | "simulation" | "robust" => {}
                 "bounds" | "tolerance" => {
                     return Err(ProblemError::invalid(
                         format!("[{key}]"),
@@ -263,7 +268,7 @@ impl DhProblem {
                         ),
                     ))
                 }
-                other => return Err(unknown(other, "a problem's sections are arm, task, disturbance, simulation")),
+                other => return Err(unknown(other, "a problem's sections are arm, task, disturbance, simulation, robust")),
             }
         }
         let mut arm = Reader::section(root, "arm")?;
@@ -344,7 +349,11 @@ impl DhProblem {
                 "an AR(1) weight must satisfy |phi| < 1",
             ));
         }
-        let common_random_numbers = disturbance.boolean("common_random_numbers")?.unwrap_or(true);
+        let redraw_path = disturbance.path("common_random_numbers");
+        let common_random_numbers = match disturbance.get("common_random_numbers") {
+            None => Redraw::Never,
+            Some(value) => Redraw::from_toml(&redraw_path, value)?,
+        };
         disturbance.finish()?;
 
         let mut simulation = Reader::optional_section(root, "simulation")?;
@@ -375,8 +384,11 @@ impl DhProblem {
             phi,
             common_random_numbers,
             dt,
+            robust: Robust::default(),
         };
         problem.validate()?;
+        let robust = Robust::from_toml(root.get("robust"), problem.noise_factors().len())?;
+        let problem = DhProblem { robust, ..problem };
         Ok(problem)
     }
 
@@ -479,8 +491,9 @@ impl DhProblem {
         }
         let _ = writeln!(t, "\n[disturbance]\ntorque_sigma = {}", toml_list(&self.torque_sigma));
         let _ = writeln!(t, "phi = {}", float(self.phi));
-        let _ = writeln!(t, "common_random_numbers = {}", self.common_random_numbers);
+        let _ = writeln!(t, "common_random_numbers = {}", self.common_random_numbers.to_toml());
         let _ = writeln!(t, "\n[simulation]\ndt = {}", float(self.dt));
+        let _ = write!(t, "\n[robust]\n{}", self.robust.to_toml());
         t
     }
 }
@@ -586,15 +599,6 @@ impl<'a> Reader<'a> {
     fn number(&mut self, key: &str) -> Result<Option<f64>, ProblemError> {
         let path = self.path(key);
         self.get(key).map(|v| number(&path, v)).transpose()
-    }
-
-    fn boolean(&mut self, key: &str) -> Result<Option<bool>, ProblemError> {
-        let path = self.path(key);
-        match self.get(key) {
-            None => Ok(None),
-            Some(toml::Value::Boolean(b)) => Ok(Some(*b)),
-            Some(other) => Err(ProblemError::invalid(path, other, "must be true or false")),
-        }
     }
 
     fn text(&mut self, key: &str) -> Result<Option<String>, ProblemError> {

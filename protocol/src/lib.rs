@@ -13,6 +13,7 @@ pub mod planar;
 pub mod problem;
 #[cfg(feature = "transport")]
 pub mod remote;
+pub mod robust;
 #[cfg(feature = "transport")]
 pub mod services;
 
@@ -21,5 +22,6 @@ pub use dh::DhProblem;
 pub use error::ProblemError;
 pub use planar::{Bounds, Disturbance, PlanarProblem, SimulationSettings, Task, Tolerance, Trajectory};
 pub use problem::Problem;
+pub use robust::{Estimator, Objective, Redraw, Robust};
 #[cfg(feature = "transport")]
 pub use services::PROTOCOL_VERSION;

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::robust::{Redraw, Robust};
 use crate::ProblemError;
 
 /// The joint-space time law `r(s)` of the trajectory.
@@ -148,8 +149,9 @@ pub struct Disturbance {
     pub phi: f64,
     /// true (default): every candidate of a run sees the same realisations
     /// (common random numbers), so the cost is a function of design and
-    /// seed; false: each evaluation draws its own.
-    pub common_random_numbers: bool,
+    /// seed; false: each evaluation draws its own; "per-generation": every
+    /// generation draws anew.
+    pub common_random_numbers: Redraw,
 }
 
 impl Default for Disturbance {
@@ -157,7 +159,7 @@ impl Default for Disturbance {
         Disturbance {
             torque_sigma: [0.01, 0.01],
             phi: 0.8,
-            common_random_numbers: true,
+            common_random_numbers: Redraw::Never,
         }
     }
 }
@@ -199,6 +201,9 @@ pub struct PlanarProblem {
     pub tolerance: Tolerance,
     pub disturbance: Disturbance,
     pub simulation: SimulationSettings,
+    /// How the robust cost is estimated and scored; default the study's L8
+    /// mean.
+    pub robust: Robust,
 }
 
 /// Fewest steps one simulation may take: `dt = 1.0` on a 1 s task is no

@@ -176,11 +176,38 @@ impl Problem {
         }
     }
 
-    /// Whether every candidate sees the same disturbance realisations.
-    pub fn common_random_numbers(&self) -> bool {
+    /// When the disturbance realisations (and a sampling estimator's
+    /// points) are drawn anew.
+    pub fn redraw(&self) -> crate::Redraw {
         match self {
             Problem::Planar(p) => p.disturbance.common_random_numbers,
             Problem::Dh(p) => p.common_random_numbers,
+        }
+    }
+
+    /// How the robust cost is estimated and scored.
+    pub fn robust(&self) -> &crate::Robust {
+        match self {
+            Problem::Planar(p) => &p.robust,
+            Problem::Dh(p) => &p.robust,
+        }
+    }
+
+    /// Replaces the `[robust]` section (already validated for this
+    /// problem's noise factors).
+    pub fn set_robust(&mut self, robust: crate::Robust) {
+        match self {
+            Problem::Planar(p) => p.robust = robust,
+            Problem::Dh(p) => p.robust = robust,
+        }
+    }
+
+    /// The noise factors the estimators perturb: l1, l2, m1, m2 of the
+    /// planar arm; the toleranced parameters of a DH chain.
+    pub fn noise_factor_count(&self) -> usize {
+        match self {
+            Problem::Planar(_) => 4,
+            Problem::Dh(p) => p.noise_factors().len(),
         }
     }
 

@@ -24,8 +24,13 @@ fn run(dir: &Path, name: &str, extra: &[&str]) -> Value {
 }
 
 fn run_budget(dir: &Path, name: &str, budget: &[&str], extra: &[&str]) -> Value {
-    let out = dir.join(name);
     let problem = short_problem(dir);
+    run_problem(dir, name, &problem, budget, extra)
+}
+
+fn run_problem(dir: &Path, name: &str, problem: &str, budget: &[&str], extra: &[&str]) -> Value {
+    let out = dir.join(name);
+    let problem = problem.to_string();
     let out_str = out.to_string_lossy().into_owned();
     let mut args = vec!["run", "--problem", &problem];
     args.extend_from_slice(budget);
@@ -427,6 +432,75 @@ fn every_optimizer_gives_the_same_numbers_whatever_the_workers() {
                 numbers(&results[0]),
                 numbers(other),
                 "{optimizer}: in-process vs {} workers",
+                other["workers"]
+            );
+        }
+    }
+}
+
+#[test]
+fn every_estimator_and_redraw_gives_the_same_numbers_whatever_the_workers() {
+    let scratch = scratch("every-estimator");
+    let dir: &Path = scratch.as_ref();
+    // Items of 8 split a candidate's simulations; 12 samples leave a part
+    // block; replicates, redraws and every objective go through the pool.
+    let cases = [
+        (
+            "sobol",
+            "common_random_numbers = \"per-generation\"",
+            "estimator = \"sobol\"\nsamples = 16\nreplicates = 2\nobjective = \"mean+ks\"\nk = 2.0",
+        ),
+        (
+            "lhs",
+            "common_random_numbers = false",
+            "estimator = \"lhs\"\nsamples = 12\nobjective = \"quantile\"\nq = 0.8",
+        ),
+        (
+            "ff",
+            "common_random_numbers = true",
+            "estimator = \"full-factorial\"\nobjective = \"sn\"",
+        ),
+        (
+            "oa",
+            "common_random_numbers = \"per-generation\"",
+            "replicates = 3\nobjective = \"max\"",
+        ),
+    ];
+    for (name, redraw, robust) in cases {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &path,
+            format!("[task]\nduration = 0.5\n[disturbance]\n{redraw}\n[robust]\n{robust}\n"),
+        )
+        .unwrap();
+        let problem = path.to_string_lossy().into_owned();
+        let results: Vec<Value> = ["0", "1", "3"]
+            .iter()
+            .map(|workers| {
+                let pool = unique_pool(&format!("est-{name}-{workers}"));
+                let mut extra = vec!["--workers", workers];
+                if *workers != "0" {
+                    extra.extend(["--pool", &pool]);
+                }
+                let result = run_problem(dir, &format!("{name}-{workers}"), &problem, &["--nof", "161"], &extra);
+                if *workers != "0" {
+                    assert_pool_gone(&pool);
+                }
+                result
+            })
+            .collect();
+        let sims = results[0]["robust"]["simulations_per_candidate"].as_u64().unwrap();
+        assert_eq!(
+            sims,
+            [32, 12, 16, 24][cases.iter().position(|c| c.0 == name).unwrap()],
+            "{name}"
+        );
+        assert_eq!(results[0]["corner_simulations"].as_u64().unwrap() % sims, 0, "{name}");
+        for other in &results[1..] {
+            assert_eq!(
+                numbers(&results[0]),
+                numbers(other),
+                "{name}: in-process vs {} workers",
                 other["workers"]
             );
         }

@@ -220,3 +220,114 @@ fn the_optimizers_study_sets_every_optimizer_against_de_at_each_budget() {
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("--budgets"), "{stderr}");
 }
+
+#[test]
+fn the_estimators_study_reports_every_estimator_and_its_optima_reproduce() {
+    let dir = scratch("study-estimators");
+    let out = dir.join("est");
+    let out_str = out.to_str().unwrap();
+    let args = [
+        "study",
+        "estimators",
+        "--task",
+        "paper:cubic-v",
+        "--seeds",
+        "2",
+        "--designs",
+        "12",
+        "--mc",
+        "200",
+        "--nof",
+        "120",
+        "--simulations",
+        "8,16",
+        "--workers",
+        "2",
+        "--out",
+        out_str,
+    ];
+    let (code, _, stderr) = run(&args);
+    assert_eq!(code, Some(0), "{stderr}");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(out.join("estimators.json")).unwrap()).unwrap();
+    // Five estimators at 8 and 16, but the 16-corner full factorial at 16 only.
+    let correlations = report["correlations"].as_array().unwrap();
+    assert_eq!(correlations.len(), 9);
+    for c in correlations {
+        let rho = c["spearman"].as_f64().unwrap();
+        assert!((-1.0..=1.0).contains(&rho), "{c}");
+    }
+    // And the L8 redrawn per generation beside them in the optimisations.
+    let optima = report["optima"].as_array().unwrap();
+    assert_eq!(optima.len(), 11);
+    let tables = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    for estimator in ["oa", "full-factorial", "mc", "lhs", "sobol", "oa per-generation"] {
+        assert!(tables.contains(&format!("| {estimator} | 8 |")) || estimator == "full-factorial");
+        assert!(
+            tables.contains(&format!("| {estimator} | 16 |")),
+            "{estimator} in tables.md"
+        );
+    }
+    let svg = std::fs::read_to_string(out.join("truth-cubic-v.svg")).unwrap();
+    assert!(svg.contains("simulations per candidate") && svg.contains("Monte Carlo mean error of the optimum (m"));
+    // An optimum's reported truth is what `verify` says of it, and its cost
+    // what `cost` gives with its estimator.
+    let sobol = optima
+        .iter()
+        .find(|o| o["estimator"] == "sobol" && o["simulations"] == 16)
+        .unwrap();
+    let seed = &sobol["seeds"][1];
+    let design: Vec<String> = seed["best_design"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+    let design = design.join(",");
+    let (code, stdout, stderr) = run(&[
+        "cost",
+        "--task",
+        "paper:cubic-v",
+        "--estimator",
+        "sobol",
+        "--samples",
+        "16",
+        "--design",
+        &design,
+        "--seed",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let cost: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(cost["cost"], seed["best_cost_m"]);
+    let (code, stdout, stderr) = run(&[
+        "verify",
+        "--task",
+        "paper:cubic-v",
+        "--design",
+        &design,
+        "--seed",
+        "2",
+        "--mc",
+        "200",
+        "--json",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let verify: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(verify["mc"]["mean_m"], seed["truth_m"]);
+    // Bad input: exit 2 and nothing written.
+    let bad = dir.join("bad");
+    for (flags, expected) in [
+        (vec!["--simulations", "1"], "--simulations 1"),
+        (vec!["--designs", "2"], "--designs 2"),
+        (vec!["--task", "paper:det-cubic"], "no tolerance and no disturbance"),
+        (vec!["--budgets", "100"], "--nof"),
+    ] {
+        let mut args = vec!["study", "estimators", "--out", bad.to_str().unwrap()];
+        args.extend(flags);
+        let (code, _, stderr) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{stderr}");
+        assert!(!bad.exists());
+    }
+}

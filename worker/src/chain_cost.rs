@@ -4,6 +4,7 @@
 //! lane kernel; the cost is the mean of the runs' final errors.
 
 use robopt_protocol::dh::{DhProblem, Key, LinkBody, Param, TaskPoints};
+use robopt_protocol::{Estimator, Redraw};
 
 use crate::chain::{
     self, Body, Chain, ChainTask, Endpoints, Link, OrthogonalArray, Outcome, Parameter, ParameterKey, Plan, PlanError,
@@ -11,7 +12,7 @@ use crate::chain::{
 };
 use crate::constraints::Feasibility;
 use crate::cost::CannotSimulate;
-use crate::disturbance;
+use crate::estimator::{DrawCache, Simulations, MAX_CACHED_BYTES};
 use crate::simulation::diverged;
 
 /// The chain's parameter of a problem's key.
@@ -126,11 +127,6 @@ fn array_of(problem: &DhProblem) -> OrthogonalArray {
         .unwrap_or_else(|e| panic!("a validated problem has an array: {e}"))
 }
 
-/// The runs one cost takes: 2^p of the array, or 1 without noise factors.
-pub fn run_count(problem: &DhProblem) -> usize {
-    array_of(problem).runs()
-}
-
 /// Why a design vector does not fit the problem.
 pub fn wrong_length(design: &[f64], variables: usize) -> String {
     format!(
@@ -169,21 +165,40 @@ struct CachedPlan {
     plan: Result<Plan, PlanError>,
 }
 
+/// The simulations of a cost of `problem` under `seed`: its estimator's
+/// runs over the noise factors (the array's for `oa`), times its replicates;
+/// one nominal run for a deterministic problem.
+fn simulations(problem: &DhProblem, seed: u64) -> Simulations {
+    if problem.is_deterministic() {
+        return Simulations::nominal(seed);
+    }
+    let array = array_of(problem);
+    let factors = problem.noise_factors().len();
+    let levels = (0..array.runs())
+        .flat_map(|run| (0..factors).map(move |f| (run, f)))
+        .map(|(run, f)| if array.factor_level(run, f) == 1 { -1.0 } else { 1.0 })
+        .collect();
+    Simulations::new(&problem.robust, seed, factors, array.runs(), levels)
+}
+
+/// The simulations one cost takes: the estimator's runs (2^p of the array,
+/// or 1 without noise factors, for `oa`) times the replicates.
+pub fn run_count(problem: &DhProblem) -> usize {
+    simulations(problem, 0).count()
+}
+
 /// Costs designs of one DH problem under one seed.
 #[derive(Debug, Clone)]
 pub struct ChainCost {
     problem: DhProblem,
-    seed: u64,
     variables: usize,
     factors: Vec<chain::NoiseFactor>,
     /// The array the factors pick (L1: the one nominal run).
     array: OrthogonalArray,
-    /// Each run's common realisation (step-major), when the disturbance is
-    /// on and common random numbers are used.
-    common: Option<Vec<Vec<f64>>>,
-    /// Scratch: one run's fresh realisation; the asked-for runs' chains,
-    /// disturbance and outcomes.
-    fresh: Vec<f64>,
+    simulations: Simulations,
+    /// Each simulation's realisation (step-major) of the current draw.
+    realisations: DrawCache<Vec<f64>>,
+    /// Scratch: the asked-for simulations' chains, disturbance and outcomes.
     chains: Vec<Chain>,
     noise: RunNoise,
     outcomes: Vec<Outcome>,
@@ -193,41 +208,46 @@ pub struct ChainCost {
 impl ChainCost {
     /// `problem` must have passed its validation.
     pub fn new(problem: &DhProblem, seed: u64) -> ChainCost {
-        let mut model = ChainCost {
+        let simulations = simulations(problem, seed);
+        let bytes = simulations.count() * problem.steps() * problem.joints() * 8;
+        ChainCost {
             problem: problem.clone(),
-            seed,
             variables: problem.variables().len(),
             factors: noise_factors(problem),
             array: array_of(problem),
-            common: None,
-            fresh: Vec::new(),
+            realisations: DrawCache::new(simulations.count(), bytes <= MAX_CACHED_BYTES),
+            simulations,
             chains: Vec::new(),
             noise: RunNoise::default(),
             outcomes: Vec::new(),
             plan: None,
-        };
-        if model.disturbed() && problem.common_random_numbers {
-            let realisations = (0..model.runs()).map(|run| model.realisation(run, 0)).collect();
-            model.common = Some(realisations);
         }
-        model
     }
 
     fn disturbed(&self) -> bool {
         self.problem.torque_sigma.iter().any(|&s| s != 0.0)
     }
 
-    /// Run `run`'s realisation of replicate `replicate` (stream
-    /// (seed, run, replicate)).
-    fn realisation(&self, run: usize, replicate: u32) -> Vec<f64> {
-        let mut out = vec![0.0; self.problem.steps() * self.problem.joints()];
-        let mut rng = disturbance::stream(self.seed, run as u32, replicate);
-        fill_ar1_joints(&mut rng, &self.problem.torque_sigma, self.problem.phi, &mut out);
+    /// The draw of an evaluation's `replicate` under the problem's rule.
+    fn draw(&self, replicate: u32) -> u32 {
+        match self.problem.common_random_numbers {
+            Redraw::Never => 0,
+            _ => replicate,
+        }
+    }
+
+    /// Simulation `s`'s realisation of draw `draw` (stream
+    /// [`Simulations::noise_stream`]).
+    fn realisation(simulations: &Simulations, problem: &DhProblem, draw: u32, s: usize) -> Vec<f64> {
+        let mut out = vec![0.0; problem.steps() * problem.joints()];
+        let mut rng = simulations.noise_stream(draw, s);
+        fill_ar1_joints(&mut rng, &problem.torque_sigma, problem.phi, &mut out);
         out
     }
 
+    /// Simulations of one cost.
     pub fn runs(&self) -> usize {
-        self.array.runs()
+        self.simulations.count()
     }
 
     pub fn variables(&self) -> usize {
@@ -236,6 +256,23 @@ impl ChainCost {
 
     pub fn problem(&self) -> &DhProblem {
         &self.problem
+    }
+
+    /// The chain simulation `s` of draw `draw` simulates: each noise factor
+    /// at nominal + t·u of its run.
+    fn simulated_chain(&mut self, nominal: &Chain, draw: u32, s: usize) -> Result<Chain, CannotSimulate> {
+        let (run, _) = self.simulations.run_and_replicate(s);
+        let u = self.simulations.point(draw, run);
+        let mut chain = *nominal;
+        for (factor, &u) in self.factors.iter().zip(u) {
+            let value = nominal
+                .get(factor.parameter)
+                .map_err(|e| CannotSimulate(e.to_string()))?;
+            chain
+                .set(factor.parameter, value + factor.tolerance * u)
+                .map_err(|e| CannotSimulate(e.to_string()))?;
+        }
+        Ok(chain)
     }
 
     /// The nominal chain and plan of `design`, built once per design.
@@ -264,40 +301,43 @@ impl ChainCost {
         }
     }
 
-    /// The chains of every run of `design`, in array row order.
-    pub fn run_chains(&self, design: &[f64]) -> Result<Vec<Chain>, CannotSimulate> {
+    /// The chains of every simulation of `design` in draw 0, in simulation
+    /// order.
+    pub fn run_chains(&mut self, design: &[f64]) -> Result<Vec<Chain>, CannotSimulate> {
         if design.len() != self.variables {
             return Err(CannotSimulate(wrong_length(design, self.variables)));
         }
         let nominal = nominal_chain(&self.problem, design);
-        chain::run_chains(&nominal, &self.factors)
-            .map(|(_, chains)| chains)
-            .map_err(|e| CannotSimulate(e.to_string()))
+        (0..self.runs()).map(|s| self.simulated_chain(&nominal, 0, s)).collect()
     }
 
-    /// The disturbance run `run` of `replicate` sees (step-major; empty
-    /// without disturbance): the common realisation, or a fresh one.
-    pub fn realisation_of(&self, run: usize, replicate: u32) -> Vec<f64> {
-        match &self.common {
-            _ if !self.disturbed() => Vec::new(),
-            Some(common) => common[run].clone(),
-            None => self.realisation(run, replicate),
+    /// The disturbance simulation `s` of draw `replicate` sees (step-major;
+    /// empty without disturbance).
+    pub fn realisation_of(&self, s: usize, replicate: u32) -> Vec<f64> {
+        if !self.disturbed() {
+            return Vec::new();
         }
+        Self::realisation(&self.simulations, &self.problem, self.draw(replicate), s)
     }
 
-    /// The array ("L16", or "nominal" for one run without noise factors),
-    /// its columns the factors take, the parameters each run sets (the
-    /// noise factors; the variables for the one nominal run) and their
-    /// values per run, as `robopt cost` reports them.
-    pub fn describe_runs(&self, design: &[f64]) -> (String, Vec<usize>, Vec<String>, Vec<Vec<f64>>) {
+    /// What picked the runs ("L16", an estimator's name, or "nominal" for
+    /// one run without noise factors), the array's columns the factors take,
+    /// the parameters each simulation sets (the noise factors; the variables
+    /// for the one nominal run) and their values per simulation, as `robopt
+    /// cost` reports them.
+    pub fn describe_runs(&mut self, design: &[f64]) -> (String, Vec<usize>, Vec<String>, Vec<Vec<f64>>) {
         let factor_names: Vec<String> = self.factors.iter().map(|f| f.parameter.to_string()).collect();
-        if self.factors.is_empty() || design.len() != self.variables {
+        if self.problem.is_deterministic() || design.len() != self.variables {
             let names = self.problem.variables().into_iter().map(|v| v.name).collect();
             return ("nominal".into(), Vec::new(), names, vec![design.to_vec()]);
         }
-        let nominal = nominal_chain(&self.problem, design);
-        match chain::run_chains(&nominal, &self.factors) {
-            Ok((array, chains)) => {
+        let (name, columns) = match self.simulations.estimator() {
+            Estimator::Oa if self.factors.is_empty() => ("nominal".to_string(), Vec::new()),
+            Estimator::Oa => (self.array.name(), self.array.factor_columns().to_vec()),
+            other => (other.name().to_string(), Vec::new()),
+        };
+        match self.run_chains(design) {
+            Ok(chains) => {
                 let values = chains
                     .iter()
                     .map(|c| {
@@ -307,20 +347,22 @@ impl ChainCost {
                             .collect()
                     })
                     .collect();
-                (array.name(), array.factor_columns().to_vec(), factor_names, values)
+                (name, columns, factor_names, values)
             }
-            Err(_) => ("nominal".into(), Vec::new(), factor_names, Vec::new()),
+            Err(_) => (name, columns, factor_names, Vec::new()),
         }
     }
 
-    /// The final errors of runs `runs` of `design`, written to `out` in the
-    /// same order (+∞ where a simulation diverged or a corner's chain cannot
-    /// be built, e.g. a mass at or below zero). A run's error does not depend
-    /// on which others were asked for: each lane of the kernel equals the
-    /// scalar simulation bit for bit.
+    /// The final errors of simulations `runs` of `design`, written to `out`
+    /// in the same order (+∞ where a simulation diverged or its chain cannot
+    /// be built, e.g. a mass at or below zero). A simulation's error does not
+    /// depend on which others were asked for: each lane of the kernel equals
+    /// the scalar simulation bit for bit. `replicate` is the draw when
+    /// realisations are drawn anew; under common random numbers it is
+    /// ignored.
     ///
     /// # Panics
-    /// If a run index is not below [`Self::runs`] (a caller's bug).
+    /// If a simulation index is not below [`Self::runs`] (a caller's bug).
     pub fn corner_errors(
         &mut self,
         design: &[f64],
@@ -329,25 +371,27 @@ impl ChainCost {
         out: &mut [f64],
     ) -> Result<(), CannotSimulate> {
         for &run in runs {
-            assert!(run < self.runs(), "run {run} of {}", self.runs());
+            assert!(run < self.runs(), "simulation {run} of {}", self.runs());
         }
         let (nominal, _) = self.prepare(design)?;
         let nominal = *nominal;
-        // Only the runs asked for are built. Runs whose chain is not
+        let draw = self.draw(replicate);
+        // Only the simulations asked for are built. Those whose chain is not
         // physical (a mass pushed to 0 by its tolerance) are not simulated:
         // +∞, like a diverged run.
         let mut simulated = Vec::with_capacity(runs.len());
-        self.chains.clear();
-        for (i, &run) in runs.iter().enumerate() {
-            let chain = chain::run_chain(&nominal, &self.factors, &self.array, run)
-                .map_err(|e| CannotSimulate(e.to_string()))?;
+        let mut chains = std::mem::take(&mut self.chains);
+        chains.clear();
+        for (i, &s) in runs.iter().enumerate() {
+            let chain = self.simulated_chain(&nominal, draw, s)?;
             if chain.validate().is_ok() {
                 simulated.push(i);
-                self.chains.push(chain);
+                chains.push(chain);
             } else {
                 out[i] = f64::INFINITY;
             }
         }
+        self.chains = chains;
         if self.chains.is_empty() {
             return Ok(());
         }
@@ -355,16 +399,12 @@ impl ChainCost {
         let noise = if self.disturbed() {
             // Every run of the batch is set below.
             self.noise.reshape(self.chains.len(), steps, joints);
+            let (simulations, problem) = (&self.simulations, &self.problem);
             for (lane, &i) in simulated.iter().enumerate() {
-                let run = runs[i];
-                let realisation = match &self.common {
-                    Some(common) => &common[run],
-                    None => {
-                        let fresh = self.realisation(run, replicate);
-                        self.fresh = fresh;
-                        &self.fresh
-                    }
-                };
+                let s = runs[i];
+                let realisation = self
+                    .realisations
+                    .get(draw, s, || Self::realisation(simulations, problem, draw, s));
                 self.noise
                     .set_run(lane, realisation)
                     .map_err(|e| CannotSimulate(e.to_string()))?;

@@ -9,6 +9,7 @@ use robopt_protocol::{Design, Problem};
 
 use crate::chain_cost::ChainCost;
 use crate::constraints::Feasibility;
+use crate::estimator::objective_value;
 use crate::planar_cost::PlanarCost;
 
 /// The mean of run errors, summed in run order: the one reduction used
@@ -27,13 +28,19 @@ pub struct CannotSimulate(pub String);
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
     pub feasibility: Feasibility,
-    /// The orthogonal array that picked the runs ("L8", "L16" …), or
-    /// "nominal" for the one run of a deterministic case.
+    /// What picked the runs: the orthogonal array ("L8", "L16" …), the
+    /// estimator ("full-factorial", "mc", "lhs", "sobol"), or "nominal" for
+    /// the one run of a deterministic case.
     pub array: String,
+    /// The problem's `[robust]` estimator, objective (as a label: "mean",
+    /// "mean+3s" …) and replicates.
+    pub estimator: String,
+    pub objective: String,
+    pub replicates: u32,
     /// The array's columns the noise factors take (1-based).
     pub columns: Vec<usize>,
-    /// The parameters set per run, and per run their values (the planar
-    /// arm: l1, l2, m1, m2 of every corner).
+    /// The parameters set per simulation, and per simulation their values
+    /// (the planar arm: l1, l2, m1, m2 of every corner).
     pub parameter_names: Vec<String>,
     pub run_parameters: Vec<Vec<f64>>,
     /// Each run's final error, m (+∞ where its simulation diverged); empty
@@ -42,6 +49,9 @@ pub struct Evaluation {
     /// Mean of `run_errors_m`, m; None when nothing could be simulated or a
     /// run diverged.
     pub mean_error_m: Option<f64>,
+    /// The objective of `run_errors_m` (in the objective's unit: m, or m²
+    /// for `sn`); None when nothing could be simulated or a run diverged.
+    pub cost: Option<f64>,
     /// The runs whose simulation diverged ([`crate::simulation::diverged`]).
     pub diverged_runs: Vec<usize>,
 }
@@ -82,6 +92,19 @@ impl CostModel {
             Problem::Planar(p) => CostModel::Planar(PlanarCost::new(p, seed)),
             Problem::Dh(p) => CostModel::Chain(Box::new(ChainCost::new(p, seed))),
         }
+    }
+
+    /// The `[robust]` section the cost follows.
+    pub fn robust(&self) -> &robopt_protocol::Robust {
+        match self {
+            CostModel::Planar(m) => m.robust(),
+            CostModel::Chain(m) => &m.problem().robust,
+        }
+    }
+
+    /// The cost of one candidate's simulation errors (in simulation order).
+    pub fn cost_of(&self, errors_m: &[f64]) -> f64 {
+        objective_value(&self.robust().objective, errors_m)
     }
 
     /// Values a design vector has.
@@ -141,14 +164,17 @@ impl CostModel {
     /// here (so a user can see its cost) but reported infeasible.
     pub fn evaluate(&mut self, design: &[f64], replicate: u32) -> Evaluation {
         let feasibility = self.feasibility(design);
-        let (array, columns, parameter_names, run_parameters) = match &*self {
+        let robust = *self.robust();
+        let (array, columns, parameter_names, run_parameters) = match self {
             CostModel::Planar(m) => {
                 let nominal = planar_design(design).unwrap_or(Design::new(0.0, 0.0, 0.0, 0.0));
                 let corners = m.corner_designs(nominal);
-                let (array, columns) = if corners.len() == 1 {
+                let (array, columns) = if m.is_deterministic() {
                     ("nominal".to_string(), Vec::new())
-                } else {
+                } else if robust.estimator == robopt_protocol::Estimator::Oa {
                     ("L8".to_string(), crate::corners::FACTOR_COLUMNS.to_vec())
+                } else {
+                    (robust.estimator.name().to_string(), Vec::new())
                 };
                 let names = robopt_protocol::design::PARAMETERS
                     .iter()
@@ -161,18 +187,23 @@ impl CostModel {
         };
         let all: Vec<usize> = (0..self.runs()).collect();
         let mut errors = vec![0.0; all.len()];
-        let (run_errors_m, mean_error_m, diverged_runs) = match self.corner_errors(design, replicate, &all, &mut errors)
-        {
-            Ok(()) => {
-                let diverged: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
-                let mean = diverged.is_empty().then(|| mean_error(&errors));
-                (errors, mean, diverged)
-            }
-            Err(_) => (Vec::new(), None, Vec::new()),
-        };
+        let (run_errors_m, mean_error_m, cost, diverged_runs) =
+            match self.corner_errors(design, replicate, &all, &mut errors) {
+                Ok(()) => {
+                    let diverged: Vec<usize> = (0..errors.len()).filter(|&r| !errors[r].is_finite()).collect();
+                    let mean = diverged.is_empty().then(|| mean_error(&errors));
+                    let cost = diverged.is_empty().then(|| objective_value(&robust.objective, &errors));
+                    (errors, mean, cost, diverged)
+                }
+                Err(_) => (Vec::new(), None, None, Vec::new()),
+            };
         Evaluation {
             feasibility,
             array,
+            estimator: robust.estimator.name().to_string(),
+            objective: robust.objective.label(),
+            replicates: robust.replicates,
+            cost,
             columns,
             parameter_names,
             run_parameters,

@@ -103,6 +103,15 @@ impl LaneNoise {
         self.values.resize(steps * 2 * lanes, 0.0);
     }
 
+    /// Lane `lane` of `lanes` becomes `realisation` (step-major: joint 1,
+    /// joint 2 of each step).
+    pub fn set_lane_flat(&mut self, lanes: usize, lane: usize, realisation: &[f64]) {
+        for (k, n) in realisation.chunks_exact(2).enumerate() {
+            self.values[(k * 2) * lanes + lane] = n[0];
+            self.values[(k * 2 + 1) * lanes + lane] = n[1];
+        }
+    }
+
     /// Lane `lane` of `lanes` becomes `realisation` (one entry per step).
     pub fn set_lane(&mut self, lanes: usize, lane: usize, realisation: &[[f64; 2]]) {
         for (k, n) in realisation.iter().enumerate() {

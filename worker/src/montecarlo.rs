@@ -108,6 +108,19 @@ pub fn monte_carlo_until(
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<McStats, McError> {
+    let mut errors = monte_carlo_errors_until(problem, design, samples, seed, threads, stop)?;
+    Ok(statistics(&mut errors))
+}
+
+/// Each sample's final error (m; +∞ where it diverged), in sample order.
+pub fn monte_carlo_errors_until(
+    problem: &Problem,
+    design: &[f64],
+    samples: usize,
+    seed: u64,
+    threads: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<f64>, McError> {
     match problem {
         Problem::Planar(p) => {
             let [l1, l2, m1, m2]: [f64; 4] = design
@@ -127,7 +140,7 @@ fn in_batches<S: Default>(
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
     batch: &(dyn Fn(usize, &mut [f64], &mut S) + Sync),
-) -> Result<McStats, McError> {
+) -> Result<Vec<f64>, McError> {
     let batches = samples.div_ceil(LANES);
     let threads = threads.clamp(1, batches.max(1));
     let mut errors = vec![0.0; batches * LANES];
@@ -149,7 +162,7 @@ fn in_batches<S: Default>(
         return Err(McError::Stopped);
     }
     errors.truncate(samples);
-    Ok(statistics(&mut errors))
+    Ok(errors)
 }
 
 /// Scratch of one thread of the chain's Monte Carlo check.
@@ -173,7 +186,7 @@ fn chain(
     seed: u64,
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
-) -> Result<McStats, McError> {
+) -> Result<Vec<f64>, McError> {
     use crate::chain::{simulate_runs, Outcome, Plan};
     use crate::chain_cost::{chain_task, fill_ar1_joints, noise_factors, nominal_chain};
     if design.len() != problem.variables().len() {
@@ -240,12 +253,96 @@ fn planar(
     seed: u64,
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
-) -> Result<McStats, McError> {
+) -> Result<Vec<f64>, McError> {
     let plan = CommandPlan::new(problem, nominal).map_err(|e| McError::Unreachable(e.to_string()))?;
     let batch = |first: usize, out: &mut [f64], (noise, scratch): &mut (LaneNoise, Vec<[f64; 2]>)| {
         out.copy_from_slice(&batch(problem, &plan, nominal, seed, first, noise, scratch));
     };
     in_batches(samples, threads, stop, &batch)
+}
+
+/// The Monte Carlo estimate of an objective's population value and its 95 %
+/// confidence interval (normal approximations; order statistics for a
+/// quantile). The sample maximum has no population value: no interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Truth {
+    pub value: f64,
+    pub low: Option<f64>,
+    pub high: Option<f64>,
+}
+
+/// z of a two-sided 95 % interval.
+const Z95: f64 = 1.959963984540054;
+
+/// The truth of `objective` from Monte Carlo errors `e` (sample order):
+/// - mean: ē ± z·s/√n;
+/// - mean+ks: ē + k·s ± z·√(σ² + k²(μ₄ − σ⁴)/(4σ²) + k·μ₃/σ)/√n (delta
+///   method, central moments μ);
+/// - quantile q: the type-7 quantile, between order statistics
+///   ⌊nq − z√(nq(1−q))⌋ and ⌈nq + z√(nq(1−q))⌉;
+/// - sn: mean e² ± z·sd(e²)/√n (m²);
+/// - max: the largest error, no interval.
+pub fn objective_truth(objective: &robopt_protocol::Objective, e: &[f64]) -> Truth {
+    use robopt_protocol::Objective;
+    let n = e.len() as f64;
+    let infinite = Truth {
+        value: f64::INFINITY,
+        low: None,
+        high: None,
+    };
+    if e.len() < 2 || e.iter().any(|x| !x.is_finite()) {
+        return infinite;
+    }
+    let mean = e.iter().sum::<f64>() / n;
+    let moment = |p: i32| e.iter().map(|x| (x - mean).powi(p)).sum::<f64>() / n;
+    let var = e.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+    let around = |value: f64, se: f64| Truth {
+        value,
+        low: Some(value - Z95 * se),
+        high: Some(value + Z95 * se),
+    };
+    match *objective {
+        Objective::Mean => around(mean, (var / n).sqrt()),
+        Objective::MeanKs { k } => {
+            let (m2, m3, m4) = (moment(2), moment(3), moment(4));
+            let sigma = m2.sqrt();
+            let v = if sigma > 0.0 {
+                m2 + k * k * (m4 - m2 * m2) / (4.0 * m2) + k * m3 / sigma
+            } else {
+                0.0
+            };
+            around(mean + k * var.sqrt(), (v.max(0.0) / n).sqrt())
+        }
+        Objective::Quantile { q } => {
+            let mut sorted = e.to_vec();
+            sorted.sort_by(f64::total_cmp);
+            let half = Z95 * (n * q * (1.0 - q)).sqrt();
+            let rank = |r: f64| sorted[(r.clamp(1.0, n) as usize) - 1];
+            Truth {
+                value: quantile_of_sorted(&sorted, q),
+                low: Some(rank((n * q - half).floor())),
+                high: Some(rank((n * q + half).ceil())),
+            }
+        }
+        Objective::Sn => {
+            let squares: Vec<f64> = e.iter().map(|x| x * x).collect();
+            let ms = squares.iter().sum::<f64>() / n;
+            let v = squares.iter().map(|x| (x - ms) * (x - ms)).sum::<f64>() / (n - 1.0);
+            around(ms, (v / n).sqrt())
+        }
+        Objective::Max => Truth {
+            value: e.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            low: None,
+            high: None,
+        },
+    }
+}
+
+impl McStats {
+    /// The statistics of Monte Carlo errors (sorted in place).
+    pub fn of(errors: &mut [f64]) -> McStats {
+        statistics(errors)
+    }
 }
 
 fn statistics(errors: &mut [f64]) -> McStats {
@@ -297,6 +394,30 @@ mod tests {
             .unwrap();
         assert!(stats.std_m < 1e-18, "{}", stats.std_m);
         assert_eq!(stats.max_m, single);
+    }
+
+    #[test]
+    fn the_truth_intervals_cover_what_they_estimate() {
+        use robopt_protocol::Objective;
+        // Errors 1 … 100: mean 50.5, s = 29.0115, se 2.90115.
+        let e: Vec<f64> = (1..=100).map(f64::from).collect();
+        let t = objective_truth(&Objective::Mean, &e);
+        assert_eq!(t.value, 50.5);
+        assert!((t.high.unwrap() - t.value - 1.959963984540054 * 2.9011491975882016).abs() < 1e-9);
+        // The 0.9 quantile 90.1 between order statistics 84 and 96
+        // (90 ∓ 1.96·3 = 84.1, 95.9).
+        let t = objective_truth(&Objective::Quantile { q: 0.9 }, &e);
+        assert!((t.value - 90.1).abs() < 1e-12);
+        assert_eq!((t.low, t.high), (Some(84.0), Some(96.0)));
+        // A symmetric sample: μ₃ = 0, so mean+ks's interval is the mean's
+        // widened by the spread of s.
+        let t = objective_truth(&Objective::MeanKs { k: 1.0 }, &e);
+        assert!(t.low.unwrap() < 50.5 + 29.0115 && t.high.unwrap() > 50.5 + 29.0114);
+        assert!(objective_truth(&Objective::Max, &e).low.is_none());
+        assert_eq!(
+            objective_truth(&Objective::Mean, &[1.0, f64::INFINITY]).value,
+            f64::INFINITY
+        );
     }
 
     #[test]

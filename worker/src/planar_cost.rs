@@ -1,120 +1,174 @@
-//! The cost of one design of the planar 2R arm (SPEC §2 "Robust cost"): the
-//! mean final error over the 8 L8 tolerance corners, each with its own
-//! torque-disturbance realisation; or, in the deterministic case, the error
-//! of one simulation of the nominal arm without disturbance.
+//! The cost of one design of the planar 2R arm (SPEC §2 "Robust cost"): by
+//! default the mean final error over the 8 L8 tolerance corners, each with
+//! its own torque-disturbance realisation; in the deterministic case, the
+//! error of one simulation of the nominal arm without disturbance; or what
+//! the problem's `[robust]` section asks for ([`crate::estimator`]).
 
-use robopt_protocol::{Design, PlanarProblem};
+use robopt_protocol::{Design, PlanarProblem, Redraw};
 
+use crate::chain_cost::fill_ar1_joints;
 use crate::constraints::{self, Feasibility};
-use crate::corners::{corner_designs, CORNERS};
-use crate::disturbance;
+use crate::corners::{FACTOR_COLUMNS, L8};
+use crate::estimator::{DrawCache, Simulations, MAX_CACHED_BYTES};
 use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
 use crate::simulation::{CommandPlan, Unreachable};
 
-/// The simulations one cost of `problem` takes: its 8 corners, or 1 in the
-/// deterministic case.
+/// Lanes of the planar kernel.
+const LANES: usize = 8;
+
+/// The simulations one cost of `problem` takes: its estimator's runs times
+/// its replicates (8 for the study's L8), or 1 in the deterministic case.
 pub fn corner_count(problem: &PlanarProblem) -> usize {
-    if problem.is_deterministic() {
-        1
-    } else {
-        CORNERS
-    }
+    simulations(problem, 0).count()
 }
 
-/// Costs designs of one problem under one seed. Holds the common random
-/// numbers and reusable buffers, so costing allocates nothing per time step,
-/// and simulates all corners of a candidate at once in the lane kernel.
+/// The simulations of a cost of `problem` under `seed`.
+fn simulations(problem: &PlanarProblem, seed: u64) -> Simulations {
+    if problem.is_deterministic() {
+        return Simulations::nominal(seed);
+    }
+    // The L8's u = ∓1 of l1, l2, m1, m2 in row order.
+    let array = L8
+        .iter()
+        .flat_map(|row| FACTOR_COLUMNS.map(|c| if row[c - 1] == 1 { -1.0 } else { 1.0 }))
+        .collect();
+    Simulations::new(&problem.robust, seed, 4, L8.len(), array)
+}
+
+/// Costs designs of one problem under one seed. Holds the realisations of
+/// the current draw (laid out for the kernel, eight simulations a block)
+/// and reusable buffers, so costing allocates nothing per time step, and
+/// simulates eight simulations of a candidate at once in the lane kernel.
 #[derive(Debug, Clone)]
 pub struct PlanarCost {
     problem: PlanarProblem,
-    seed: u64,
-    /// The common realisations of all corners, laid out for the kernel;
-    /// None when the disturbance is off or each evaluation draws its own.
-    common_noise: Option<LaneNoise>,
-    /// Scratch for a fresh realisation: one corner's, then all lanes'.
-    fresh_corner: Vec<[f64; 2]>,
-    fresh_noise: LaneNoise,
+    simulations: Simulations,
+    /// Block b's realisations (simulations 8b … 8b + 7) of the current draw.
+    blocks: DrawCache<LaneNoise>,
+    /// Scratch: one simulation's realisation; the lanes of a block asked
+    /// for piecemeal.
+    one: Vec<f64>,
+    lanes: LaneNoise,
     plan: CommandPlan,
 }
 
 impl PlanarCost {
     /// `problem` must have passed `PlanarProblem::validate`.
     pub fn new(problem: &PlanarProblem, seed: u64) -> PlanarCost {
-        let mut model = PlanarCost {
+        let simulations = simulations(problem, seed);
+        let count = simulations.count();
+        let bytes = count.div_ceil(LANES) * LANES * problem.steps() * 2 * 8;
+        let keep = bytes <= MAX_CACHED_BYTES;
+        PlanarCost {
             problem: problem.clone(),
-            seed,
-            common_noise: None,
-            fresh_corner: Vec::new(),
-            fresh_noise: LaneNoise::default(),
+            simulations,
+            blocks: DrawCache::new(count.div_ceil(LANES), keep),
+            one: Vec::new(),
+            lanes: LaneNoise::default(),
             plan: CommandPlan::default(),
-        };
-        let d = &problem.disturbance;
-        if !d.is_off() && d.common_random_numbers {
-            let mut noise = LaneNoise::default();
-            model.draw_noise(0, &mut noise);
-            model.common_noise = Some(noise);
-        }
-        model
-    }
-
-    /// Draws every corner's realisation of `replicate` into `out`.
-    fn draw_noise(&mut self, replicate: u32, out: &mut LaneNoise) {
-        let d = &self.problem.disturbance;
-        let (steps, lanes) = (self.problem.steps(), self.corner_count());
-        self.fresh_corner.resize(steps, [0.0; 2]);
-        out.resize(steps, lanes);
-        for corner in 0..lanes {
-            let mut rng = disturbance::stream(self.seed, corner as u32, replicate);
-            disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, &mut self.fresh_corner);
-            out.set_lane(lanes, corner, &self.fresh_corner);
         }
     }
 
-    /// 8 corners, or 1 in the deterministic case.
+    /// Simulations of one cost: the estimator's runs times the replicates,
+    /// or 1 in the deterministic case.
     pub fn corner_count(&self) -> usize {
-        corner_count(&self.problem)
+        self.simulations.count()
     }
 
-    /// The designs the corners simulate, in L8 row order.
-    pub fn corner_designs(&self, nominal: Design) -> Vec<Design> {
-        if self.problem.is_deterministic() {
-            vec![nominal]
-        } else {
-            corner_designs(nominal, self.problem.tolerance.as_array()).to_vec()
+    pub fn robust(&self) -> &robopt_protocol::Robust {
+        &self.problem.robust
+    }
+
+    pub fn is_deterministic(&self) -> bool {
+        self.problem.is_deterministic()
+    }
+
+    /// The draw of an evaluation's `replicate` under the problem's rule.
+    fn draw(&self, replicate: u32) -> u32 {
+        match self.problem.disturbance.common_random_numbers {
+            Redraw::Never => 0,
+            _ => replicate,
         }
+    }
+
+    /// The design simulation `s` of draw `draw` simulates.
+    fn design_of(&mut self, nominal: Design, draw: u32, s: usize) -> Design {
+        if self.problem.is_deterministic() {
+            return nominal;
+        }
+        let (run, _) = self.simulations.run_and_replicate(s);
+        let u = self.simulations.point(draw, run);
+        let (centre, t) = (nominal.to_array(), self.problem.tolerance.as_array());
+        Design::from_array(std::array::from_fn(|p| centre[p] + t[p] * u[p]))
+    }
+
+    /// The designs every simulation of draw 0 simulates, in simulation
+    /// order (for `robopt cost`).
+    pub fn corner_designs(&mut self, nominal: Design) -> Vec<Design> {
+        (0..self.corner_count())
+            .map(|s| self.design_of(nominal, 0, s))
+            .collect()
     }
 
     pub fn feasibility(&self, design: Design) -> Feasibility {
         constraints::check(&self.problem, design)
     }
 
-    /// Every corner's error, one lane per corner; +∞ where the simulation
-    /// diverged.
-    fn lane_errors<const N: usize>(&mut self, designs: &[Design; N], replicate: u32) -> [f64; N] {
-        let arms = LaneArms::new(designs, &self.problem.simulation);
-        let d = &self.problem.disturbance;
-        let noise = if d.is_off() {
-            None
-        } else if d.common_random_numbers {
-            self.common_noise.as_ref()
-        } else {
-            let mut fresh = std::mem::take(&mut self.fresh_noise);
-            self.draw_noise(replicate, &mut fresh);
-            self.fresh_noise = fresh;
-            Some(&self.fresh_noise)
-        };
-        simulate_lanes(&self.plan, &arms, noise).errors(&self.plan)
+    /// Simulation `s`'s realisation of draw `draw` into `out` (step-major, 2
+    /// joints: the bits of [`crate::disturbance::fill_ar1`]).
+    fn realisation(simulations: &Simulations, problem: &PlanarProblem, draw: u32, s: usize, out: &mut Vec<f64>) {
+        let d = &problem.disturbance;
+        out.resize(problem.steps() * 2, 0.0);
+        let mut rng = simulations.noise_stream(draw, s);
+        fill_ar1_joints(&mut rng, &d.torque_sigma, d.phi, out);
     }
 
-    /// The final errors of corners `corners` of `nominal`, written to `out`
-    /// in the same order (+∞ for a corner whose simulation diverged). The command plan is built once and all corners
-    /// run together in the kernel; a corner's error does not depend on which
-    /// others were asked for. `replicate` picks the disturbance realisation
-    /// when each evaluation draws its own; with common random numbers it is
-    /// ignored.
+    /// The errors of simulations `block` (at most 8) of `nominal` in draw
+    /// `draw`; +∞ where a simulation diverged.
+    fn block_errors(&mut self, nominal: Design, draw: u32, block: &[usize]) -> [f64; LANES] {
+        let last = block[block.len() - 1];
+        let designs: [Design; LANES] =
+            std::array::from_fn(|l| self.design_of(nominal, draw, *block.get(l).unwrap_or(&last)));
+        let arms = LaneArms::new(&designs, &self.problem.simulation);
+        if self.problem.disturbance.is_off() {
+            return simulate_lanes(&self.plan, &arms, None).errors(&self.plan);
+        }
+        let steps = self.problem.steps();
+        let whole = block[0].is_multiple_of(LANES)
+            && block.len() == LANES.min(self.corner_count() - block[0])
+            && block.windows(2).all(|w| w[1] == w[0] + 1);
+        let (simulations, problem, one) = (&self.simulations, &self.problem, &mut self.one);
+        let fill = |noise: &mut LaneNoise, one: &mut Vec<f64>, members: &[usize]| {
+            noise.resize(steps, LANES);
+            for l in 0..LANES {
+                let s = *members.get(l).unwrap_or(&members[members.len() - 1]);
+                Self::realisation(simulations, problem, draw, s, one);
+                noise.set_lane_flat(LANES, l, one);
+            }
+        };
+        let noise = if whole {
+            // A block the pool asks for whole: its lanes are kept for the draw.
+            self.blocks.get(draw, block[0] / LANES, || {
+                let mut noise = LaneNoise::default();
+                fill(&mut noise, one, block);
+                noise
+            })
+        } else {
+            fill(&mut self.lanes, one, block);
+            &self.lanes
+        };
+        simulate_lanes(&self.plan, &arms, Some(noise)).errors(&self.plan)
+    }
+
+    /// The final errors of simulations `corners` of `nominal`, written to
+    /// `out` in the same order (+∞ for a simulation that diverged). The
+    /// command plan is built once and the simulations run eight at a time in
+    /// the kernel; a simulation's error does not depend on which others were
+    /// asked for. `replicate` is the draw when realisations are drawn anew;
+    /// under common random numbers it is ignored.
     ///
     /// # Panics
-    /// If a corner index is not below [`Self::corner_count`].
+    /// If a simulation index is not below [`Self::corner_count`].
     pub fn corner_errors(
         &mut self,
         nominal: Design,
@@ -122,21 +176,14 @@ impl PlanarCost {
         corners: &[usize],
         out: &mut [f64],
     ) -> Result<(), Unreachable> {
+        for &s in corners {
+            assert!(s < self.corner_count(), "simulation {s} of {}", self.corner_count());
+        }
         self.plan.prepare(&self.problem, nominal)?;
-        let all: [f64; CORNERS] = if self.problem.is_deterministic() {
-            let [error] = self.lane_errors(&[nominal], replicate);
-            [error; CORNERS]
-        } else {
-            let designs = corner_designs(nominal, self.problem.tolerance.as_array());
-            self.lane_errors(&designs, replicate)
-        };
-        for (&corner, slot) in corners.iter().zip(out.iter_mut()) {
-            assert!(
-                corner < self.corner_count(),
-                "corner {corner} of {}",
-                self.corner_count()
-            );
-            *slot = all[corner];
+        let draw = self.draw(replicate);
+        for (block, slots) in corners.chunks(LANES).zip(out.chunks_mut(LANES)) {
+            let errors = self.block_errors(nominal, draw, block);
+            slots.copy_from_slice(&errors[..block.len()]);
         }
         Ok(())
     }
@@ -146,6 +193,7 @@ impl PlanarCost {
 mod tests {
     use super::*;
 
+    use crate::disturbance;
     use crate::dynamics::Arm;
     use crate::simulation::simulate;
     use crate::CostModel;
@@ -211,7 +259,7 @@ mod tests {
         assert_eq!(a, b);
         assert_ne!(a, c);
         let mut fresh = problem.clone();
-        fresh.disturbance.common_random_numbers = false;
+        fresh.disturbance.common_random_numbers = robopt_protocol::Redraw::PerEvaluation;
         let mut fresh_model = model(&fresh, 3);
         assert_eq!(
             fresh_model.evaluate(&design.to_array(), 0).mean_error_m,

@@ -143,7 +143,7 @@ fn planar_as_chain(case: &str) -> (Problem, Problem, Vec<f64>) {
         d.torque_sigma[0],
         d.torque_sigma[1],
         d.phi,
-        d.common_random_numbers,
+        d.common_random_numbers.to_toml(),
         s.dt
     );
     let chain = Problem::from_toml(&toml).expect("the chain problem");
@@ -167,6 +167,34 @@ fn the_planar_2r_as_a_chain_costs_what_the_planar_model_costs_disturbance_includ
             }
             assert_eq!(a.run_parameters, b.run_parameters, "{case}: the corners");
         }
+    }
+}
+
+#[test]
+fn every_estimator_costs_the_planar_2r_as_a_chain_as_the_planar_model_does() {
+    use robopt_protocol::{Estimator, Objective, Robust};
+    let (planar, chain, design) = planar_as_chain("paper:cubic-iii");
+    for (estimator, samples) in [
+        (Estimator::FullFactorial, None),
+        (Estimator::Mc, Some(12)),
+        (Estimator::Lhs, Some(9)),
+        (Estimator::Sobol, Some(16)),
+    ] {
+        let robust = Robust {
+            estimator,
+            samples,
+            replicates: 2,
+            objective: Objective::MeanKs { k: 1.5 },
+        };
+        let (mut a, mut b) = (planar.clone(), chain.clone());
+        a.set_robust(robust);
+        b.set_robust(robust);
+        let x = CostModel::new(&a, 3).evaluate(&design, 0);
+        let y = CostModel::new(&b, 3).evaluate(&design, 0);
+        assert_eq!(x.run_errors_m.len(), y.run_errors_m.len(), "{estimator}");
+        assert_eq!(x.run_parameters, y.run_parameters, "{estimator}: the same points");
+        let (cx, cy) = (x.cost.unwrap(), y.cost.unwrap());
+        assert!((cx - cy).abs() <= 1e-11 * cx, "{estimator}: {cx} vs {cy}");
     }
 }
 

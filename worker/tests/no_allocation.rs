@@ -74,5 +74,24 @@ fn simulating_allocates_nothing_and_costing_a_fixed_amount() {
     let short = per_evaluation(0.5);
     let long = per_evaluation(2.0);
     assert_eq!(short, long, "allocations must not grow with the number of steps");
-    assert!(short < 20, "{short} allocations per evaluation");
+    assert!(short < 30, "{short} allocations per evaluation");
+
+    // What the optimizer's hot path calls: the errors of a candidate's
+    // simulations, once the draw's realisations are held, allocate nothing,
+    // whatever the estimator.
+    for robust in [
+        "",
+        "[robust]\nestimator = \"sobol\"\nsamples = 16\nreplicates = 2\n",
+        "[robust]\nestimator = \"lhs\"\nsamples = 12\n",
+    ] {
+        let mut model = CostModel::new(&Problem::from_toml(robust).unwrap(), 1);
+        let sims: Vec<usize> = (0..model.runs()).collect();
+        let mut out = vec![0.0; sims.len()];
+        let other = Design::new(0.41, 0.39, 2.0, 2.0);
+        model.corner_errors(&design.to_array(), 0, &sims, &mut out).unwrap();
+        let n = allocations_during(|| {
+            model.corner_errors(&other.to_array(), 0, &sims, &mut out).unwrap();
+        });
+        assert_eq!(n, 0, "{robust:?}: {n} allocations costing a candidate");
+    }
 }

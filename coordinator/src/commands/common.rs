@@ -13,7 +13,49 @@ use crate::report::reconstructed_note;
 use crate::RunError;
 
 pub(crate) fn problem_of(args: &ProblemArgs) -> Result<LoadedProblem, RunError> {
-    load_problem(args.problem.as_deref(), args.task.as_deref())
+    let mut loaded = load_problem(args.problem.as_deref(), args.task.as_deref())?;
+    apply_robust_flags(&mut loaded.problem, args)?;
+    Ok(loaded)
+}
+
+/// `--estimator`, `--samples`, `--replicates`, `--objective`, `--k`, `--q`
+/// over the problem's `[robust]` section: a new estimator drops the
+/// section's samples, a new objective its k and q, unless given too. The
+/// result is validated as the section would be.
+pub(crate) fn apply_robust_flags(problem: &mut Problem, args: &ProblemArgs) -> Result<(), RunError> {
+    use toml::Value;
+    let flags = [
+        ("estimator", args.estimator.clone().map(Value::String)),
+        ("samples", args.samples.map(Value::Integer)),
+        ("replicates", args.replicates.map(Value::Integer)),
+        ("objective", args.objective.clone().map(Value::String)),
+        ("k", args.k.map(Value::Float)),
+        ("q", args.q.map(Value::Float)),
+    ];
+    if flags.iter().all(|(_, v)| v.is_none()) {
+        return Ok(());
+    }
+    let mut table = problem.robust().to_table();
+    if args.estimator.is_some() {
+        table.remove("samples");
+    }
+    if args.objective.is_some() {
+        table.remove("k");
+        table.remove("q");
+    }
+    for (key, value) in flags {
+        if let Some(value) = value {
+            table.insert(key.to_string(), value);
+        }
+    }
+    let robust =
+        robopt_protocol::Robust::from_toml(Some(&Value::Table(table)), problem.noise_factor_count()).map_err(|e| {
+            RunError::bad_input(format!(
+                "{e} (from --estimator/--samples/--replicates/--objective/--k/--q)"
+            ))
+        })?;
+    problem.set_robust(robust);
+    Ok(())
 }
 
 /// What `simulate`, `cost` and `verify` look at: the problem, the design and
@@ -42,7 +84,13 @@ pub(crate) fn subject(problem: &ProblemArgs, design: &DesignArgs, seed: Option<u
         }
         (None, Some(run)) => {
             let finished = FinishedRun::read(run)?;
-            let loaded = if named { problem_of(problem)? } else { finished.loaded };
+            let loaded = if named {
+                problem_of(problem)?
+            } else {
+                let mut loaded = finished.loaded;
+                apply_robust_flags(&mut loaded.problem, problem)?;
+                loaded
+            };
             crate::input::check_design(&loaded.problem, &finished.design, &format!("--design-from {}", run.display()))
                 .map_err(|e| RunError::bad_input(format!("{e} (the run's design does not fit the problem named)")))?;
             Ok(Subject {
@@ -167,6 +215,31 @@ pub(crate) fn describe_task(problem: &Problem) -> String {
 /// A command's JSON: its own `fields`, then what every command states: the
 /// seed, where the problem came from, the problem as run (defaults filled
 /// in) and the note on reconstructed defaults.
+/// What a cost is beyond the study's mean, for text output: "" for the
+/// mean; " (mean+3s over 64 simulations of sobol)" otherwise; with the S/N
+/// in dB for `sn`.
+pub(crate) fn objective_note(problem: &robopt_protocol::Problem, cost: f64) -> String {
+    let robust = problem.robust();
+    let default = robopt_protocol::Robust::default();
+    if problem.is_deterministic() || *robust == default {
+        return String::new();
+    }
+    let what = match robust.objective {
+        robopt_protocol::Objective::Sn => format!("mean square error, S/N {:.2} dB", robopt_worker::sn_db(cost)),
+        other => other.label(),
+    };
+    format!(
+        " ({what} over {} simulations: {} × {} replicate{})",
+        robopt_worker::cost::runs(problem),
+        match robust.samples {
+            Some(n) => format!("{} {n}", robust.estimator),
+            None => robust.estimator.to_string(),
+        },
+        robust.replicates,
+        if robust.replicates == 1 { "" } else { "s" }
+    )
+}
+
 pub(crate) fn json_report(mut fields: serde_json::Value, loaded: &LoadedProblem, seed: u64) -> String {
     if let Some(map) = fields.as_object_mut() {
         map.insert("seed".into(), json!(seed));

@@ -29,6 +29,8 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             "corner_errors_m": evaluation.run_errors_m.iter().map(|e| e.is_finite().then_some(*e)).collect::<Vec<_>>(),
             "diverged_corners": evaluation.diverged_runs,
             "mean_error_m": evaluation.mean_error_m,
+            "cost": evaluation.cost,
+            "robust": crate::report::robust_json(problem, evaluation.cost),
             "deterministic": problem.is_deterministic(),
         });
         return Ok(json_report(fields, &loaded, seed));
@@ -46,8 +48,23 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
     for reason in &evaluation.feasibility.reasons {
         text.more(reason);
     }
+    let robust = problem.robust();
     let kind = if problem.is_deterministic() {
         "deterministic: one nominal simulation, no disturbance".to_string()
+    } else if robust.estimator != robopt_protocol::Estimator::Oa || robust.replicates > 1 {
+        let points = match robust.estimator {
+            robopt_protocol::Estimator::Oa => format!("the corners of {}", evaluation.array),
+            robopt_protocol::Estimator::FullFactorial => "all 2^k corners ±tolerance".to_string(),
+            robopt_protocol::Estimator::Mc => "Monte Carlo samples of N(nominal, (tol/3)²)".to_string(),
+            robopt_protocol::Estimator::Lhs => "a Latin hypercube over N(nominal, (tol/3)²)".to_string(),
+            robopt_protocol::Estimator::Sobol => "scrambled Sobol' points through N(nominal, (tol/3)²)".to_string(),
+        };
+        format!(
+            "{} simulations: {points}, {} replicate{} each, each with its own disturbance",
+            evaluation.run_parameters.len(),
+            robust.replicates,
+            if robust.replicates == 1 { "" } else { "s" }
+        )
     } else {
         let columns: Vec<String> = evaluation
             .parameter_names
@@ -77,9 +94,17 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             .collect();
         text.more(format_args!("{:>2}  {}  error {error}", i + 1, parameters.join("  ")));
     }
-    match evaluation.mean_error_m {
-        Some(mean) => text.line("cost", format_args!("{mean:.6e} m (mean error, seed {})", seed)),
-        None if !evaluation.diverged_runs.is_empty() => text.line(
+    match (evaluation.cost, evaluation.mean_error_m) {
+        (Some(cost), Some(mean)) if *robust != robopt_protocol::Robust::default() => text.line(
+            "cost",
+            format_args!(
+                "{cost:.6e} {}{} (seed {seed}); mean error {mean:.6e} m",
+                robust.objective.unit(),
+                super::common::objective_note(problem, cost)
+            ),
+        ),
+        (_, Some(mean)) => text.line("cost", format_args!("{mean:.6e} m (mean error, seed {})", seed)),
+        _ if !evaluation.diverged_runs.is_empty() => text.line(
             "cost",
             format_args!(
                 "none: the simulation of corner(s) {} diverged (try a smaller dt)",
@@ -91,7 +116,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
                     .join(", ")
             ),
         ),
-        None => text.line("cost", "none: the design cannot reach the task"),
+        _ => text.line("cost", "none: the design cannot reach the task"),
     }
     Ok(text.finish())
 }

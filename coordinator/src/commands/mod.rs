@@ -2,7 +2,7 @@
 //! then works, then returns what to print; the binary maps the result to an
 //! exit code.
 
-mod common;
+pub(crate) mod common;
 mod cost;
 mod init;
 mod plot;

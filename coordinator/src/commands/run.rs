@@ -119,11 +119,13 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{} on {} (seed {}): best cost {:.6e} m after {} evaluations ({} corner simulations) in {wall_s:.2} s",
+            "{} on {} (seed {}): best cost {:.6e} {}{} after {} evaluations ({} corner simulations) in {wall_s:.2} s",
             settings.optimizer.name().to_uppercase(),
             source,
             settings.seed,
             report.outcome.best_cost_m,
+            problem.robust().objective.unit(),
+            super::common::objective_note(problem, report.outcome.best_cost_m),
             report.outcome.nof,
             report.outcome.corner_simulations
         );

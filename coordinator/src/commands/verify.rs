@@ -1,5 +1,7 @@
 //! `robopt verify`: the Monte Carlo check of one design.
 
+use robopt_protocol::{Estimator, Problem, Robust};
+use robopt_worker::montecarlo::{objective_truth, McStats};
 use robopt_worker::CostModel;
 use serde_json::json;
 
@@ -17,16 +19,24 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
     }
-    let stats = crate::interrupt::monte_carlo(problem, &design, args.mc, seed, |e| {
+    let mut errors = crate::interrupt::monte_carlo_errors(problem, &design, args.mc, seed, |e| {
         RunError::bad_input(format!("{e} (in --design)"))
     })?;
+    let objective = problem.robust().objective;
+    let truth = objective_truth(&objective, &errors);
+    let stats = McStats::of(&mut errors);
     let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
     let corners = evaluation.mean_error_m;
+    let estimates = estimator_costs(problem, &design, seed)?;
     if args.json {
         let fields = json!({
             "design": design_object(problem, &design),
             "mc": stats,
             "corner_cost_m": corners,
+            "objective": objective,
+            "cost_unit": objective.unit(),
+            "truth": truth,
+            "estimators": estimates,
         });
         return Ok(json_report(fields, &loaded, seed));
     }
@@ -55,12 +65,104 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
         text.line(
             "corner cost",
             format_args!(
-                "{c:.4e} m ({} runs of {}, common random numbers, seed {})",
+                "{c:.4e} m (mean of the {} simulations of the problem's estimator, common random numbers, seed {})",
                 evaluation.run_errors_m.len(),
-                evaluation.array,
                 seed
             ),
         );
     }
+    let unit = objective.unit();
+    let interval = match (truth.low, truth.high) {
+        (Some(low), Some(high)) => format!(", 95 % CI [{low:.4e}, {high:.4e}] {unit}"),
+        _ => " (the sample's largest: no population value, no interval)".to_string(),
+    };
+    text.line(
+        "truth",
+        format_args!(
+            "{} of the error: {:.4e} {unit}{interval}, from the {} Monte Carlo samples",
+            objective.label(),
+            truth.value,
+            stats.samples
+        ),
+    );
+    text.line(
+        "estimators",
+        format_args!("{} of each, seed {seed}, common random numbers:", objective.label()),
+    );
+    for e in &estimates {
+        let shown = match (e.cost, &e.refused) {
+            (_, Some(why)) => format!("n/a: {why}"),
+            (Some(cost), None) => {
+                let off = cost - truth.value;
+                let inside = matches!((truth.low, truth.high), (Some(l), Some(h)) if (l..=h).contains(&cost));
+                format!(
+                    "{cost:.4e} {unit}  {off:+.3e} ({:+.1} %) from the truth{}",
+                    100.0 * off / truth.value,
+                    if inside { ", inside its CI" } else { "" }
+                )
+            }
+            (None, None) => "diverged".to_string(),
+        };
+        text.more(format_args!(
+            "{:<16} {:>6} simulations  {shown}",
+            e.estimator, e.simulations
+        ));
+    }
     Ok(text.finish())
+}
+
+/// One estimator's cost of the design, for `verify`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct EstimatorCost {
+    /// "oa", "mc 8" …
+    pub estimator: String,
+    pub simulations: usize,
+    /// The objective's value (None where a simulation diverged).
+    pub cost: Option<f64>,
+    /// Why this estimator cannot take the problem's objective or factors.
+    pub refused: Option<String>,
+}
+
+/// The design's cost under every estimator with the problem's objective
+/// and replicates; the sampling estimators take the problem's N (8 if its
+/// estimator is an array).
+fn estimator_costs(problem: &Problem, design: &[f64], seed: u64) -> Result<Vec<EstimatorCost>, RunError> {
+    let own = *problem.robust();
+    let samples = own.samples.unwrap_or(robopt_protocol::robust::DEFAULT_SAMPLES);
+    let mut out = Vec::new();
+    for estimator in Estimator::ALL {
+        let robust = Robust {
+            estimator,
+            samples: estimator.is_sampling().then_some(if estimator == Estimator::Sobol {
+                samples.next_power_of_two()
+            } else {
+                samples
+            }),
+            ..own
+        };
+        let label = match robust.samples {
+            Some(n) => format!("{estimator} {n}"),
+            None => estimator.to_string(),
+        };
+        if let Err(e) = robust.validate(problem.noise_factor_count()) {
+            out.push(EstimatorCost {
+                estimator: label,
+                simulations: 0,
+                cost: None,
+                refused: Some(e.to_string()),
+            });
+            continue;
+        }
+        let mut variant = problem.clone();
+        variant.set_robust(robust);
+        crate::interrupt::check()?;
+        let evaluation = CostModel::new(&variant, seed).evaluate(design, 0);
+        out.push(EstimatorCost {
+            estimator: label,
+            simulations: evaluation.run_errors_m.len(),
+            cost: evaluation.cost,
+            refused: None,
+        });
+    }
+    Ok(out)
 }

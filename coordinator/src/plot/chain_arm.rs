@@ -52,7 +52,7 @@ struct Ends {
 }
 
 fn ends(problem: &DhProblem, design: &[f64], seed: u64, plan: &Plan, nominal: &Chain) -> Result<Ends, RunError> {
-    let cost = ChainCost::new(problem, seed);
+    let mut cost = ChainCost::new(problem, seed);
     let chains = cost.run_chains(design).map_err(|e| RunError::failed(e.to_string()))?;
     let whole = Problem::Dh(problem.clone());
     let evaluation = CostModel::new(&whole, seed).evaluate(design, 0);

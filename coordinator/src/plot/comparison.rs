@@ -21,6 +21,8 @@ pub enum Abscissa {
     /// Function evaluations (NOF): fair between optimizers that cost
     /// different numbers of candidates per generation.
     Evaluations,
+    /// Simulations each candidate's cost takes (an estimator's budget).
+    Simulations,
 }
 
 impl Abscissa {
@@ -28,6 +30,7 @@ impl Abscissa {
         match self {
             Abscissa::Generation => "generation",
             Abscissa::Evaluations => "function evaluations (NOF)",
+            Abscissa::Simulations => "simulations per candidate",
         }
     }
 }
@@ -74,6 +77,18 @@ pub fn optimizer_comparison_svg(
     abscissa: Abscissa,
     optimizers: &[OptimizerRuns],
 ) -> Result<String, RunError> {
+    comparison_svg(title, abscissa, COST_QUANTITY, optimizers)
+}
+
+/// Series compared over seeds (optimizers, estimators): per series the
+/// median over its seeds of `quantity` (m) as a line and its interquartile
+/// range shaded.
+pub fn comparison_svg(
+    title: &str,
+    abscissa: Abscissa,
+    quantity: &str,
+    optimizers: &[OptimizerRuns],
+) -> Result<String, RunError> {
     let quartiles: Vec<Vec<(f64, [f64; 3])>> = optimizers.iter().map(|(_, seeds)| seed_quartiles(seeds)).collect();
     let cost = CostAxis::fit(quartiles.iter().flatten().flat_map(|(_, q)| q.iter().copied()));
     let x = CountAxis::fit(quartiles.iter().flatten().map(|(x, _)| *x));
@@ -97,7 +112,7 @@ pub fn optimizer_comparison_svg(
         let body = root.titled(title, font(TITLE_PX))?;
         let (legend_w, _) = legend_size(&entries);
         let (left, _) = beside_legend(&body, legend_w);
-        let mut chart = cost_chart(&left, &x, abscissa.title(), &cost, &cost.title(COST_QUANTITY))?;
+        let mut chart = cost_chart(&left, &x, abscissa.title(), &cost, &cost.title(quantity))?;
         let coords = |q: &[(f64, [f64; 3])], k: usize| -> Vec<(f64, f64)> {
             q.iter().filter_map(|(x, v)| Some((*x, cost.coord(v[k])?))).collect()
         };

@@ -14,6 +14,9 @@ pub mod inspect;
 
 pub use arm::{arm_motion, arm_motion_svg, destination_spread, DestinationSpread};
 pub use axis::{count_ticks, linear_ticks, log_ticks, CostAxis, Scale, Tick};
-pub use comparison::{optimizer_comparison, optimizer_comparison_svg, seed_quartiles, Abscissa, OptimizerRuns};
+pub use comparison::{
+    comparison_svg, optimizer_comparison, optimizer_comparison_svg, seed_quartiles, Abscissa, OptimizerRuns,
+};
+pub(crate) use frame::write_svg;
 pub use frame::{CountAxis, LegendEntry, Mark, PALETTE};
 pub use history::{cost_history, cost_history_svg, run_history, run_series, run_title, Series};

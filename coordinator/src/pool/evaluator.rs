@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use robopt_protocol::messages::{ItemStatus, ProblemMessage, ResultItem, WorkItem, RUNS_PER_ITEM};
 use robopt_protocol::services::PoolName;
 use robopt_protocol::Problem;
-use robopt_worker::mean_error;
+use robopt_worker::objective_value;
 use serde::Serialize;
 
 use super::dispatcher::{DispatchError, DispatchStats, Dispatcher, TransportEvent};
@@ -239,7 +239,7 @@ impl Evaluator for PoolEvaluator {
         };
         self.report.generations += 1;
         match self.dispatcher.run(&mut transport, &mut items, FALLBACK_AFTER) {
-            Ok(results) => Ok(costs(&results, self.runs)),
+            Ok(results) => Ok(costs(&results, self.runs, &self.problem.robust().objective)),
             Err(DispatchError::NoWorkers { remaining }) => {
                 // The same library, so the same numbers: re-cost the whole
                 // generation here rather than hang.
@@ -289,9 +289,9 @@ fn work_items(jobs: &[Job], runs: usize) -> Vec<WorkItem> {
 }
 
 /// Each job's cost from its items' results (in [`work_items`]' order): the
-/// mean of its run errors in run order, the reduction `--workers 0` uses;
-/// +∞ where a run diverged.
-fn costs(results: &[ResultItem], runs: usize) -> Vec<f64> {
+/// objective of its simulation errors in simulation order, the reduction
+/// `--workers 0` uses; +∞ where a run diverged.
+fn costs(results: &[ResultItem], runs: usize, objective: &robopt_protocol::Objective) -> Vec<f64> {
     let per_job = runs.div_ceil(RUNS_PER_ITEM).max(1);
     let mut errors = Vec::with_capacity(runs);
     results
@@ -305,7 +305,7 @@ fn costs(results: &[ResultItem], runs: usize) -> Vec<f64> {
                 let count = (runs - r.first_run as usize).min(RUNS_PER_ITEM);
                 errors.extend_from_slice(&r.errors_m[..count]);
             }
-            mean_error(&errors)
+            objective_value(objective, &errors)
         })
         .collect()
 }
@@ -313,6 +313,7 @@ fn costs(results: &[ResultItem], runs: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use robopt_protocol::Objective;
 
     fn job(x: f64) -> Job {
         Job {
@@ -344,10 +345,18 @@ mod tests {
             let covered: u32 = items[..runs.div_ceil(8)].iter().map(|i| i.run_mask.count_ones()).sum();
             assert_eq!(covered as usize, runs);
             let results: Vec<ResultItem> = items.iter().map(answer).collect();
-            let got = costs(&results, runs);
-            for (j, job) in jobs.iter().enumerate() {
-                let errors: Vec<f64> = (0..runs).map(|r| job.design[0] + r as f64).collect();
-                assert_eq!(got[j].to_bits(), mean_error(&errors).to_bits(), "{runs} runs, job {j}");
+            for objective in [
+                Objective::Mean,
+                Objective::Max,
+                Objective::Sn,
+                Objective::MeanKs { k: 2.0 },
+            ] {
+                let got = costs(&results, runs, &objective);
+                for (j, job) in jobs.iter().enumerate() {
+                    let errors: Vec<f64> = (0..runs).map(|r| job.design[0] + r as f64).collect();
+                    let want = objective_value(&objective, &errors);
+                    assert_eq!(got[j].to_bits(), want.to_bits(), "{runs} runs, job {j}, {objective:?}");
+                }
             }
         }
     }
@@ -357,7 +366,7 @@ mod tests {
         let items = work_items(&[job(0.5), job(1.5)], 16);
         let mut results: Vec<ResultItem> = items.iter().map(answer).collect();
         results[1].status = ItemStatus::Diverged as u32;
-        let got = costs(&results, 16);
+        let got = costs(&results, 16, &Objective::Mean);
         assert!(got[0].is_infinite());
         assert!(got[1].is_finite());
     }

@@ -3,6 +3,7 @@
 //! study's form and past it, and its figures.
 
 mod claims;
+pub mod estimators;
 mod figures;
 mod optimizers;
 mod report;

@@ -11,7 +11,7 @@ use robopt_protocol::Problem;
 
 use crate::cli::{PoolPlan, StudyArgs};
 use crate::evaluator::{Evaluator, InProcess};
-use crate::input::{load_problem, write_atomically};
+use crate::input::write_atomically;
 use crate::optimizer::OptimizerKind;
 use crate::pool::PoolEvaluator;
 use crate::report;
@@ -52,14 +52,14 @@ fn cases_of(args: &StudyArgs) -> Result<(String, Vec<(String, Problem)>), RunErr
             "study paper runs the study's own 13 cases: leave out --problem/--task, or the name paper to study your problem",
         )),
         (Some("optimizers"), true) => {
-            let loaded = load_problem(args.problem.problem.as_deref(), args.problem.task.as_deref())?;
+            let loaded = crate::commands::common::problem_of(&args.problem)?;
             Ok((loaded.source, vec![(loaded.label, loaded.problem)]))
         }
         (Some(other), _) => Err(RunError::bad_input(format!(
-            "study {other:?}: the studies built in are \"paper\" and \"optimizers\"; for your own problem give --problem FILE (or --task NAME) without a name"
+            "study {other:?}: the studies built in are \"paper\", \"optimizers\" and \"estimators\"; for your own problem give --problem FILE (or --task NAME) without a name"
         ))),
         (None, true) => {
-            let loaded = load_problem(args.problem.problem.as_deref(), args.problem.task.as_deref())?;
+            let loaded = crate::commands::common::problem_of(&args.problem)?;
             Ok((loaded.source, vec![(loaded.label, loaded.problem)]))
         }
         (None, false) => Err(RunError::bad_input(
@@ -107,6 +107,14 @@ impl StudyPlan {
 
 /// `robopt study`.
 pub fn study(args: &StudyArgs) -> Result<String, RunError> {
+    if args.name.as_deref() == Some("estimators") {
+        return super::estimators::study(args);
+    }
+    if args.designs.is_some() || !args.simulations.is_empty() {
+        return Err(RunError::bad_input(
+            "--designs and --simulations belong to study estimators",
+        ));
+    }
     let optimizers_study = args.name.as_deref() == Some("optimizers");
     let (name, cases) = cases_of(args)?;
     let seeds = args.seeds.unwrap_or(if optimizers_study { 11 } else { 5 });
