@@ -227,6 +227,25 @@ pub fn check_settings(settings: &RunSettings, given: &SettingsTable) -> Result<(
     settings.optimizer.check_settings(given).map_err(RunError::bad_input)
 }
 
+/// A draw per evaluation numbers the realisations up to NOF · R and the
+/// sampling estimators' points up to NOF (2²⁸ stream numbers): a budget
+/// past either would reuse draws, so it is refused.
+fn check_draws(problem: &Problem, settings: &RunSettings) -> Result<(), RunError> {
+    if problem.redraw() != Redraw::PerEvaluation {
+        return Ok(());
+    }
+    let robust = problem.robust();
+    let keys = (settings.budget_nof + 1).saturating_mul(u64::from(robust.replicates));
+    let points = robust.estimator.is_sampling() && settings.budget_nof >= 1 << 28;
+    if keys > u64::from(u32::MAX) || points {
+        return Err(RunError::bad_input(format!(
+            "--nof {}: with common_random_numbers = false every evaluation draws its own realisations, and {} evaluations × {} replicates would run out of the 2³² disturbance streams (or the 2²⁸ point streams); use a smaller budget or common_random_numbers = \"per-generation\"",
+            settings.budget_nof, settings.budget_nof, robust.replicates
+        )));
+    }
+    Ok(())
+}
+
 /// The best design costed so far.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BestSoFar {
@@ -265,6 +284,7 @@ impl RunState {
         given: &SettingsTable,
     ) -> Result<RunState, RunError> {
         check_settings(settings, given)?;
+        check_draws(problem, settings)?;
         let bounds = search_box(problem);
         let mut rng = optimizer_rng(settings.seed);
         let initial = initial_population(problem, &bounds, settings.population, &mut rng)?;

@@ -187,6 +187,17 @@ pub const MAX_SIMULATIONS: usize = 1 << 16;
 /// Most noise factors a full factorial takes (2^16 corners).
 pub const MAX_FULL_FACTORIAL_FACTORS: usize = 16;
 
+/// The runs of the orthogonal array SPEC §2/§7 picks for `factors` noise
+/// factors: L1 (the nominal run) without factors, else the smallest 2^p
+/// whose 2^(p−1) odd-weight columns hold them (L8 for the planar arm's 4).
+pub fn array_runs(factors: usize) -> usize {
+    if factors == 0 {
+        1
+    } else {
+        2 * factors.next_power_of_two()
+    }
+}
+
 /// The `[robust]` section.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Robust {
@@ -351,6 +362,13 @@ impl Robust {
     /// Checks the section against itself and the problem's noise-factor
     /// count; the error names the key and the value.
     pub fn validate(&self, factors: usize) -> Result<(), ProblemError> {
+        if let Some(n) = self.samples.filter(|&n| n as usize > MAX_SIMULATIONS) {
+            return Err(ProblemError::invalid(
+                "robust.samples",
+                n,
+                format!("at most {MAX_SIMULATIONS} samples per candidate"),
+            ));
+        }
         match (self.estimator.is_sampling(), self.samples) {
             (false, Some(n)) => {
                 return Err(ProblemError::invalid(
@@ -411,14 +429,14 @@ impl Robust {
             }
             _ => {}
         }
-        let simulations = self.runs(factors, 1).saturating_mul(self.replicates as usize);
+        let runs = self.runs(factors, array_runs(factors));
+        let simulations = runs.saturating_mul(self.replicates as usize);
         if simulations > MAX_SIMULATIONS {
             return Err(ProblemError::invalid(
                 "robust.replicates",
                 self.replicates,
                 format!(
-                    "{} runs × {} replicates = {simulations} simulations per candidate; at most {MAX_SIMULATIONS}",
-                    self.runs(factors, 1),
+                    "{runs} runs × {} replicates = {simulations} simulations per candidate; at most {MAX_SIMULATIONS}",
                     self.replicates
                 ),
             ));
@@ -542,6 +560,12 @@ mod tests {
                 "estimator = \"mc\"\nsamples = 65536\nreplicates = 2",
                 "robust.replicates = 2",
             ),
+            (
+                "estimator = \"sobol\"\nsamples = 3000000000",
+                "robust.samples = 3000000000",
+            ),
+            ("estimator = \"mc\"\nsamples = 100000", "robust.samples = 100000"),
+            ("replicates = 8193", "robust.replicates = 8193"),
         ];
         for (body, expected) in cases {
             let e = read(&format!("[robust]\n{body}\n"), 4).unwrap_err().to_string();

@@ -210,6 +210,8 @@ pub struct DrawCache<T> {
     draw: Option<u32>,
     slots: Vec<Option<T>>,
     keep: bool,
+    /// With `keep` false: the one slot held.
+    held: Option<usize>,
 }
 
 /// Bytes of disturbance a cost model keeps at most for one draw.
@@ -221,14 +223,25 @@ impl<T> DrawCache<T> {
             draw: None,
             slots: (0..slots).map(|_| None).collect(),
             keep,
+            held: None,
         }
     }
 
     /// Slot `slot` of `draw`, made by `make` if not held.
     pub fn get(&mut self, draw: u32, slot: usize, make: impl FnOnce() -> T) -> &T {
-        if self.draw != Some(draw) || (!self.keep && self.slots[slot].is_none()) {
-            self.slots.iter_mut().for_each(|s| *s = None);
+        if self.draw != Some(draw) {
+            match (self.keep, self.held) {
+                (true, _) => self.slots.iter_mut().for_each(|s| *s = None),
+                (false, Some(h)) => self.slots[h] = None,
+                (false, None) => {}
+            }
             self.draw = Some(draw);
+        }
+        if !self.keep && self.held != Some(slot) {
+            if let Some(h) = self.held {
+                self.slots[h] = None;
+            }
+            self.held = Some(slot);
         }
         self.slots[slot].get_or_insert_with(make)
     }

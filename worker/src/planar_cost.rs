@@ -130,8 +130,19 @@ impl PlanarCost {
         let designs: [Design; LANES] =
             std::array::from_fn(|l| self.design_of(nominal, draw, *block.get(l).unwrap_or(&last)));
         let arms = LaneArms::new(&designs, &self.problem.simulation);
+        // A sample beyond 3σ may take a length or a mass to zero: no arm,
+        // +∞ like a diverged run (the chain's rule).
+        let physical = designs.map(|d| d.to_array().iter().all(|&v| v > 0.0));
+        let unphysical = |mut errors: [f64; LANES]| {
+            for (e, ok) in errors.iter_mut().zip(physical) {
+                if !ok {
+                    *e = f64::INFINITY;
+                }
+            }
+            errors
+        };
         if self.problem.disturbance.is_off() {
-            return simulate_lanes(&self.plan, &arms, None).errors(&self.plan);
+            return unphysical(simulate_lanes(&self.plan, &arms, None).errors(&self.plan));
         }
         let steps = self.problem.steps();
         let whole = block[0].is_multiple_of(LANES)
@@ -157,7 +168,18 @@ impl PlanarCost {
             fill(&mut self.lanes, one, block);
             &self.lanes
         };
-        simulate_lanes(&self.plan, &arms, Some(noise)).errors(&self.plan)
+        unphysical(simulate_lanes(&self.plan, &arms, Some(noise)).errors(&self.plan))
+    }
+
+    /// Simulation `s`'s disturbance for draw `replicate` (one entry per
+    /// step; empty without disturbance), as the cost drives it.
+    pub fn realisation_of(&self, s: usize, replicate: u32) -> Vec<[f64; 2]> {
+        if self.problem.disturbance.is_off() {
+            return Vec::new();
+        }
+        let mut flat = Vec::new();
+        Self::realisation(&self.simulations, &self.problem, self.draw(replicate), s, &mut flat);
+        flat.chunks_exact(2).map(|n| [n[0], n[1]]).collect()
     }
 
     /// The final errors of simulations `corners` of `nominal`, written to

@@ -105,3 +105,12 @@ fn replicate_zero_of_the_l8_is_the_study_cost() {
     );
     assert_ne!(&twice.run_errors_m[8..], &study.run_errors_m[..]);
 }
+
+/// The section's simulation limit counts the array the kernel builds.
+#[test]
+fn the_protocol_counts_the_arrays_runs_as_the_kernel_builds_them() {
+    for k in 0..=32 {
+        let kernel = robopt_worker::chain::OrthogonalArray::for_factors(k).unwrap().runs();
+        assert_eq!(robopt_protocol::robust::array_runs(k), kernel, "{k} factors");
+    }
+}

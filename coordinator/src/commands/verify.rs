@@ -92,6 +92,12 @@ pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
     for e in &estimates {
         let shown = match (e.cost, &e.refused) {
             (_, Some(why)) => format!("n/a: {why}"),
+            (Some(cost), None) if !truth.value.is_finite() => {
+                format!(
+                    "{cost:.4e} {unit}  (the truth is +∞: {} Monte Carlo samples diverged)",
+                    stats.diverged
+                )
+            }
             (Some(cost), None) => {
                 let off = cost - truth.value;
                 let inside = matches!((truth.low, truth.high), (Some(l), Some(h)) if (l..=h).contains(&cost));

@@ -13,7 +13,7 @@ use robopt_protocol::{Design, PlanarProblem, Problem};
 use robopt_worker::kinematics::{forward_kinematics, inverse_kinematics};
 use robopt_worker::planar_cost::PlanarCost;
 use robopt_worker::trajectory::JointTrajectory;
-use robopt_worker::{disturbance, mean_error, simulate, Arm, CommandPlan, Unreachable};
+use robopt_worker::{mean_error, simulate, Arm, CommandPlan, Unreachable};
 
 use super::axis::{linear_ticks, Tick};
 use super::frame::{
@@ -39,10 +39,10 @@ pub struct DestinationSpread {
     pub nominal_end: [f64; 2],
 }
 
-/// The corner runs of `design`'s cost under `seed`, as the cost simulates
-/// them: the corner designs of [`CostModel::corner_designs`], corner r
-/// driven by the realisation of (seed, r, replicate 0) — the common random
-/// numbers of a run, and replicate 0 of a run that re-draws them.
+/// The simulations of `design`'s cost under `seed`, as the cost simulates
+/// them: the designs of [`PlanarCost::corner_designs`], simulation s driven
+/// by its realisation of draw 0 — the common random numbers of a run, and
+/// the first draw of a run that re-draws them.
 pub fn destination_spread(
     problem: &PlanarProblem,
     design: Design,
@@ -50,13 +50,13 @@ pub fn destination_spread(
 ) -> Result<DestinationSpread, Unreachable> {
     let plan = CommandPlan::new(problem, design)?;
     let d = &problem.disturbance;
-    let corners = PlanarCost::new(problem, seed).corner_designs(design);
+    let mut cost = PlanarCost::new(problem, seed);
+    let corners = cost.corner_designs(design);
     let outcomes: Vec<_> = corners
         .iter()
         .enumerate()
-        .map(|(r, corner)| {
-            let noise = (!d.is_off())
-                .then(|| disturbance::realisation(seed, r as u32, 0, d.torque_sigma, d.phi, problem.steps()));
+        .map(|(s, corner)| {
+            let noise = (!d.is_off()).then(|| cost.realisation_of(s, 0));
             simulate(&plan, &Arm::new(*corner, &problem.simulation), noise.as_deref())
         })
         .collect();

@@ -253,6 +253,12 @@ pub fn study(args: &StudyArgs) -> Result<String, RunError> {
             robopt_protocol::robust::MAX_SIMULATIONS
         )));
     }
+    let p = &args.problem;
+    if p.estimator.is_some() || p.samples.is_some() || p.replicates.is_some() || p.objective.is_some() {
+        return Err(RunError::bad_input(
+            "study estimators compares every estimator at each of --simulations with objective mean: leave out --estimator, --samples, --replicates and --objective",
+        ));
+    }
     if !args.budgets.is_empty() || !args.optimizers.is_empty() {
         return Err(RunError::bad_input(
             "study estimators runs DE at one budget: give it with --nof (default 2040), not --budgets or --optimizers",
