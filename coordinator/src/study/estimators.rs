@@ -86,24 +86,23 @@ const VARIANTS: [Variant; 6] = [
 /// (objective mean), or None when the estimator cannot spend exactly that.
 fn at_budget(problem: &Problem, variant: Variant, simulations: usize) -> Option<Problem> {
     let factors = problem.noise_factor_count();
-    let array_runs = robopt_worker::cost::runs(&{
-        let mut p = problem.clone();
-        p.set_robust(Robust::default());
-        p
-    });
-    let (samples, runs) = match variant.estimator {
-        e if e.is_sampling() => (Some(u32::try_from(simulations).ok()?), simulations),
-        Estimator::Oa => (None, array_runs),
-        _ => (None, 1usize.checked_shl(u32::try_from(factors).ok()?)?),
+    let shape = Robust {
+        estimator: variant.estimator,
+        samples: if variant.estimator.is_sampling() {
+            Some(u32::try_from(simulations).ok()?)
+        } else {
+            None
+        },
+        replicates: 1,
+        objective: Objective::Mean,
     };
+    let runs = shape.runs(factors, robopt_protocol::robust::array_runs(factors));
     if runs == 0 || !simulations.is_multiple_of(runs) {
         return None;
     }
     let robust = Robust {
-        estimator: variant.estimator,
-        samples,
         replicates: u32::try_from(simulations / runs).ok()?,
-        objective: Objective::Mean,
+        ..shape
     };
     robust.validate(factors).ok()?;
     let mut p = problem.clone();
@@ -467,6 +466,20 @@ fn short(case: &str) -> &str {
     case.strip_prefix("paper:").unwrap_or(case)
 }
 
+/// The head of a table with one column per budget.
+fn budget_header(md: &mut String, simulations: &[usize]) {
+    let _ = write!(md, "| estimator |");
+    for s in simulations {
+        let _ = write!(md, " S = {s} |");
+    }
+    let _ = writeln!(md);
+    let _ = write!(md, "|---|");
+    for _ in simulations {
+        let _ = write!(md, "---:|");
+    }
+    let _ = writeln!(md);
+}
+
 /// tables.md: the rank correlations, the truth of the optima, the cost
 /// per candidate, and which estimator wins where.
 pub fn tables(report: &EstimatorsReport) -> String {
@@ -587,16 +600,7 @@ pub fn tables(report: &EstimatorsReport) -> String {
         "Cases (of {}) in which the estimator's optimum has the lowest median truth at each budget.\n",
         report.cases.len()
     );
-    let _ = write!(md, "| estimator |");
-    for s in &report.simulations {
-        let _ = write!(md, " S = {s} |");
-    }
-    let _ = writeln!(md);
-    let _ = write!(md, "|---|");
-    for _ in &report.simulations {
-        let _ = write!(md, "---:|");
-    }
-    let _ = writeln!(md);
+    budget_header(&mut md, &report.simulations);
     for estimator in &report.estimators {
         let _ = write!(md, "| {estimator} |");
         for &s in &report.simulations {
@@ -623,16 +627,7 @@ pub fn tables(report: &EstimatorsReport) -> String {
         "Wall time of costing one candidate in one thread, µs (median over the cases; each the mean over the {} designs).\n",
         report.designs
     );
-    let _ = write!(md, "| estimator |");
-    for s in &report.simulations {
-        let _ = write!(md, " S = {s} |");
-    }
-    let _ = writeln!(md);
-    let _ = write!(md, "|---|");
-    for _ in &report.simulations {
-        let _ = write!(md, "---:|");
-    }
-    let _ = writeln!(md);
+    budget_header(&mut md, &report.simulations);
     for estimator in &report.estimators[..5.min(report.estimators.len())] {
         let _ = write!(md, "| {estimator} |");
         for &s in &report.simulations {
