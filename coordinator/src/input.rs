@@ -74,6 +74,26 @@ impl OptimizerSection {
         Ok(section)
     }
 
+    /// The section as its file holds it (empty when nothing was given), so
+    /// that [`OptimizerSection::from_value`] reads it back.
+    pub fn to_table(&self) -> toml::Table {
+        let mut table = self.settings.clone();
+        if let Some(kind) = self.name {
+            table.insert("name".into(), toml::Value::String(kind.name().to_string()));
+        }
+        let counts = [
+            ("population", self.population.map(|n| n as u64)),
+            ("generations", self.generations.map(|n| n as u64)),
+            ("nof", self.nof),
+        ];
+        for (key, value) in counts {
+            if let Some(n) = value.and_then(|n| i64::try_from(n).ok()) {
+                table.insert(key.into(), toml::Value::Integer(n));
+            }
+        }
+        table
+    }
+
     /// The settings to run with: `--setting` pairs over this section's.
     pub fn settings_with(&self, flags: &[String]) -> Result<crate::optimizer::SettingsTable, String> {
         let mut settings = self.settings.clone();
@@ -93,7 +113,7 @@ fn read_problem_file(path: &Path) -> Result<(Problem, OptimizerSection), RunErro
     };
     // Unreadable files and TOML syntax errors are reported as the problem
     // reader reports them.
-    let Some(mut table) = std::fs::read_to_string(path)
+    let Some(table) = std::fs::read_to_string(path)
         .ok()
         .and_then(|text| toml::from_str::<toml::Table>(&text).ok())
     else {
@@ -102,9 +122,23 @@ fn read_problem_file(path: &Path) -> Result<(Problem, OptimizerSection), RunErro
             refused,
         ));
     };
+    problem_from_table(table, &format!("file {}", path.display()), path)
+}
+
+/// A problem's table (a file's, or a dict from Python) read as a file is:
+/// its `[optimizer]` section taken out, every error naming `shown`.
+fn problem_from_table(
+    mut table: toml::Table,
+    shown: &str,
+    path: &Path,
+) -> Result<(Problem, OptimizerSection), RunError> {
+    let refused = |e: robopt_protocol::ProblemError| match e {
+        robopt_protocol::ProblemError::Invalid { .. } => RunError::bad_input(format!("{e} (in problem {shown})")),
+        other => RunError::bad_input(other),
+    };
     let section = match table.remove("optimizer") {
         Some(value) => OptimizerSection::from_value(value)
-            .map_err(|e| RunError::bad_input(format!("{e} (in problem file {})", path.display())))?,
+            .map_err(|e| RunError::bad_input(format!("{e} (in problem {shown})")))?,
         None => OptimizerSection::default(),
     };
     let problem = Problem::from_table(table)
@@ -117,6 +151,20 @@ fn read_problem_file(path: &Path) -> Result<(Problem, OptimizerSection), RunErro
         })
         .map_err(refused)?;
     Ok((problem, section))
+}
+
+/// A problem given as the TOML schema in JSON objects (`Problem.from_dict`
+/// in Python, or a result.json's `problem`), read as a file would be.
+pub fn problem_from_json(value: &serde_json::Value, source: &str, label: &str) -> Result<LoadedProblem, RunError> {
+    let table: toml::Table = serde_json::from_value(value.clone())
+        .map_err(|e| RunError::bad_input(format!("problem {source}: not the schema of a problem file: {e}")))?;
+    let (problem, optimizer) = problem_from_table(table, source, Path::new(source))?;
+    Ok(LoadedProblem {
+        problem,
+        label: label.to_string(),
+        source: source.to_string(),
+        optimizer,
+    })
 }
 
 /// `--problem FILE` or `--task NAME` (clap makes them exclusive); with

@@ -33,6 +33,19 @@ pub fn requested() -> Option<i32> {
     }
 }
 
+/// Asks every long loop to stop as `signal` would: for a host that receives
+/// the signal itself (the Python package, where Python's handler takes
+/// Ctrl-C and tells robopt).
+pub fn request(signal: i32) {
+    received().store(usize::try_from(signal).unwrap_or(1), Ordering::Relaxed);
+}
+
+/// Forgets a stop asked for, once the work it stopped has unwound (a
+/// process that goes on, as a Python session does after a Ctrl-C).
+pub fn clear() {
+    received().store(0, Ordering::Relaxed);
+}
+
 /// `Err(RunError::Interrupted)` once a stop was asked for.
 pub fn check() -> Result<(), RunError> {
     match requested() {

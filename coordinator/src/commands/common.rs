@@ -22,7 +22,7 @@ pub(crate) fn problem_of(args: &ProblemArgs) -> Result<LoadedProblem, RunError> 
 /// over the problem's `[robust]` section: a new estimator drops the
 /// section's samples, a new objective its k and q, unless given too. The
 /// result is validated as the section would be.
-pub(crate) fn apply_robust_flags(problem: &mut Problem, args: &ProblemArgs) -> Result<(), RunError> {
+pub fn apply_robust_flags(problem: &mut Problem, args: &ProblemArgs) -> Result<(), RunError> {
     use toml::Value;
     let flags = [
         ("estimator", args.estimator.clone().map(Value::String)),
@@ -60,7 +60,7 @@ pub(crate) fn apply_robust_flags(problem: &mut Problem, args: &ProblemArgs) -> R
 
 /// What `simulate`, `cost` and `verify` look at: the problem, the design and
 /// the seed.
-pub(crate) struct Subject {
+pub struct Subject {
     pub loaded: LoadedProblem,
     /// The problem's variables in order.
     pub design: Vec<f64>,

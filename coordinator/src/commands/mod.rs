@@ -3,6 +3,7 @@
 //! exit code.
 
 pub(crate) mod common;
+pub use common::{apply_robust_flags, Subject};
 mod cost;
 mod init;
 mod plot;
@@ -15,5 +16,5 @@ pub use cost::cost;
 pub use init::{init, InitArgs, TEMPLATE};
 pub use plot::{plot, PlotArgs};
 pub use run::run;
-pub use simulate::simulate;
-pub use verify::verify;
+pub use simulate::{simulate, simulate_subject};
+pub use verify::{verify, verify_subject};

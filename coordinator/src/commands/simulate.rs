@@ -15,7 +15,12 @@ use crate::RunError;
 
 /// `robopt simulate`: one experiment.
 pub fn simulate(args: &SimulateArgs) -> Result<String, RunError> {
-    let subject = subject(&args.problem, &args.design, args.seed)?;
+    simulate_subject(args, subject(&args.problem, &args.design, args.seed)?)
+}
+
+/// `robopt simulate` of a subject already read (the Python package's
+/// `Problem.simulate`): `args`' problem, design and seed are not looked at.
+pub fn simulate_subject(args: &SimulateArgs, subject: Subject) -> Result<String, RunError> {
     match &subject.loaded.problem {
         Problem::Planar(p) => {
             let p = p.clone();

@@ -11,7 +11,13 @@ use crate::RunError;
 
 /// `robopt verify`: the Monte Carlo check of one design.
 pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
-    let Subject { loaded, design, seed } = subject(&args.problem, &args.design, args.seed)?;
+    verify_subject(args, subject(&args.problem, &args.design, args.seed)?)
+}
+
+/// `robopt verify` of a subject already read (the Python package's
+/// `Problem.verify`): `args`' problem, design and seed are not looked at.
+pub fn verify_subject(args: &crate::cli::VerifyArgs, subject: Subject) -> Result<String, RunError> {
+    let Subject { loaded, design, seed } = subject;
     let problem = &loaded.problem;
     crate::prework::check_and_warn(problem, Some(&design))?;
     if args.mc == 0 {
