@@ -137,8 +137,9 @@ fn problem_from_table(
         other => RunError::bad_input(other),
     };
     let section = match table.remove("optimizer") {
-        Some(value) => OptimizerSection::from_value(value)
-            .map_err(|e| RunError::bad_input(format!("{e} (in problem {shown})")))?,
+        Some(value) => {
+            OptimizerSection::from_value(value).map_err(|e| RunError::bad_input(format!("{e} (in problem {shown})")))?
+        }
         None => OptimizerSection::default(),
     };
     let problem = Problem::from_table(table)
@@ -492,5 +493,30 @@ mod tests {
             design_from_object(&planar, &object, "x").unwrap(),
             vec![0.4, 0.3, 2.0, 1.5]
         );
+    }
+
+    #[test]
+    fn a_problem_as_json_objects_reads_as_its_file_does() {
+        let text = "[task]\nduration = 0.5\n[optimizer]\nname = \"jde\"\npopulation = 12\nnof = 60\nF_lower = 0.2\n";
+        let path = file_with(text);
+        let from_file = load_problem(Some(path.as_ref()), None).unwrap();
+        let mut json = from_file.problem.to_json();
+        json.as_object_mut().unwrap().insert(
+            "optimizer".into(),
+            serde_json::to_value(from_file.optimizer.to_table()).unwrap(),
+        );
+        let from_json = problem_from_json(&json, "dict", "dict").unwrap();
+        assert_eq!(from_json.problem, from_file.problem);
+        assert_eq!(from_json.optimizer, from_file.optimizer);
+        assert_eq!(from_json.optimizer.population, Some(12));
+        assert_eq!(from_json.optimizer.settings.get("F_lower"), Some(&toml::Value::Float(0.2)));
+        // No section, no keys.
+        assert!(OptimizerSection::default().to_table().is_empty());
+        // Bad values are named as in a file, with where they came from.
+        json["tolerance"]["l1"] = serde_json::json!(-1.0);
+        let e = problem_from_json(&json, "dict", "dict").unwrap_err().to_string();
+        assert!(e.contains("tolerance.l1") && e.contains("-1") && e.contains("(in problem dict)"), "{e}");
+        let e = problem_from_json(&serde_json::json!([1, 2]), "dict", "dict").unwrap_err().to_string();
+        assert!(e.contains("problem dict: not the schema of a problem file"), "{e}");
     }
 }

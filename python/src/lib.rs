@@ -149,7 +149,9 @@ impl NativeProblem {
     /// A problem file (as `--problem`).
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<NativeProblem> {
-        load_problem(Some(&path), None).map(NativeProblem::new).map_err(py_error)
+        load_problem(Some(&path), None)
+            .map(NativeProblem::new)
+            .map_err(py_error)
     }
 
     /// The schema of a problem file as JSON text.
@@ -168,10 +170,7 @@ impl NativeProblem {
         let mut value = self.problem().to_json();
         let section = self.loaded.optimizer.to_table();
         if let (Some(map), false) = (value.as_object_mut(), section.is_empty()) {
-            map.insert(
-                "optimizer".into(),
-                serde_json::to_value(section).unwrap_or_default(),
-            );
+            map.insert("optimizer".into(), serde_json::to_value(section).unwrap_or_default());
         }
         value.to_string()
     }
@@ -296,7 +295,11 @@ impl NativeProblem {
                 Ok(()) => {
                     let diverged = errors.iter().any(|e| !e.is_finite());
                     Costed {
-                        cost: if diverged { f64::INFINITY } else { model.cost_of(&errors) },
+                        cost: if diverged {
+                            f64::INFINITY
+                        } else {
+                            model.cost_of(&errors)
+                        },
                         feasible: true,
                         diverged,
                         violation: 0.0,
@@ -358,7 +361,8 @@ impl NativeProblem {
         trajectory: bool,
     ) -> PyResult<(String, Option<String>)> {
         let subject = self.subject(design, seed)?;
-        let folder = tempfile::tempdir().map_err(|e| RunError::new_err(format!("cannot make a scratch folder: {e}")))?;
+        let folder =
+            tempfile::tempdir().map_err(|e| RunError::new_err(format!("cannot make a scratch folder: {e}")))?;
         let noise_file = match torque_noise {
             Some(values) => {
                 let joints = self.problem().joints().max(1);
@@ -369,8 +373,9 @@ impl NativeProblem {
                     csv.push('\n');
                 }
                 let path = folder.path().join("torque_noise.csv");
-                std::fs::write(&path, csv)
-                    .map_err(|e| RunError::new_err(format!("cannot write the torque noise to {}: {e}", path.display())))?;
+                std::fs::write(&path, csv).map_err(|e| {
+                    RunError::new_err(format!("cannot write the torque noise to {}: {e}", path.display()))
+                })?;
                 Some(path)
             }
             None => None,
@@ -452,8 +457,11 @@ fn run(
     let run_settings = budget.settings(kind, dimension, seed, file).map_err(py_error)?;
     let mut given: SettingsTable = file.settings.clone();
     if let Some(text) = settings {
-        let extra: SettingsTable = serde_json::from_str(text)
-            .map_err(|e| PyValueError::new_err(format!("settings = {text}: not a table of the optimizer's settings: {e}")))?;
+        let extra: SettingsTable = serde_json::from_str(text).map_err(|e| {
+            PyValueError::new_err(format!(
+                "settings = {text}: not a table of the optimizer's settings: {e}"
+            ))
+        })?;
         given.extend(extra);
     }
     let problem_ref = &loaded.problem;
@@ -462,8 +470,8 @@ fn run(
 
     let started = Instant::now();
     let cpu_start = cpu_seconds();
-    let mut state =
-        parallel::interruptible(py, || RunState::with_settings(problem_ref, &run_settings, &given))?.map_err(py_error)?;
+    let mut state = parallel::interruptible(py, || RunState::with_settings(problem_ref, &run_settings, &given))?
+        .map_err(py_error)?;
     let mut evaluator = parallel::Threads::new(problem_ref, run_settings.seed, workers);
     let names = problem_ref.variable_names();
     let mut stopped = false;
@@ -504,8 +512,8 @@ fn run(
         cpu_s,
     );
     report.optimizer_settings = state.optimizer.settings_json();
-    let mut value = serde_json::to_value(&report)
-        .map_err(|e| RunError::new_err(format!("cannot encode the result: {e}")))?;
+    let mut value =
+        serde_json::to_value(&report).map_err(|e| RunError::new_err(format!("cannot encode the result: {e}")))?;
     if let Some(map) = value.as_object_mut() {
         map.insert("stopped_by_callback".into(), serde_json::Value::Bool(stopped));
         map.insert("threads".into(), serde_json::Value::from(workers));

@@ -33,7 +33,7 @@ from ._robopt import RunError
 __version__: str = _robopt.__version__
 __all__ = ["Problem", "Result", "RunError", "run", "optimizers", "tasks", "__version__"]
 
-ArrayLike = Union[Sequence[float], Sequence[Sequence[float]], np.ndarray]
+ArrayLike = Union[Sequence[float], Sequence[Sequence[float]], np.ndarray, Mapping[str, float]]
 DesignLike = Union[Sequence[float], np.ndarray, Mapping[str, float]]
 
 
@@ -242,7 +242,8 @@ class Problem:
         the mean final error, m) over its simulations, as ``robopt cost``
         gives it.
 
-        ``designs`` is an array (P, D), or one design (D,). Returns the
+        ``designs`` is an array (P, D), or one design (D,) or a dict of
+        one design's values by variable name. Returns the
         costs, an array (P,) (a float for one design). A design that is
         infeasible (outside the bounds, a task point out of reach) or whose
         simulation diverged costs ``inf``.
@@ -258,6 +259,8 @@ class Problem:
         seed = _seed(seed)
         workers = _workers(workers)
         names = self.variable_names
+        if isinstance(designs, Mapping):
+            designs = self._vector(designs, "design")
         try:
             values = np.asarray(designs, dtype=np.float64)
         except (TypeError, ValueError) as e:
