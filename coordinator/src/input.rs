@@ -509,14 +509,22 @@ mod tests {
         assert_eq!(from_json.problem, from_file.problem);
         assert_eq!(from_json.optimizer, from_file.optimizer);
         assert_eq!(from_json.optimizer.population, Some(12));
-        assert_eq!(from_json.optimizer.settings.get("F_lower"), Some(&toml::Value::Float(0.2)));
+        assert_eq!(
+            from_json.optimizer.settings.get("F_lower"),
+            Some(&toml::Value::Float(0.2))
+        );
         // No section, no keys.
         assert!(OptimizerSection::default().to_table().is_empty());
         // Bad values are named as in a file, with where they came from.
         json["tolerance"]["l1"] = serde_json::json!(-1.0);
         let e = problem_from_json(&json, "dict", "dict").unwrap_err().to_string();
-        assert!(e.contains("tolerance.l1") && e.contains("-1") && e.contains("(in problem dict)"), "{e}");
-        let e = problem_from_json(&serde_json::json!([1, 2]), "dict", "dict").unwrap_err().to_string();
+        assert!(
+            e.contains("tolerance.l1") && e.contains("-1") && e.contains("(in problem dict)"),
+            "{e}"
+        );
+        let e = problem_from_json(&serde_json::json!([1, 2]), "dict", "dict")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("problem dict: not the schema of a problem file"), "{e}");
     }
 }

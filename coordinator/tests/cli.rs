@@ -604,6 +604,9 @@ fn bad_robust_sections_and_flags_are_refused_and_leave_nothing() {
         assert_refused(&robopt(&command), expected);
         assert!(!out.exists());
     }
+    // A Monte Carlo check too large to hold is refused, not attempted.
+    let huge = robopt(&["verify", "--design", "0.4,0.4,2,2", "--mc", "1000000000000"]);
+    assert_refused(&huge, "--mc 1000000000000: at most 100000000 samples");
 }
 
 #[test]

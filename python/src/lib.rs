@@ -45,9 +45,10 @@ fn py_error(e: robopt_coordinator::RunError) -> PyErr {
     }
 }
 
-/// Above this many simulation steps a cost watches for Ctrl-C on a thread
-/// of its own; below it (tens of milliseconds) it runs on the caller's.
-const WATCHED_STEPS: usize = 2_000_000;
+/// Above this much work (simulation steps × joints², about 4 ns each on
+/// one core) a cost watches for Ctrl-C on a thread of its own; below it
+/// (tens of milliseconds) it runs on the caller's.
+const WATCHED_WORK: usize = 8_000_000;
 
 /// A problem: the arm, the task, the tolerances, the disturbance, the
 /// robust cost and the problem file's `[optimizer]` section.
@@ -132,6 +133,20 @@ struct Costed {
     /// Each run's final error (NaN where nothing was simulated); empty
     /// unless details were asked for.
     errors: Vec<f64>,
+}
+
+/// Refuses `count` results of 8 bytes that would not fit in half the memory
+/// this machine has available: a `ValueError`, not an abort.
+fn check_fits(count: usize, what: &str) -> PyResult<()> {
+    let bytes = count as f64 * 8.0;
+    match robopt_coordinator::run::available_memory_bytes() {
+        Some(available) if bytes > 0.5 * available => Err(PyValueError::new_err(format!(
+            "{what}: {count} values ({:.1} GB) would not fit in the {:.1} GB this machine has available; cost fewer designs at a time",
+            bytes / 1e9,
+            available / 1e9
+        ))),
+        _ => Ok(()),
+    }
 }
 
 fn bytes_of(values: impl IntoIterator<Item = f64>) -> Vec<u8> {
@@ -306,24 +321,36 @@ impl NativeProblem {
                         errors: if details { errors } else { Vec::new() },
                     }
                 }
+                // Feasible yet not simulated: ranked as a diverged design is.
                 Err(_) => Costed {
                     cost: f64::INFINITY,
                     feasible: false,
                     diverged: false,
-                    violation: feasibility.violation,
+                    violation: robopt_coordinator::run::DIVERGED_VIOLATION,
                     errors: not_simulated(),
                 },
             }
         };
+        if details {
+            check_fits(rows.saturating_mul(runs), "designs × simulations of return_details")?;
+        }
         let threads = workers.clamp(1, rows.max(1));
-        let mut models = self.take_models(seed, threads);
-        let steps = rows.saturating_mul(runs).saturating_mul(self.problem().steps());
-        let result = if steps > WATCHED_STEPS {
-            parallel::interruptible(py, || parallel::map(&mut models, rows, &work))
-        } else {
-            Ok(py.detach(|| parallel::map(&mut models, rows, &work)))
+        let costing = || {
+            let mut models = self.take_models(seed, threads);
+            let costed = parallel::map(&mut models, rows, &work);
+            self.keep_models(seed, models);
+            costed
         };
-        self.keep_models(seed, models);
+        let joints = self.problem().joints();
+        let work_size = rows
+            .saturating_mul(runs)
+            .saturating_mul(self.problem().steps())
+            .saturating_mul(joints * joints);
+        let result = if work_size > WATCHED_WORK {
+            parallel::interruptible(py, costing)
+        } else {
+            Ok(py.detach(costing))
+        };
         let costed = match result?.map_err(py_error)? {
             Some(costed) => costed,
             None => return Err(PyKeyboardInterrupt::new_err("the cost was stopped")),
@@ -493,7 +520,7 @@ fn run(
             info.set_item("best_design", design)?;
         }
         if callback.call1((info,))?.is_truthy()? {
-            stopped = true;
+            stopped = !state.is_finished();
             break;
         }
     }

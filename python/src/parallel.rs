@@ -31,9 +31,10 @@ pub fn map<R: Send>(
     work: &(dyn Fn(&mut CostModel, usize) -> R + Sync),
 ) -> Result<Option<Vec<R>>, RunError> {
     let next = AtomicUsize::new(0);
+    let abandoned = AtomicBool::new(false);
     let run = |model: &mut CostModel| -> Vec<(usize, R)> {
         let mut done = Vec::new();
-        while interrupt::requested().is_none() {
+        while interrupt::requested().is_none() && !abandoned.load(Ordering::Relaxed) {
             let i = next.fetch_add(1, Ordering::Relaxed);
             if i >= count {
                 break;
@@ -42,12 +43,30 @@ pub fn map<R: Send>(
         }
         done
     };
-    let parts: Vec<Vec<(usize, R)>> = match models {
+    // No more threads than items.
+    let threads = models.len().min(count.max(1));
+    let parts: Vec<Vec<(usize, R)>> = match &mut models[..threads] {
         [] => return Err(RunError::failed("no cost model to cost with")),
         [model] => vec![run(model)],
-        _ if count <= 1 => vec![run(&mut models[0])],
-        _ => std::thread::scope(|scope| {
-            let handles: Vec<_> = models.iter_mut().map(|model| scope.spawn(|| run(model))).collect();
+        models => std::thread::scope(|scope| {
+            let mut handles = Vec::with_capacity(models.len());
+            for model in models.iter_mut() {
+                let handle = std::thread::Builder::new()
+                    .name("robopt-cost".into())
+                    .spawn_scoped(scope, || run(model))
+                    .map_err(RunError::because("cannot start a costing thread"));
+                match handle {
+                    Ok(handle) => handles.push(handle),
+                    Err(e) => {
+                        // The started threads stop at their next item.
+                        abandoned.store(true, Ordering::Relaxed);
+                        for handle in handles {
+                            let _ = handle.join();
+                        }
+                        return Err(e);
+                    }
+                }
+            }
             handles
                 .into_iter()
                 .map(|h| h.join().map_err(|_| RunError::failed("a costing thread panicked")))

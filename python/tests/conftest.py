@@ -42,9 +42,10 @@ def examples() -> pathlib.Path:
 
 
 def shm_entries() -> set:
-    """Shared-memory files (the iceoryx2 pool's live in /dev/shm)."""
+    """robopt's shared-memory files: the iceoryx2 pool's, in /dev/shm (others'
+    files, made by whatever else runs on the machine, are not counted)."""
     try:
-        return set(os.listdir("/dev/shm"))
+        return {e for e in os.listdir("/dev/shm") if "iox2" in e or "robopt" in e}
     except FileNotFoundError:
         return set()
 

@@ -131,6 +131,14 @@ def test_a_dh_simulation_takes_other_parameters_by_name(cli):
     assert mine["final_error_m"] != problem.simulate(design)["final_error_m"]
 
 
+def test_a_dh_actual_by_name_refuses_what_is_not_a_name():
+    problem = robopt.Problem.from_toml(ELBOW)
+    for actual, match in [({"a2,m3": 0.4}, r"key 'a2,m3'"), ({"a2": "x"}, r"actual\['a2'\] = 'x'"),
+                          ({"a2": math.nan}, r"a2 = nan: must be finite"), ({"zz": 0.4}, r"zz")]:
+        with pytest.raises(ValueError, match=match):
+            problem.simulate([0.4, 0.35, 2.5, 1.5], actual=actual)
+
+
 def test_verify_is_the_command_lines_to_the_bit(cli):
     problem = robopt.Problem.from_task("paper:quintic-ii")
     design = [0.45, 0.4, 2.0, 2.0]
@@ -259,6 +267,13 @@ def test_bad_arguments_name_the_field_and_value():
         (lambda: robopt.run(problem, population=3, generations=2), r"population 3"),
         (lambda: robopt.run(problem, settings={"F": "x"}, generations=2), r"F"),
         (lambda: robopt.run("paper:cubic-i"), r"must be a robopt.Problem"),
+        (lambda: robopt.run(problem, optimizer=3), r"optimizer = 3: must be a name"),
+        (lambda: robopt.run(problem, generations=2**70), r"generations = 1180591620717411303424"),
+        (lambda: robopt.run(problem, population=-1), r"population = -1"),
+        (lambda: problem.verify([0.4] * 4, mc=10**12), r"mc = 1000000000000: must be a whole number in \[1, 100000000\]"),
+        (lambda: problem.with_robust(estimator=1), r"estimator = 1: must be a name"),
+        (lambda: problem.with_robust(objective="mean+ks", k="x"), r"k = 'x': must be a number"),
+        (lambda: problem.with_robust(samples=2**70), r"samples = "),
     ]
     for call, match in cases:
         with pytest.raises(ValueError, match=match):
@@ -351,6 +366,10 @@ def test_a_callback_sees_every_generation_and_may_stop_the_run():
     assert whole.to_dict()["history"][:4] == result.to_dict()["history"]
     assert not whole.stopped and whole.nof == 40 * 21
     assert np.all(np.diff(whole.history["best_cost"]) <= 0)
+
+    # A callback that says stop at the last generation did not stop anything.
+    last = robopt.run(problem, seed=4, generations=2, callback=lambda r: r["generation"] == 2)
+    assert not last.stopped and last.nof == 40 * 3
 
     def fail(record):
         raise KeyError("from the callback")

@@ -45,15 +45,19 @@ def test_the_gil_is_released_while_costing():
 
 
 SESSION = """
-import sys, time
+import signal, sys, time
+import numpy as np
 import robopt
+# Ctrl-C raises KeyboardInterrupt even where the test runner was started
+# with SIGINT ignored (a background job), which the child would inherit.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 problem = robopt.Problem.from_task("paper:cubic-i")
 expected = problem.cost([0.4, 0.4, 3.0, 3.0])
 b = problem.bounds
-import numpy as np
+many = np.random.default_rng(1).uniform(b[:, 0], b[:, 1], size=(2_000_000, 4))  # before "ready"
 work = {
     "run": lambda: robopt.run(problem, nof=10**8, workers=2),
-    "cost": lambda: problem.cost(np.random.default_rng(1).uniform(b[:, 0], b[:, 1], size=(2_000_000, 4)), workers=2),
+    "cost": lambda: problem.cost(many, workers=2),
     "verify": lambda: problem.verify([0.4, 0.4, 3.0, 3.0], mc=50_000_000),
 }[sys.argv[1]]
 print("ready", flush=True)

@@ -9,6 +9,9 @@ use super::common::{json_report, show_design, subject, Subject, TextReport};
 use crate::input::design_object;
 use crate::RunError;
 
+/// The most samples `verify` takes: 800 MB of errors.
+pub const MAX_MC_SAMPLES: usize = 100_000_000;
+
 /// `robopt verify`: the Monte Carlo check of one design.
 pub fn verify(args: &crate::cli::VerifyArgs) -> Result<String, RunError> {
     verify_subject(args, subject(&args.problem, &args.design, args.seed)?)
@@ -24,6 +27,12 @@ pub fn verify_subject(args: &crate::cli::VerifyArgs, subject: Subject) -> Result
         return Err(RunError::bad_input(
             "--mc 0: the Monte Carlo check needs at least one sample",
         ));
+    }
+    if args.mc > MAX_MC_SAMPLES {
+        return Err(RunError::bad_input(format!(
+            "--mc {}: at most {MAX_MC_SAMPLES} samples (every sample's error is kept for the percentiles)",
+            args.mc
+        )));
     }
     let mut errors = crate::interrupt::monte_carlo_errors(problem, &design, args.mc, seed, |e| {
         RunError::bad_input(format!("{e} (in --design)"))

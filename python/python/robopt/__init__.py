@@ -58,6 +58,19 @@ def _whole(value: Any, name: str, least: int, most: Optional[int] = None) -> int
     return value
 
 
+def _text(value: Any, name: str) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f"{name} = {value!r}: must be a name (a string)")
+    return value
+
+
+def _number(value: Any, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r}: must be a number") from None
+
+
 def _seed(seed: Any) -> int:
     return _whole(seed, "seed", 0, 2**64 - 1)
 
@@ -133,18 +146,20 @@ class Problem:
         """This problem with its ``[robust]`` section changed, as the command
         line's ``--estimator``, ``--samples``, ``--replicates``,
         ``--objective``, ``--k`` and ``--q`` change it."""
+        # The range checks are the [robust] section's; these only keep the
+        # values to what a TOML integer holds.
         if samples is not None:
-            samples = _whole(samples, "samples", -(2**63))
+            samples = _whole(samples, "samples", -(2**63), 2**63 - 1)
         if replicates is not None:
-            replicates = _whole(replicates, "replicates", -(2**63))
+            replicates = _whole(replicates, "replicates", -(2**63), 2**63 - 1)
         return Problem(
             self._native.with_robust(
-                estimator=estimator,
+                estimator=None if estimator is None else _text(estimator, "estimator"),
                 samples=samples,
                 replicates=replicates,
-                objective=objective,
-                k=None if k is None else float(k),
-                q=None if q is None else float(q),
+                objective=None if objective is None else _text(objective, "objective"),
+                k=None if k is None else _number(k, "k"),
+                q=None if q is None else _number(q, "q"),
             )
         )
 
@@ -240,7 +255,9 @@ class Problem:
     ):
         """The robust cost of each design: the problem's objective (default
         the mean final error, m) over its simulations, as ``robopt cost``
-        gives it.
+        gives it for a feasible design (the command line also reports what
+        an out-of-bounds design would cost; here it costs ``inf``, as in a
+        run).
 
         ``designs`` is an array (P, D), or one design (D,) or a dict of
         one design's values by variable name. Returns the
@@ -321,7 +338,9 @@ class Problem:
             if isinstance(actual, Mapping) and self.kind == "dh":
                 cells = []
                 for key, value in actual.items():
-                    value = float(value)
+                    if not isinstance(key, str) or not key or any(c in key for c in ",= "):
+                        raise ValueError(f"actual: key {key!r}: must be a parameter's name (a2, m3, …)")
+                    value = _number(value, f"actual[{key!r}]")
                     if not math.isfinite(value):
                         raise ValueError(f"actual: {key} = {value}: must be finite")
                     cells.append(f"{key}={value!r}")
@@ -364,7 +383,7 @@ class Problem:
         fresh disturbance; the truth of the objective with its 95 % interval
         beside each estimator's cost."""
         seed = _seed(seed)
-        mc = _whole(mc, "mc", 1)
+        mc = _whole(mc, "mc", 1, 10**8)
         vector = self._vector(design, "design")
         return json.loads(self._native.verify(vector, mc, seed))
 
@@ -472,11 +491,13 @@ def run(
         raise ValueError(f"problem = {problem!r}: must be a robopt.Problem")
     if callback is not None and not callable(callback):
         raise ValueError(f"callback = {callback!r}: must be callable")
+    if optimizer is not None:
+        optimizer = _text(optimizer, "optimizer")
     seed = _seed(seed)
     workers = _workers(workers)
-    generations = None if generations is None else _whole(generations, "generations", 1)
-    population = None if population is None else _whole(population, "population", 1)
-    nof = None if nof is None else _whole(nof, "nof", 1)
+    generations = None if generations is None else _whole(generations, "generations", 1, 2**32)
+    population = None if population is None else _whole(population, "population", 1, 2**32)
+    nof = None if nof is None else _whole(nof, "nof", 1, 2**63 - 1)
     settings_text = None
     if settings is not None:
         if not isinstance(settings, Mapping):

@@ -93,6 +93,15 @@ class Problem:
         return_details: Literal[True],
         workers: Optional[int] = None,
     ) -> Tuple[Any, dict[str, Any]]: ...
+    @overload
+    def cost(
+        self,
+        designs: ArrayLike,
+        seed: int = 1,
+        *,
+        return_details: bool,
+        workers: Optional[int] = None,
+    ) -> Any: ...
     def simulate(
         self,
         design: DesignLike,
