@@ -34,6 +34,8 @@ pub enum Command {
     Verify(VerifyArgs),
     /// Draw a finished run's figures again from its result.json: history.svg and arm.svg.
     Plot(crate::commands::PlotArgs),
+    /// Make a certificate authority and certificates for TLS to remote workers (init, issue).
+    Certs(crate::commands::CertsArgs),
     /// Measure the kernel's throughput and the study's DE case end to end (medians).
     Bench(BenchArgs),
     /// Serve as a pool worker (what robopt-worker does; how robopt starts its workers).
@@ -245,15 +247,20 @@ pub struct PoolArgs {
 /// Workers on other hosts, through zenoh.
 #[derive(Debug, Clone, Default, Args)]
 pub struct ListenArgs {
-    /// Also accept workers on other hosts at this zenoh endpoint, e.g. tcp/10.0.0.1:7447
-    /// (they run `robopt-worker --connect ENDPOINT`).
+    /// Also accept workers on other hosts at this zenoh endpoint, e.g. tls/10.0.0.1:7447
+    /// (with --tls) or tcp/10.0.0.1:7447 (they run `robopt-worker --connect ENDPOINT`).
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
     /// A file holding one line user:password: only workers presenting it are admitted.
     #[arg(long, value_name = "FILE", requires = "listen")]
     pub credentials: Option<PathBuf>,
-    /// Listen on a non-loopback address without --credentials (anyone who reaches it may join).
-    #[arg(long, requires = "listen", conflicts_with = "credentials")]
+    /// With a tls/ endpoint: a folder holding ca.pem, cert.pem and key.pem (`robopt certs
+    /// issue`): the link is encrypted, and only workers with a certificate from that CA join.
+    #[arg(long, value_name = "DIR", requires = "listen")]
+    pub tls: Option<PathBuf>,
+    /// Listen on a non-loopback address without --tls or --credentials (anyone who reaches it
+    /// may join, and reads what crosses the link).
+    #[arg(long, requires = "listen", conflicts_with_all = ["credentials", "tls"])]
     pub insecure: bool,
     /// Remote workers to wait for before starting (default 1 with --workers 0, else 0; more join at any time).
     #[arg(long, requires = "listen")]
@@ -412,7 +419,7 @@ impl ListenArgs {
     /// The checked remote side of the pool, if any: a valid endpoint,
     /// readable credentials, and no open door unless asked for.
     pub fn resolve(&self, local_workers: usize) -> Result<Option<crate::pool::Listen>, crate::RunError> {
-        use robopt_protocol::remote::{Credentials, Endpoint};
+        use robopt_protocol::remote::{Credentials, Endpoint, Scheme, TlsFiles};
         let Some(text) = &self.listen else {
             return Ok(None);
         };
@@ -429,10 +436,26 @@ impl ListenArgs {
             .map(|path| Credentials::load(path, "--credentials"))
             .transpose()
             .map_err(crate::RunError::bad_input)?;
-        if credentials.is_none() && !self.insecure && !endpoint.is_loopback() {
+        let tls = match (endpoint.scheme(), &self.tls) {
+            (Scheme::Tls, Some(dir)) => Some(TlsFiles::load(dir, "--tls", true).map_err(crate::RunError::bad_input)?),
+            (Scheme::Tls, None) => {
+                return Err(crate::RunError::bad_input(format!(
+                    "--listen {endpoint}: a tls/ endpoint needs --tls DIR (ca.pem, cert.pem, key.pem: robopt certs init DIR, then robopt certs issue DIR --name NAME --host HOST)"
+                )))
+            }
+            (Scheme::Tcp, Some(dir)) => {
+                return Err(crate::RunError::bad_input(format!(
+                    "--tls {}: takes a tls/ endpoint, not --listen {endpoint}",
+                    dir.display()
+                )))
+            }
+            (Scheme::Tcp, None) => None,
+        };
+        if credentials.is_none() && tls.is_none() && !self.insecure && !endpoint.is_loopback() {
             return Err(crate::RunError::bad_input(format!(
-                "--listen {endpoint}: a non-loopback address without --credentials admits anyone who can reach it; \
-                 give --credentials FILE (one line user:password), or --insecure to accept that"
+                "--listen {endpoint}: a non-loopback address without --tls or --credentials admits anyone who can reach it; \
+                 give --tls DIR (a tls/ endpoint: encrypted, and only workers with your CA's certificate join), \
+                 --credentials FILE (one line user:password), or --insecure to accept that"
             )));
         }
         // Refused now rather than after the output folder is made: a port
@@ -459,6 +482,7 @@ impl ListenArgs {
         Ok(Some(crate::pool::Listen {
             endpoint,
             credentials,
+            tls,
             wait_for,
         }))
     }

@@ -33,6 +33,7 @@ fn main() -> ExitCode {
         Command::Study(args) => robopt_coordinator::study::study(args),
         Command::Verify(args) => commands::verify(args),
         Command::Plot(args) => commands::plot(args),
+        Command::Certs(args) => commands::certs(args),
         Command::Worker(args) => return ExitCode::from(robopt_worker::serve::run_cli(args)),
     };
     match result {

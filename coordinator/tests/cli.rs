@@ -489,9 +489,17 @@ fn bad_remote_settings_are_refused_before_anything_starts() {
     let with = |extra: &[&str]| robopt(&[&t[..], extra].concat());
     assert_refused(
         &with(&["--listen", "tcp/10.1.2.3:7447"]),
-        "--listen tcp/10.1.2.3:7447: a non-loopback address without --credentials",
+        "--listen tcp/10.1.2.3:7447: a non-loopback address without --tls or --credentials",
     );
-    assert_refused(&with(&["--listen", "udp/10.1.2.3:7447"]), "only tcp/ endpoints");
+    assert_refused(
+        &with(&["--listen", "udp/10.1.2.3:7447"]),
+        "only tcp/ and tls/ endpoints",
+    );
+    assert_refused(&with(&["--tls", "x"]), "--listen");
+    assert_refused(
+        &with(&["--listen", "tcp/127.0.0.1:7447", "--tls", o]),
+        "takes a tls/ endpoint, not --listen tcp/127.0.0.1:7447",
+    );
     assert_refused(&with(&["--listen", "tcp/10.1.2.3"]), "no port");
     let missing = dir.join("missing").to_string_lossy().into_owned();
     assert_refused(

@@ -16,6 +16,8 @@ pub mod remote;
 pub mod robust;
 #[cfg(feature = "transport")]
 pub mod services;
+#[cfg(feature = "transport")]
+pub mod tls_events;
 
 pub use design::{Design, DesignError};
 pub use dh::DhProblem;

@@ -29,7 +29,7 @@ pub const LINK_LEASE_MS: u64 = 2000;
 /// Why an endpoint, a credentials file or a zenoh configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum RemoteError {
-    #[error("{flag} {text:?}: {why} (expected tcp/HOST:PORT, e.g. tcp/10.0.0.1:{DEFAULT_PORT})")]
+    #[error("{flag} {text:?}: {why} (expected tcp/HOST:PORT or tls/HOST:PORT, e.g. tls/10.0.0.1:{DEFAULT_PORT})")]
     Endpoint {
         flag: String,
         text: String,
@@ -50,6 +50,8 @@ pub enum RemoteError {
     },
     #[error("{flag} {}: {why}", path.display())]
     Credentials { flag: String, path: PathBuf, why: String },
+    #[error("{flag} {}: {why}", path.display())]
+    Tls { flag: String, path: PathBuf, why: String },
     /// The message names the key, never the value (one is a password).
     #[error("zenoh configuration {key}")]
     Config {
@@ -59,24 +61,43 @@ pub enum RemoteError {
     },
 }
 
-/// A zenoh TCP endpoint, `tcp/HOST:PORT`.
+/// How a link crosses the network: plain TCP, or TLS over TCP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scheme {
+    Tcp,
+    Tls,
+}
+
+impl Scheme {
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Tcp => "tcp",
+            Scheme::Tls => "tls",
+        }
+    }
+}
+
+/// A zenoh endpoint, `tcp/HOST:PORT` or `tls/HOST:PORT`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Endpoint {
+    scheme: Scheme,
     host: String,
     port: u16,
 }
 
 impl Endpoint {
-    /// Parses `tcp/HOST:PORT` (`tcp/[v6]:PORT` for IPv6); `flag` names the
-    /// option in errors.
+    /// Parses `tcp/HOST:PORT` or `tls/HOST:PORT` (`tcp/[v6]:PORT` for
+    /// IPv6); `flag` names the option in errors.
     pub fn parse(text: &str, flag: &str) -> Result<Endpoint, RemoteError> {
         let bad = |why: &'static str| RemoteError::Endpoint {
             flag: flag.to_string(),
             text: text.to_string(),
             why,
         };
-        let Some(address) = text.strip_prefix("tcp/") else {
-            return Err(bad("only tcp/ endpoints are supported"));
+        let (scheme, address) = match (text.strip_prefix("tcp/"), text.strip_prefix("tls/")) {
+            (Some(address), _) => (Scheme::Tcp, address),
+            (_, Some(address)) => (Scheme::Tls, address),
+            _ => return Err(bad("only tcp/ and tls/ endpoints are supported")),
         };
         let Some((host, port)) = address.rsplit_once(':') else {
             return Err(bad("no port"));
@@ -100,6 +121,7 @@ impl Endpoint {
             return Err(bad("not a host name or address"));
         }
         Ok(Endpoint {
+            scheme,
             host: host.to_string(),
             port,
         })
@@ -107,6 +129,10 @@ impl Endpoint {
 
     pub fn port(&self) -> u16 {
         self.port
+    }
+
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
     }
 
     /// Only this host can reach it: a loopback address or `localhost`.
@@ -131,10 +157,11 @@ impl Endpoint {
 
 impl fmt::Display for Endpoint {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let scheme = self.scheme.name();
         if self.host.contains(':') {
-            write!(f, "tcp/[{}]:{}", self.host, self.port)
+            write!(f, "{scheme}/[{}]:{}", self.host, self.port)
         } else {
-            write!(f, "tcp/{}:{}", self.host, self.port)
+            write!(f, "{scheme}/{}:{}", self.host, self.port)
         }
     }
 }
@@ -195,6 +222,96 @@ impl Credentials {
             password: password.to_string(),
             path: path.to_path_buf(),
         })
+    }
+}
+
+/// A `--tls DIR`: the certificate of the certificate authority both sides
+/// trust (`ca.pem`), and this side's certificate and private key
+/// (`cert.pem`, `key.pem`), as `robopt certs issue` writes them. The key
+/// must be readable by its owner only.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TlsFiles {
+    pub dir: PathBuf,
+    pub ca: PathBuf,
+    /// This side's certificate and key; a worker without them is refused by
+    /// the coordinator, which asks every worker for one.
+    pub identity: Option<(PathBuf, PathBuf)>,
+}
+
+impl TlsFiles {
+    pub const CA: &'static str = "ca.pem";
+    pub const CERTIFICATE: &'static str = "cert.pem";
+    pub const KEY: &'static str = "key.pem";
+
+    /// Reads the folder: `ca.pem` must hold a certificate, and `cert.pem`
+    /// and `key.pem` are there both or neither (both with `identity`
+    /// required); every problem names the file.
+    pub fn load(dir: &Path, flag: &str, identity_required: bool) -> Result<TlsFiles, RemoteError> {
+        let refuse = |path: &Path, why: String| RemoteError::Tls {
+            flag: flag.to_string(),
+            path: path.to_path_buf(),
+            why,
+        };
+        let dir = dir
+            .canonicalize()
+            .map_err(|e| refuse(dir, format!("cannot open the folder: {e}")))?;
+        let pem = |name: &str, label: &str| -> Result<Option<PathBuf>, RemoteError> {
+            let path = dir.join(name);
+            match std::fs::read_to_string(&path) {
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+                Err(e) => Err(refuse(&path, format!("cannot read it: {e}"))),
+                Ok(text) if text.contains(&format!("-----BEGIN {label}")) => Ok(Some(path)),
+                Ok(_) => Err(refuse(&path, format!("holds no PEM {label} (-----BEGIN {label}…)"))),
+            }
+        };
+        let ca = pem(Self::CA, "CERTIFICATE")?.ok_or_else(|| {
+            refuse(
+                &dir.join(Self::CA),
+                "missing: the folder needs the certificate authority's ca.pem (robopt certs issue writes it)"
+                    .to_string(),
+            )
+        })?;
+        let certificate = pem(Self::CERTIFICATE, "CERTIFICATE")?;
+        let key = pem(Self::KEY, "PRIVATE KEY")?;
+        let identity = match (certificate, key) {
+            (Some(certificate), Some(key)) => {
+                #[cfg(unix)]
+                {
+                    use std::os::unix::fs::PermissionsExt;
+                    let mode = std::fs::metadata(&key)
+                        .map_err(|e| refuse(&key, format!("cannot read it: {e}")))?
+                        .permissions()
+                        .mode();
+                    if mode & 0o077 != 0 {
+                        return Err(refuse(
+                            &key,
+                            format!(
+                                "readable by others (mode {:o}): a private key must be its owner's alone; chmod 600 it",
+                                mode & 0o777
+                            ),
+                        ));
+                    }
+                }
+                Some((certificate, key))
+            }
+            (None, None) => None,
+            (Some(_), None) => {
+                return Err(refuse(&dir.join(Self::KEY), "missing beside cert.pem".to_string()));
+            }
+            (None, Some(_)) => {
+                return Err(refuse(
+                    &dir.join(Self::CERTIFICATE),
+                    "missing beside key.pem".to_string(),
+                ));
+            }
+        };
+        if identity.is_none() && identity_required {
+            return Err(refuse(
+                &dir.join(Self::CERTIFICATE),
+                "missing: this side needs its own certificate and key (robopt certs issue DIR --name NAME)".to_string(),
+            ));
+        }
+        Ok(TlsFiles { dir, ca, identity })
     }
 }
 
@@ -263,10 +380,42 @@ fn base_config(mode: &str, lease_ms: u64) -> Result<zenoh::Config, RemoteError> 
     Ok(config)
 }
 
+/// A path as a JSON5 string.
+fn quoted(path: &Path) -> String {
+    format!("{:?}", path.display().to_string())
+}
+
+/// TLS on `config`'s links: the CA both sides trust, this side's
+/// certificate and key as listener or connector, and a certificate asked of
+/// the other side too (mutual authentication).
+fn set_tls(config: &mut zenoh::Config, tls: &TlsFiles, side: &str) -> Result<(), RemoteError> {
+    set(config, "transport/link/tls/root_ca_certificate", &quoted(&tls.ca))?;
+    if let Some((certificate, key)) = &tls.identity {
+        // A connector without a certificate connects without one (and is
+        // refused by the coordinator, which asks for one).
+        set(config, "transport/link/tls/enable_mtls", "true")?;
+        set(
+            config,
+            &format!("transport/link/tls/{side}_certificate"),
+            &quoted(certificate),
+        )?;
+        set(config, &format!("transport/link/tls/{side}_private_key"), &quoted(key))?;
+    }
+    Ok(())
+}
+
 /// The coordinator's session: a router listening on `listen`, admitting
-/// only sessions that authenticate against the credentials file.
-pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, RemoteError> {
+/// only sessions that authenticate against the credentials file, and over
+/// TLS only workers whose certificate the CA of `tls` signed.
+pub fn coordinator_config(
+    listen: &Endpoint,
+    credentials: Option<&Credentials>,
+    tls: Option<&TlsFiles>,
+) -> Result<zenoh::Config, RemoteError> {
     let mut config = base_config("router", LINK_LEASE_MS)?;
+    if let Some(tls) = tls {
+        set_tls(&mut config, tls, "listen")?;
+    }
     set(&mut config, "listen/endpoints", &format!("[{:?}]", listen.to_string()))?;
     set(&mut config, "connect/endpoints", "[]")?;
     if let Some(credentials) = credentials {
@@ -287,9 +436,19 @@ pub fn coordinator_config(listen: &Endpoint, credentials: Option<&Credentials>) 
     Ok(config)
 }
 
-/// A remote worker's session: a client of the coordinator at `connect`.
-pub fn worker_config(connect: &Endpoint, credentials: Option<&Credentials>) -> Result<zenoh::Config, RemoteError> {
+/// A remote worker's session: a client of the coordinator at `connect`;
+/// over TLS it accepts only a coordinator whose certificate the CA of `tls`
+/// signed for the endpoint's host.
+pub fn worker_config(
+    connect: &Endpoint,
+    credentials: Option<&Credentials>,
+    tls: Option<&TlsFiles>,
+) -> Result<zenoh::Config, RemoteError> {
     let mut config = base_config("client", LINK_LEASE_MS)?;
+    if let Some(tls) = tls {
+        set_tls(&mut config, tls, "connect")?;
+        set(&mut config, "transport/link/tls/verify_name_on_connect", "true")?;
+    }
     set(
         &mut config,
         "connect/endpoints",

@@ -4,6 +4,7 @@
 
 pub(crate) mod common;
 pub use common::{apply_robust_flags, Subject};
+mod certs;
 mod cost;
 mod init;
 mod plot;
@@ -12,6 +13,7 @@ mod simulate;
 mod simulate_chain;
 mod verify;
 
+pub use certs::{certs, CertsAction, CertsArgs};
 pub use cost::cost;
 pub use init::{init, InitArgs, TEMPLATE};
 pub use plot::{plot, PlotArgs};

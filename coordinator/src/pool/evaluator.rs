@@ -43,6 +43,8 @@ pub struct Listen {
     pub endpoint: robopt_protocol::remote::Endpoint,
     /// Only sessions presenting these are admitted; `None` admits any.
     pub credentials: Option<robopt_protocol::remote::Credentials>,
+    /// Over TLS: the CA, and this side's certificate and key.
+    pub tls: Option<robopt_protocol::remote::TlsFiles>,
     /// Remote workers to wait for before the first generation (more may
     /// join at any time).
     pub wait_for: usize,
@@ -53,6 +55,11 @@ pub struct Listen {
 pub struct RemoteReport {
     pub listen: String,
     pub authenticated: bool,
+    /// The link is TLS, both ends authenticated by certificate.
+    pub tls: bool,
+    /// TLS connections refused (a certificate from another CA, expired, or
+    /// none; a plain TCP connection), as zenoh reported them.
+    pub tls_refusals: usize,
     #[serde(flatten)]
     pub transport: shm::TransportStats,
 }
@@ -190,6 +197,7 @@ impl PoolEvaluator {
             if let Some(remote) = remote.take() {
                 if let Some(report) = self.report.remote.as_mut() {
                     report.transport = remote.stats;
+                    report.tls_refusals = remote.tls_refusals();
                 }
                 remote.close();
             }

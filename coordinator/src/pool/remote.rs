@@ -91,6 +91,8 @@ pub struct RemoteTransport {
     pub stats: TransportStats,
     /// Stop was sent: hellos are no longer answered.
     stopping: bool,
+    /// Over TLS: zenoh's events, and how many there were at the start.
+    tls_events: Option<(Arc<robopt_protocol::tls_events::TlsEvents>, usize)>,
     _hello: Subscriber<()>,
     _results: Subscriber<()>,
     _tokens: Subscriber<()>,
@@ -112,11 +114,19 @@ impl RemoteTransport {
     pub fn open(
         endpoint: Endpoint,
         credentials: Option<&Credentials>,
+        tls: Option<&robopt_protocol::remote::TlsFiles>,
         run_id: u64,
         seed: u64,
         problem: Box<ProblemMessage>,
     ) -> Result<RemoteTransport, RunError> {
-        let config = remote::coordinator_config(&endpoint, credentials)?;
+        // A refused TLS connection is only a zenoh log event: said as it
+        // comes, and counted.
+        let tls_events = tls.map(|_| {
+            let events = robopt_protocol::tls_events::tls_events();
+            events.echo(Some("robopt: refused a worker's TLS connection: "));
+            (std::sync::Arc::clone(events), events.count())
+        });
+        let config = remote::coordinator_config(&endpoint, credentials, tls)?;
         let session = zenoh::open(config)
             .wait()
             .map_err(|e| RunError::bad_input(format!("--listen {endpoint}: cannot listen there: {e}")))?;
@@ -176,6 +186,7 @@ impl RemoteTransport {
             control,
             stats: TransportStats::default(),
             stopping: false,
+            tls_events,
             _hello: hello,
             _results: results,
             _tokens: tokens,
@@ -350,7 +361,17 @@ impl RemoteTransport {
 
     /// Closes the session: every remote worker sees the coordinator's token
     /// go and leaves.
+    /// TLS connections refused since the listener opened.
+    pub fn tls_refusals(&self) -> usize {
+        self.tls_events
+            .as_ref()
+            .map_or(0, |(events, before)| events.count().saturating_sub(*before))
+    }
+
     pub fn close(self) {
+        if let Some((events, _)) = &self.tls_events {
+            events.echo(None);
+        }
         let _ = self.session.close().wait();
     }
 }
@@ -419,8 +440,8 @@ mod tests {
     fn results_from_a_peer_that_is_not_an_admitted_worker_are_never_used() {
         let endpoint = Endpoint::parse(&format!("tcp/127.0.0.1:{}", free_port()), "--listen").unwrap();
         let problem = super::super::evaluator::problem_message(RUN, &Problem::default()).unwrap();
-        let mut t = RemoteTransport::open(endpoint.clone(), None, RUN, 1, problem).unwrap();
-        let peer = zenoh::open(remote::worker_config(&endpoint, None).unwrap())
+        let mut t = RemoteTransport::open(endpoint.clone(), None, None, RUN, 1, problem).unwrap();
+        let peer = zenoh::open(remote::worker_config(&endpoint, None, None).unwrap())
             .wait()
             .unwrap();
         let (tx, control) = mpsc::channel();

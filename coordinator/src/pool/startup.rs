@@ -48,6 +48,7 @@ impl PoolEvaluator {
             Some(listen) => Some(RemoteTransport::open(
                 listen.endpoint.clone(),
                 listen.credentials.as_ref(),
+                listen.tls.as_ref(),
                 run_id,
                 seed,
                 message.clone(),
@@ -93,7 +94,8 @@ impl PoolEvaluator {
                 pool: pool.as_str().to_string(),
                 remote: options.listen.as_ref().map(|listen| RemoteReport {
                     listen: listen.endpoint.to_string(),
-                    authenticated: listen.credentials.is_some(),
+                    authenticated: listen.credentials.is_some() || listen.tls.is_some(),
+                    tls: listen.tls.is_some(),
                     ..RemoteReport::default()
                 }),
                 ..PoolReport::default()

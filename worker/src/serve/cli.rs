@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use robopt_protocol::error::cause_chain;
-use robopt_protocol::remote::{Credentials, Endpoint};
+use robopt_protocol::remote::{Credentials, Endpoint, Scheme, TlsFiles};
 use robopt_protocol::services::PoolName;
 
 use super::session::{Identity, Joining, ServeEnd};
@@ -18,12 +18,16 @@ pub struct WorkerArgs {
     /// The shared-memory pool to join on this host (the coordinator's --pool).
     #[arg(long, conflicts_with = "connect")]
     pub pool: Option<String>,
-    /// The zenoh endpoint of a coordinator on another host (its --listen), e.g. tcp/10.0.0.1:7447.
+    /// The zenoh endpoint of a coordinator on another host (its --listen), e.g. tls/10.0.0.1:7447.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Option<String>,
     /// With --connect: a file holding one line user:password, as the coordinator's.
     #[arg(long, value_name = "FILE", requires = "connect")]
     pub credentials: Option<std::path::PathBuf>,
+    /// With a tls/ endpoint: a folder holding ca.pem (the coordinator's CA), cert.pem and
+    /// key.pem (this worker's, from `robopt certs issue`).
+    #[arg(long, value_name = "DIR", requires = "connect")]
+    pub tls: Option<std::path::PathBuf>,
     /// With --connect: costing threads (default: one per available core).
     #[arg(long, requires = "connect")]
     pub threads: Option<usize>,
@@ -88,8 +92,27 @@ fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> 
         model_build: args.announce_model_build.unwrap_or(defaults.model_build),
     };
     if let Some(connect) = &args.connect {
+        let endpoint = Endpoint::parse(connect, "--connect")?;
+        let tls = match (endpoint.scheme(), &args.tls) {
+            // A worker without a certificate of its own may still try: the
+            // coordinator refuses it, and says so.
+            (Scheme::Tls, Some(dir)) => Some(TlsFiles::load(dir, "--tls", false)?),
+            (Scheme::Tls, None) => {
+                return Err(ServeError::Usage(format!(
+                    "--connect {endpoint}: a tls/ endpoint needs --tls DIR (ca.pem, cert.pem, key.pem from the coordinator's robopt certs issue)"
+                )))
+            }
+            (Scheme::Tcp, Some(dir)) => {
+                return Err(ServeError::Usage(format!(
+                    "--tls {}: takes a tls/ endpoint, not --connect {endpoint}",
+                    dir.display()
+                )))
+            }
+            (Scheme::Tcp, None) => None,
+        };
         let options = RemoteOptions {
-            endpoint: Endpoint::parse(connect, "--connect")?,
+            endpoint,
+            tls,
             credentials: args
                 .credentials
                 .as_deref()

@@ -12,7 +12,7 @@ use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use robopt_protocol::messages::{ProblemMessage, WorkMessage, WorkerHello};
-use robopt_protocol::remote::{self, keys, Credentials, Endpoint};
+use robopt_protocol::remote::{self, keys, Credentials, Endpoint, TlsFiles};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -25,6 +25,8 @@ use super::ServeError;
 pub struct RemoteOptions {
     pub endpoint: Endpoint,
     pub credentials: Option<Credentials>,
+    /// Over TLS: the coordinator's CA, and this worker's certificate and key.
+    pub tls: Option<TlsFiles>,
     /// How it joins; it announces its costing threads as cores.
     pub joining: Joining,
     /// Serve one run and leave.
@@ -51,16 +53,37 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
         if stop.load(Ordering::Relaxed) {
             return Ok(Err(ServeEnd::Signalled));
         }
-        let reachable = options
-            .endpoint
-            .socket_addrs()
-            .unwrap_or_default()
-            .iter()
-            .any(|a| TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok());
+        // Over TLS the port is not probed (a probe is a connection that
+        // hangs up in the handshake, which the coordinator would report):
+        // the session is tried, and a failure that is no TLS refusal is
+        // waited out like a closed port.
+        let tls = options.tls.is_some();
+        let reachable = tls
+            || options
+                .endpoint
+                .socket_addrs()
+                .unwrap_or_default()
+                .iter()
+                .any(|a| TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok());
         if reachable {
-            let config = remote::worker_config(&options.endpoint, options.credentials.as_ref())?;
-            return Ok(match zenoh::open(config).wait() {
-                Ok(session) => Ok(session),
+            let config = remote::worker_config(&options.endpoint, options.credentials.as_ref(), options.tls.as_ref())?;
+            let events = robopt_protocol::tls_events::tls_events();
+            let before = events.count();
+            match zenoh::open(config).wait() {
+                Ok(session) => return Ok(Ok(session)),
+                Err(_) if tls => {
+                    if let Some(reason) = events.reason_since(before).filter(|r| tls_refusal(r)) {
+                        let identity = match options.tls.as_ref().and_then(|t| t.identity.as_ref()) {
+                            Some((certificate, _)) => format!("this worker's certificate {}", certificate.display()),
+                            None => "no certificate of this worker's own (--tls holds only ca.pem)".to_string(),
+                        };
+                        return Ok(Err(ServeEnd::Refused(format!(
+                            "the TLS connection to {} failed, with {identity}: {reason}; the coordinator admits only an unexpired certificate its CA signed, and this worker only a coordinator certificate for that host from the CA in {}",
+                            options.endpoint,
+                            options.tls.as_ref().map_or_else(String::new, |t| t.ca.display().to_string())
+                        ))));
+                    }
+                }
                 Err(e) => {
                     let with = match &options.credentials {
                         Some(c) => format!(
@@ -68,17 +91,17 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
                             c.user,
                             c.path.display()
                         ),
-                        None => "no credentials: does the coordinator require --credentials?".to_string(),
+                        None => "no credentials: does the coordinator require --credentials, or TLS (a tls/ endpoint and --tls)?".to_string(),
                     };
                     // Zenoh's message without the source location it appends.
                     let text = e.to_string();
                     let reason = text.split("  at ").next().unwrap_or_default().trim().to_string();
-                    Err(ServeEnd::Refused(format!(
+                    return Ok(Err(ServeEnd::Refused(format!(
                         "the coordinator at {} accepts connections but refused this session with {with} (zenoh: {reason})",
                         options.endpoint
-                    )))
+                    ))));
                 }
-            });
+            }
         }
         if started.elapsed() > options.joining.join_timeout {
             return Ok(Err(ServeEnd::NoCoordinator));
@@ -96,6 +119,15 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
         std::thread::sleep(pause);
         pause = (pause * 2).min(Duration::from_millis(500));
     }
+}
+
+/// Whether zenoh's reason for a failed TLS session is a refusal (of a
+/// certificate, by either side) rather than no one listening yet.
+fn tls_refusal(reason: &str) -> bool {
+    let lower = reason.to_ascii_lowercase();
+    ["certificate", "alert", "handshake", "hung up"]
+        .iter()
+        .any(|w| lower.contains(w))
 }
 
 /// The UTC time of day `wait` from now, `HH:MM:SS UTC`.
