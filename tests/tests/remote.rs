@@ -300,7 +300,19 @@ impl Capture {
             None => Command::new("tcpdump"),
         };
         command
-            .args(["-i", &hosts.coordinator_link, "--immediate-mode", "-U", "-s", "0", "-w"])
+            // -Z root: tcpdump keeps the rights to write into the test's
+            // folder (root's alone) rather than dropping to its own user.
+            .args([
+                "-Z",
+                "root",
+                "-i",
+                &hosts.coordinator_link,
+                "--immediate-mode",
+                "-U",
+                "-s",
+                "0",
+                "-w",
+            ])
             .arg(&file)
             .args(["tcp", "port", &port.to_string()])
             .stdout(std::process::Stdio::null())
@@ -477,6 +489,14 @@ fn tls_workers_give_the_same_numbers_over_an_encrypted_link_and_strangers_are_re
     let capture = Capture::start(&hosts, dir.join("tls.pcap"), port + 1);
     let coordinator_log = dir.join("coordinator.log");
     let coordinator = Proc::start_in(hosts.coordinator_ns(), "robopt", &args, Some(&coordinator_log));
+    assert!(
+        wait_until(Duration::from_secs(20), || log_says(
+            &coordinator_log,
+            "accepting remote workers"
+        )),
+        "the coordinator never listened: {:?}",
+        std::fs::read_to_string(&coordinator_log)
+    );
     let other_worker = path("other-ca/worker");
     let expired = path("expired");
     let bare = bare.to_string_lossy().into_owned();
@@ -536,7 +556,8 @@ fn tls_workers_give_the_same_numbers_over_an_encrypted_link_and_strangers_are_re
     assert_eq!(remote["tls"], true, "{remote}");
     assert_eq!(tls["pool"]["workers_joined"], 1, "only the run's worker joined");
     // Each stranger was refused by the coordinator too, and it said so.
-    assert!(remote["tls_refusals"].as_u64() >= Some(4), "{remote}");
+    // One refusal each; the plain TCP worker's port probe is one more.
+    assert_eq!(remote["tls_refusals"], 5, "{remote}");
     assert!(
         coordinator_err.matches("refused a worker's TLS connection").count() >= 4,
         "{coordinator_err}"

@@ -35,12 +35,14 @@ pub enum CertsAction {
         /// Days the CA is valid.
         #[arg(long, default_value_t = 3650)]
         days: u32,
-        /// Replace a CA already in DIR (every certificate it issued stops being trusted).
+        /// Replace a CA already in DIR (issue the certificates again: the folders of the old
+        /// one keep trusting it until they are replaced).
         #[arg(long)]
         force: bool,
     },
     /// Issue a certificate signed by DIR's CA into DIR/NAME (ca.pem, cert.pem, key.pem): give
-    /// the folder to --tls on that side.
+    /// the folder to --tls on that side. With --host it is a coordinator's (a TLS server's),
+    /// without one a worker's (a client's): neither can act as the other.
     Issue {
         dir: PathBuf,
         /// Who it is for (letters, digits, '.', '-', '_'): the folder's name and the certificate's.
@@ -122,7 +124,7 @@ fn init(dir: &Path, days: u32, force: bool) -> Result<String, RunError> {
     let key_path = dir.join(CA_KEY);
     if key_path.exists() && !force {
         return Err(RunError::bad_input(format!(
-            "certs init {}: it already holds a CA ({}); pass --force to replace it (the certificates it issued are then no longer trusted)",
+            "certs init {}: it already holds a CA ({}); pass --force to replace it (then issue every certificate again: a folder issued by the old CA trusts only the old one)",
             dir.display(),
             key_path.display()
         )));
@@ -238,8 +240,13 @@ fn issue(dir: &Path, name: &str, hosts: &[String], days: u32, force: bool) -> Re
         params.subject_alt_names.push(san);
     }
     params.key_usages = vec![KeyUsagePurpose::DigitalSignature];
-    // Either side may present it: a coordinator as server, a worker as client.
-    params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
+    // A coordinator's certificate (named hosts) serves, a worker's is a
+    // client's: a worker cannot pose as the coordinator, nor the reverse.
+    params.extended_key_usages = vec![if hosts.is_empty() {
+        ExtendedKeyUsagePurpose::ClientAuth
+    } else {
+        ExtendedKeyUsagePurpose::ServerAuth
+    }];
     let key = KeyPair::generate().map_err(failed(format!("cannot make {name}'s key")))?;
     let certificate = params
         .signed_by(&key, &issuer)
@@ -251,12 +258,12 @@ fn issue(dir: &Path, name: &str, hosts: &[String], days: u32, force: bool) -> Re
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "wrote {} (ca.pem, cert.pem, key.pem mode 0600): {name}, valid {days} days{}",
+        "wrote {} (ca.pem, cert.pem, key.pem mode 0600): {name}, valid {days} days, {}",
         out_dir.display(),
         if hosts.is_empty() {
-            String::new()
+            "a worker's (TLS client)".to_string()
         } else {
-            format!(", for {}", hosts.join(", "))
+            format!("a coordinator's (TLS server) for {}", hosts.join(", "))
         }
     );
     let _ = writeln!(

@@ -58,8 +58,9 @@ pub struct RemoteReport {
     /// The link is TLS, both ends authenticated by certificate.
     pub tls: bool,
     /// TLS connections refused (a certificate from another CA, expired, or
-    /// none; a plain TCP connection), as zenoh reported them.
-    pub tls_refusals: usize,
+    /// none; a plain TCP connection or a port probe), as zenoh reported
+    /// them; null without TLS, or when zenoh's reports could not be read.
+    pub tls_refusals: Option<usize>,
     #[serde(flatten)]
     pub transport: shm::TransportStats,
 }

@@ -121,11 +121,12 @@ impl RemoteTransport {
     ) -> Result<RemoteTransport, RunError> {
         // A refused TLS connection is only a zenoh log event: said as it
         // comes, and counted.
-        let tls_events = tls.map(|_| {
-            let events = robopt_protocol::tls_events::tls_events();
-            events.echo(Some("robopt: refused a worker's TLS connection: "));
-            (std::sync::Arc::clone(events), events.count())
-        });
+        let tls_events = tls
+            .and_then(|_| robopt_protocol::tls_events::tls_events())
+            .map(|events| {
+                events.echo(Some("robopt: refused a worker's TLS connection: "));
+                (std::sync::Arc::clone(events), events.refusals())
+            });
         let config = remote::coordinator_config(&endpoint, credentials, tls)?;
         let session = zenoh::open(config)
             .wait()
@@ -359,15 +360,16 @@ impl RemoteTransport {
         Ok(())
     }
 
-    /// Closes the session: every remote worker sees the coordinator's token
-    /// go and leaves.
-    /// TLS connections refused since the listener opened.
-    pub fn tls_refusals(&self) -> usize {
+    /// TLS connections refused since the listener opened (`None` when
+    /// zenoh's events could not be read: another tracing subscriber).
+    pub fn tls_refusals(&self) -> Option<usize> {
         self.tls_events
             .as_ref()
-            .map_or(0, |(events, before)| events.count().saturating_sub(*before))
+            .map(|(events, before)| events.refusals().saturating_sub(*before))
     }
 
+    /// Closes the session: every remote worker sees the coordinator's token
+    /// go and leaves.
     pub fn close(self) {
         if let Some((events, _)) = &self.tls_events {
             events.echo(None);

@@ -41,7 +41,8 @@ enum Incoming {
     Coordinator { alive: bool },
 }
 
-/// Waits for the endpoint to accept TCP connections, then opens the session.
+/// Waits for the endpoint to accept connections (a TCP probe, or over TLS
+/// the session itself), then opens the session.
 /// Says once on stderr that it is waiting, for whom and until when. A
 /// session refused although the port answers is a refusal of this worker
 /// (its credentials), not something a retry mends.
@@ -49,6 +50,8 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
     let started = Instant::now();
     let mut pause = Duration::from_millis(20);
     let mut told = false;
+    // Over TLS: the port answered a probe after a failed session.
+    let mut answered = false;
     loop {
         if stop.load(Ordering::Relaxed) {
             return Ok(Err(ServeEnd::Signalled));
@@ -58,21 +61,16 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
         // the session is tried, and a failure that is no TLS refusal is
         // waited out like a closed port.
         let tls = options.tls.is_some();
-        let reachable = tls
-            || options
-                .endpoint
-                .socket_addrs()
-                .unwrap_or_default()
-                .iter()
-                .any(|a| TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok());
+        let reachable = tls || port_answers(&options.endpoint);
         if reachable {
             let config = remote::worker_config(&options.endpoint, options.credentials.as_ref(), options.tls.as_ref())?;
             let events = robopt_protocol::tls_events::tls_events();
-            let before = events.count();
+            let before = events.map_or(0, |e| e.count());
             match zenoh::open(config).wait() {
                 Ok(session) => return Ok(Ok(session)),
-                Err(_) if tls => {
-                    if let Some(reason) = events.reason_since(before).filter(|r| tls_refusal(r)) {
+                Err(e) if tls => {
+                    let reason = events.and_then(|events| events.reason_since(before));
+                    if let Some(reason) = reason.as_deref().filter(|r| tls_refusal(r)) {
                         let identity = match options.tls.as_ref().and_then(|t| t.identity.as_ref()) {
                             Some((certificate, _)) => format!("this worker's certificate {}", certificate.display()),
                             None => "no certificate of this worker's own (--tls holds only ca.pem)".to_string(),
@@ -83,24 +81,22 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
                             options.tls.as_ref().map_or_else(String::new, |t| t.ca.display().to_string())
                         ))));
                     }
+                    // No TLS refusal: a port that does not accept
+                    // connections has no one listening yet, and is waited
+                    // out; one that does refused this session (credentials).
+                    // The port is probed only now, after a failure: a probe
+                    // is a hang-up in the handshake to the coordinator.
+                    // A coordinator that began to listen just now gets a
+                    // second try: refused only if the port answered before.
+                    if port_answers(&options.endpoint) {
+                        if answered {
+                            return Ok(Err(refused_session(options, &e)));
+                        }
+                        answered = true;
+                        continue;
+                    }
                 }
-                Err(e) => {
-                    let with = match &options.credentials {
-                        Some(c) => format!(
-                            "the credentials of user {:?} (--credentials {}): wrong user or password?",
-                            c.user,
-                            c.path.display()
-                        ),
-                        None => "no credentials: does the coordinator require --credentials, or TLS (a tls/ endpoint and --tls)?".to_string(),
-                    };
-                    // Zenoh's message without the source location it appends.
-                    let text = e.to_string();
-                    let reason = text.split("  at ").next().unwrap_or_default().trim().to_string();
-                    return Ok(Err(ServeEnd::Refused(format!(
-                        "the coordinator at {} accepts connections but refused this session with {with} (zenoh: {reason})",
-                        options.endpoint
-                    ))));
-                }
+                Err(e) => return Ok(Err(refused_session(options, &e))),
             }
         }
         if started.elapsed() > options.joining.join_timeout {
@@ -119,6 +115,36 @@ fn connect(options: &RemoteOptions, stop: &AtomicBool) -> Result<Result<zenoh::S
         std::thread::sleep(pause);
         pause = (pause * 2).min(Duration::from_millis(500));
     }
+}
+
+/// A session the coordinator's port answered but zenoh did not open: this
+/// worker's credentials (or their absence) refused.
+fn refused_session(options: &RemoteOptions, e: &zenoh::Error) -> ServeEnd {
+    let with = match &options.credentials {
+        Some(c) => format!(
+            "the credentials of user {:?} (--credentials {}): wrong user or password?",
+            c.user,
+            c.path.display()
+        ),
+        None => "no credentials: does the coordinator require --credentials, or TLS (a tls/ endpoint and --tls)?"
+            .to_string(),
+    };
+    // Zenoh's message without the source location it appends.
+    let text = e.to_string();
+    let reason = text.split("  at ").next().unwrap_or_default().trim().to_string();
+    ServeEnd::Refused(format!(
+        "the coordinator at {} accepts connections but refused this session with {with} (zenoh: {reason})",
+        options.endpoint
+    ))
+}
+
+/// Whether the endpoint's port accepts a TCP connection.
+fn port_answers(endpoint: &Endpoint) -> bool {
+    endpoint
+        .socket_addrs()
+        .unwrap_or_default()
+        .iter()
+        .any(|a| TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok())
 }
 
 /// Whether zenoh's reason for a failed TLS session is a refusal (of a
