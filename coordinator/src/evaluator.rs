@@ -41,15 +41,21 @@ impl InProcess {
     }
 }
 
+/// The cost of one feasible job on `model`: its `corners` simulated into
+/// `errors`, then the problem's objective over them.
+pub fn cost_job(model: &mut CostModel, job: &Job, corners: &[usize], errors: &mut [f64]) -> Result<f64, RunError> {
+    model
+        .corner_errors(&job.design, job.replicate, corners, errors)
+        .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
+    Ok(model.cost_of(errors))
+}
+
 impl Evaluator for InProcess {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
         jobs.iter()
             .map(|job| {
                 crate::interrupt::check()?;
-                self.model
-                    .corner_errors(&job.design, job.replicate, &self.corners, &mut self.errors)
-                    .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
-                Ok(self.model.cost_of(&self.errors))
+                cost_job(&mut self.model, job, &self.corners, &mut self.errors)
             })
             .collect()
     }

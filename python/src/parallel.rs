@@ -137,12 +137,8 @@ impl Evaluator for Threads {
     fn evaluate(&mut self, jobs: &[Job]) -> Result<Vec<f64>, RunError> {
         let corners = &self.corners;
         let work = |model: &mut CostModel, i: usize| -> Result<f64, RunError> {
-            let job = &jobs[i];
             let mut errors = vec![0.0; corners.len()];
-            model
-                .corner_errors(&job.design, job.replicate, corners, &mut errors)
-                .map_err(|e| RunError::failed(format!("a design passed as feasible cannot be simulated: {e}")))?;
-            Ok(model.cost_of(&errors))
+            robopt_coordinator::evaluator::cost_job(model, &jobs[i], corners, &mut errors)
         };
         match map(&mut self.models, jobs.len(), &work)? {
             Some(costs) => costs.into_iter().collect(),
