@@ -76,6 +76,10 @@ pub struct ShmTransport {
     node: Node<Ipc>,
 }
 
+/// How long the coordinator waits for another process's cleanup of a dead
+/// node of its pool.
+const DEAD_NODE_CLEANUP: Duration = Duration::from_secs(5);
+
 fn port_error<E: std::error::Error + Send + Sync + 'static>(what: &str) -> impl FnOnce(E) -> RunError + '_ {
     move |e| RunError::failed_because(format!("cannot create the coordinator's {what} port"), e)
 }
@@ -98,7 +102,10 @@ impl ShmTransport {
             )));
         }
         let node = services::create_node(&pool, COORDINATOR_NODE, services::Signals::Own)?;
-        node.try_cleanup_dead_nodes();
+        // A worker spawned a moment ago may be cleaning the same dead nodes
+        // (iceoryx2 does so as a node is created): wait for it, or the lock
+        // of a dead coordinator may still be there when it is claimed.
+        node.blocking_cleanup_dead_nodes(DEAD_NODE_CLEANUP);
         let lock = services::claim_coordinator(&node)
             .map_err(|e| RunError::bad_input(format!("--pool {}: {e}; pick another pool name", pool.as_str())))?;
         let shared = services::open_pool(&node)?;
