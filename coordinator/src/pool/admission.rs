@@ -10,13 +10,16 @@ use super::dispatcher::log_dropped;
 use super::remote::REMOTE_ID_BIT;
 use super::shm::TransportStats;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Refusals said on stderr; the rest are only counted.
+const PRINTED_REFUSALS: u64 = 5;
+
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub(super) enum Screened {
     /// Our protocol and model, a usable id.
     Admissible,
     /// Another protocol version or model build: this refusal goes to the
-    /// worker (and the reason is said here, on stderr).
-    Refuse(PoolControl),
+    /// worker, and the reason (for stderr) with it.
+    Refuse(PoolControl, String),
     /// An id no worker chooses (0, or with the remote transport's bit).
     Malformed,
 }
@@ -25,25 +28,25 @@ pub(super) enum Screened {
 /// coordinator of `run_id`.
 pub(super) fn screen(hello: &WorkerHello, sender: &str, run_id: u64) -> Screened {
     if hello.protocol_version != PROTOCOL_VERSION {
-        eprintln!(
-            "robopt: refused {sender} (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
-            hello.pid, hello.protocol_version
-        );
-        Screened::Refuse(PoolControl::new(ControlKind::Refuse, hello.worker_id, run_id))
+        Screened::Refuse(
+            PoolControl::new(ControlKind::Refuse, hello.worker_id, run_id),
+            format!(
+                "robopt: refused {sender} (pid {}): it speaks protocol version {}, this coordinator {PROTOCOL_VERSION}; rebuild it from the same source",
+                hello.pid, hello.protocol_version
+            ),
+        )
     } else if hello.worker_id == 0 || hello.worker_id & REMOTE_ID_BIT != 0 {
         Screened::Malformed
     } else if hello.model_build() != MODEL_BUILD_ID {
-        eprintln!(
-            "robopt: refused {sender} (pid {}): its model build is {}, this coordinator's {}: the two would compute different numbers; rebuild robopt-worker from the same source as robopt",
-            hello.pid,
-            model_build_text(hello.model_build()),
-            model_build_text(MODEL_BUILD_ID)
-        );
-        Screened::Refuse(PoolControl::new(
-            ControlKind::RefuseBuild,
-            hello.worker_id,
-            MODEL_BUILD_ID,
-        ))
+        Screened::Refuse(
+            PoolControl::new(ControlKind::RefuseBuild, hello.worker_id, MODEL_BUILD_ID),
+            format!(
+                "robopt: refused {sender} (pid {}): its model build is {}, this coordinator's {}: the two would compute different numbers; rebuild robopt-worker from the same source as robopt",
+                hello.pid,
+                model_build_text(hello.model_build()),
+                model_build_text(MODEL_BUILD_ID)
+            ),
+        )
     } else {
         Screened::Admissible
     }
@@ -60,12 +63,21 @@ pub(super) fn admissible(
 ) -> Result<(), Option<PoolControl>> {
     match screen(hello, sender, run_id) {
         Screened::Admissible => Ok(()),
-        Screened::Refuse(refusal) => {
+        Screened::Refuse(refusal, reason) => {
             let id = hello.worker_id;
             if !stats.recently_refused.contains(&id) {
                 let slot = (stats.refused_workers % stats.recently_refused.len() as u64) as usize;
                 stats.recently_refused[slot] = id;
                 stats.refused_workers += 1;
+                // Said for the first few workers only: a flood of hellos
+                // must not flood stderr (result.json counts them all).
+                match stats.refused_workers {
+                    1..=PRINTED_REFUSALS => eprintln!("{reason}"),
+                    n if n == PRINTED_REFUSALS + 1 => {
+                        eprintln!("robopt: refused more workers; result.json counts them all (pool.refused_workers)")
+                    }
+                    _ => {}
+                }
             }
             Err(Some(refusal))
         }
@@ -95,14 +107,14 @@ mod tests {
             screen(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID), "w", 9),
             Screened::Admissible
         );
-        let Screened::Refuse(version) = screen(&hello(PROTOCOL_VERSION + 1, 5, MODEL_BUILD_ID), "w", 9) else {
+        let Screened::Refuse(version, _) = screen(&hello(PROTOCOL_VERSION + 1, 5, MODEL_BUILD_ID), "w", 9) else {
             panic!("another protocol version must be refused")
         };
         assert_eq!(
             (version.kind(), version.worker_id, version.run_id),
             (Some(ControlKind::Refuse), 5, 9)
         );
-        let Screened::Refuse(build) = screen(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID ^ 1), "w", 9) else {
+        let Screened::Refuse(build, _) = screen(&hello(PROTOCOL_VERSION, 5, MODEL_BUILD_ID ^ 1), "w", 9) else {
             panic!("another model build must be refused")
         };
         assert_eq!(

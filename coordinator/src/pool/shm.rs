@@ -199,6 +199,23 @@ impl ShmTransport {
             return Ok(None);
         }
         if !self.workers.contains_key(&hello.worker_id) {
+            // A worker creates its node before its first hello: a hello
+            // naming an id with no living node in the pool is not a
+            // worker's (shared memory and work would go to nobody).
+            let name = services::worker_node_name(hello.worker_id);
+            let has_node =
+                services::pool_nodes(&self.pool).is_ok_and(|nodes| nodes.iter().any(|n| n.alive && n.name == name));
+            if !has_node {
+                self.stats.dropped_messages += 1;
+                log_dropped(
+                    self.stats.dropped_messages,
+                    &format!(
+                        "a hello from worker {:016x}, which has no node in the pool",
+                        hello.worker_id
+                    ),
+                );
+                return Ok(None);
+            }
             if self.workers.len() >= MAX_WORKERS {
                 self.stats.dropped_messages += 1;
                 return Ok(None);
