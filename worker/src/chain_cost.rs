@@ -7,8 +7,8 @@ use robopt_protocol::dh::{DhProblem, Key, LinkBody, Param, TaskPoints};
 use robopt_protocol::{Estimator, Redraw};
 
 use crate::chain::{
-    self, Body, Chain, ChainTask, Endpoints, Link, OrthogonalArray, Outcome, Parameter, ParameterKey, Plan, PlanError,
-    RunNoise,
+    self, Body, Chain, ChainError, ChainTask, Endpoints, Link, OrthogonalArray, Outcome, Parameter, ParameterKey, Plan,
+    PlanError, RunNoise,
 };
 use crate::constraints::Feasibility;
 use crate::cost::CannotSimulate;
@@ -33,6 +33,15 @@ pub fn parameter_key(key: Key) -> ParameterKey {
 /// If `design` does not have one value per variable (a caller's bug:
 /// [`ChainCost`] checks the length first).
 pub fn nominal_chain(problem: &DhProblem, design: &[f64]) -> Chain {
+    match try_nominal_chain(problem, design) {
+        Ok(chain) => chain,
+        Err(e) => panic!("a validated problem and a checked design give a chain: {e}"),
+    }
+}
+
+/// [`nominal_chain`] of a design nobody checked (a peer's): a value the
+/// chain refuses (a mass of 0, a NaN) is an error, not a panic.
+pub fn try_nominal_chain(problem: &DhProblem, design: &[f64]) -> Result<Chain, ChainError> {
     let mut links = Vec::with_capacity(problem.joints());
     for link in &problem.arm.links {
         let value = |p: &Param| match *p {
@@ -74,13 +83,11 @@ pub fn nominal_chain(problem: &DhProblem, design: &[f64]) -> Chain {
             Key::M => link.m = x,
         }
     }
-    // The problem's validation bounded the link count to 1 … 7, so the
-    // chain exists; its values are checked by `Chain::validate`.
-    let chain = match Chain::new(&links) {
-        Ok(chain) => chain,
-        Err(e) => panic!("a validated problem gives a chain: {e}"),
-    };
-    chain.with_gravity(problem.arm.gravity).with_tool(problem.arm.tool)
+    // The problem's validation bounded the link count to 1 … 7; the values
+    // are checked by `Chain::validate`.
+    Ok(Chain::new(&links)?
+        .with_gravity(problem.arm.gravity)
+        .with_tool(problem.arm.tool))
 }
 
 /// The task of a problem as the chain's planner takes it.
@@ -282,7 +289,7 @@ impl ChainCost {
         }
         let bits: Vec<u64> = design.iter().map(|x| x.to_bits()).collect();
         if self.plan.as_ref().map(|c| c.design != bits).unwrap_or(true) {
-            let nominal = nominal_chain(&self.problem, design);
+            let nominal = try_nominal_chain(&self.problem, design).map_err(|e| CannotSimulate(e.to_string()))?;
             let plan = Plan::new(&nominal, &chain_task(&self.problem), self.problem.dt);
             self.plan = Some(CachedPlan {
                 design: bits,
@@ -307,7 +314,7 @@ impl ChainCost {
         if design.len() != self.variables {
             return Err(CannotSimulate(wrong_length(design, self.variables)));
         }
-        let nominal = nominal_chain(&self.problem, design);
+        let nominal = try_nominal_chain(&self.problem, design).map_err(|e| CannotSimulate(e.to_string()))?;
         (0..self.runs()).map(|s| self.simulated_chain(&nominal, 0, s)).collect()
     }
 
@@ -458,8 +465,9 @@ pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
             let width = (high - low).max(f64::EPSILON);
             violation += if value.is_finite() { excess / width } else { f64::MAX };
             reasons.push(format!(
-                "{} = {value} {} is outside its bounds [{low}, {high}]",
+                "{} = {} {} is outside its bounds [{low}, {high}]",
                 variable.name,
+                crate::constraints::Shown(value),
                 variable.key.unit()
             ));
         }
@@ -495,7 +503,18 @@ pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
             ));
         }
     }
-    let nominal = nominal_chain(problem, design);
+    let nominal = match try_nominal_chain(problem, design) {
+        Ok(chain) => chain,
+        Err(e) => {
+            let why = format!("not an arm: {e}");
+            reasons.push(why.clone());
+            return Feasibility {
+                violation: f64::MAX,
+                reasons,
+                unreachable: Some(why),
+            };
+        }
+    };
     match endpoints(&nominal, &chain_task(problem)) {
         Ok((start_q, destination_q)) => {
             for (label, q) in [("start", &start_q), ("destination", &destination_q)] {

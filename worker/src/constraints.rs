@@ -27,6 +27,22 @@ impl Feasibility {
     }
 }
 
+/// A value of a design as the user may have typed it: plain, or with an
+/// exponent when plain would run to hundreds of digits (1e308, 5e-324).
+#[derive(Debug, Clone, Copy)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let magnitude = self.0.abs();
+        if self.0 == 0.0 || !self.0.is_finite() || (1e-4..1e7).contains(&magnitude) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 pub fn check(problem: &PlanarProblem, design: Design) -> Feasibility {
     let mut violation = 0.0;
     let mut reasons = Vec::new();
@@ -39,8 +55,10 @@ pub fn check(problem: &PlanarProblem, design: Design) -> Feasibility {
             let width = (upper[i] - lower[i]).max(f64::EPSILON);
             violation += if value.is_finite() { excess / width } else { f64::MAX };
             reasons.push(format!(
-                "{name} = {value} {unit} is outside its bounds [{}, {}]",
-                lower[i], upper[i]
+                "{name} = {} {unit} is outside its bounds [{}, {}]",
+                Shown(value),
+                lower[i],
+                upper[i]
             ));
         }
     }
@@ -50,8 +68,16 @@ pub fn check(problem: &PlanarProblem, design: Design) -> Feasibility {
         if reach > 0.0 {
             violation += reach;
             let why = format!(
-                "the {label} ({}, {}) is {reach:.6} m outside the reach of l1 = {}, l2 = {}",
-                point[0], point[1], design.l1, design.l2
+                "the {label} ({}, {}) is {} m outside the reach of l1 = {}, l2 = {}",
+                point[0],
+                point[1],
+                if reach < 1e7 {
+                    format!("{reach:.6}")
+                } else {
+                    format!("{reach:.6e}")
+                },
+                Shown(design.l1),
+                Shown(design.l2)
             );
             unreachable.get_or_insert_with(|| why.clone());
             reasons.push(why);

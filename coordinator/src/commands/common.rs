@@ -160,13 +160,25 @@ impl FinishedRun {
     }
 }
 
+/// A number for people: six decimals, or six digits after the point of an
+/// exponent when fixed notation would hide it or run to hundreds of digits
+/// (a design typed as 1e308 or 5e-324).
+pub(crate) fn show_number(value: f64) -> String {
+    let magnitude = value.abs();
+    if value == 0.0 || !value.is_finite() || (1e-4..1e7).contains(&magnitude) {
+        format!("{value:.6}")
+    } else {
+        format!("{value:.6e}")
+    }
+}
+
 /// A design for people: `l1 = 0.400000 m, …, m2 = 1.500000 kg`.
 pub(crate) fn show_design(problem: &Problem, design: &[f64]) -> String {
     problem
         .variables()
         .iter()
         .zip(design)
-        .map(|((name, unit, _), value)| format!("{name} = {value:.6} {unit}"))
+        .map(|((name, unit, _), value)| format!("{name} = {} {unit}", show_number(*value)))
         .collect::<Vec<_>>()
         .join(", ")
 }

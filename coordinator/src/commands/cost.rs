@@ -4,7 +4,7 @@
 use robopt_worker::CostModel;
 use serde_json::json;
 
-use super::common::{json_report, show_design, subject, Subject, TextReport};
+use super::common::{json_report, show_design, show_number, subject, Subject, TextReport};
 use crate::cli::CostArgs;
 use crate::input::design_object;
 use crate::RunError;
@@ -42,7 +42,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
         if feasible {
             "yes".to_string()
         } else {
-            format!("no (violation {:.6})", evaluation.feasibility.violation)
+            format!("no (violation {})", show_number(evaluation.feasibility.violation))
         },
     );
     for reason in &evaluation.feasibility.reasons {
@@ -90,7 +90,7 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             .parameter_names
             .iter()
             .zip(values)
-            .map(|(name, v)| format!("{name} {v:.6}"))
+            .map(|(name, v)| format!("{name} {}", show_number(*v)))
             .collect();
         text.more(format_args!("{:>2}  {}  error {error}", i + 1, parameters.join("  ")));
     }
