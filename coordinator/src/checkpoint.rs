@@ -4,11 +4,12 @@
 //!
 //! Two files, `checkpoint.a.bin` and `checkpoint.b.bin`, are rewritten in
 //! place by turns, each behind a header with the generation and a checksum;
-//! the loader takes the newest intact one. A kill in the middle of a write
-//! spoils at most the file being written, never the other, and an in-place
-//! rewrite costs a fraction of the create-write-rename of a fresh file
-//! (0.23 ms a generation on this machine's disk, which with two workers on
-//! two cores cost 10 % of a run).
+//! the loader takes the newest intact one. A kill or a full disk in the
+//! middle of a write spoils at most the file being written, never the other
+//! (the first write of a resumed run goes to the file it did not resume
+//! from), and an in-place rewrite costs a fraction of the
+//! create-write-rename of a fresh file (0.23 ms a generation on this
+//! machine's disk, which with two workers on two cores cost 10 % of a run).
 
 use std::path::Path;
 
@@ -93,7 +94,10 @@ impl Checkpoint {
     }
 
     /// Loads the checkpoint of `dir` for `--resume`: refused when the run
-    /// already finished or the folder holds no (usable) checkpoint.
+    /// already finished (its result is there) or the folder holds no
+    /// (usable) checkpoint. A checkpoint of the last generation without a
+    /// result is a run whose outputs could not be written (a full disk):
+    /// resumed, it writes them.
     pub fn load(dir: &Path) -> Result<Checkpoint, RunError> {
         if dir.join(RESULT_FILE).exists() {
             return Err(RunError::bad_input(format!(
@@ -133,12 +137,6 @@ impl Checkpoint {
         checkpoint
             .problem()
             .map_err(|e| RunError::bad_input(format!("--resume {}: {e}", dir.display())))?;
-        if checkpoint.state.is_finished() {
-            return Err(RunError::bad_input(format!(
-                "--resume {}: the checkpointed run has finished all its generations",
-                dir.display()
-            )));
-        }
         Ok(checkpoint)
     }
 }
@@ -150,6 +148,15 @@ pub struct Checkpointer {
     template: Checkpoint,
     sender: Option<std::sync::mpsc::Sender<(u64, Vec<u8>)>>,
     writer: Option<std::thread::JoinHandle<Result<(), RunError>>>,
+}
+
+/// Which file to write first: not the one holding the newest intact
+/// checkpoint, so that a resumed run keeps the state it resumed from until
+/// a newer one is whole. (`None`, no intact file, orders below any
+/// generation.)
+fn first_turn(dir: &Path) -> usize {
+    let generation = |file: &str| read_intact(&dir.join(file)).map(|(generation, _)| generation);
+    usize::from(generation(CHECKPOINT_FILES[0]) > generation(CHECKPOINT_FILES[1]))
 }
 
 /// Rewrites one file in place: header, payload, then the length.
@@ -171,32 +178,35 @@ impl Checkpointer {
         let (sender, receiver) = std::sync::mpsc::channel::<(u64, Vec<u8>)>();
         let dir = dir.to_path_buf();
         let writer = std::thread::spawn(move || {
-            let open = |name: &str| {
-                let path = dir.join(name);
-                std::fs::OpenOptions::new()
-                    .create(true)
-                    .write(true)
-                    .truncate(false)
-                    .open(&path)
-                    .map_err(RunError::io(format!("cannot write the checkpoint {}", path.display())))
-            };
             // Opened at their first write: a run that fails before its
             // first generation leaves no checkpoint behind.
             let mut files: [Option<std::fs::File>; 2] = [None, None];
-            let mut turn = 0;
+            let mut turn = first_turn(&dir);
             while let Ok(mut latest) = receiver.recv() {
                 // Skip to the newest state waiting.
                 while let Ok(newer) = receiver.try_recv() {
                     latest = newer;
                 }
+                let path = dir.join(CHECKPOINT_FILES[turn]);
+                let cannot_write = || RunError::io(format!("cannot write the checkpoint {}", path.display()));
                 let file = match &mut files[turn] {
                     Some(file) => file,
-                    slot => slot.insert(open(CHECKPOINT_FILES[turn])?),
+                    slot => slot.insert(
+                        std::fs::OpenOptions::new()
+                            .create(true)
+                            .write(true)
+                            .truncate(false)
+                            .open(&path)
+                            .map_err(cannot_write())?,
+                    ),
                 };
-                write_in_place(file, latest.0, &latest.1).map_err(RunError::io(format!(
-                    "cannot write the checkpoint {}",
-                    CHECKPOINT_FILES[turn]
-                )))?;
+                if let Err(error) = write_in_place(file, latest.0, &latest.1) {
+                    // The file held the older checkpoint (or none) and is
+                    // torn now: removed, it takes no room and leaves no
+                    // damaged checkpoint; the other file stands.
+                    let _ = std::fs::remove_file(&path);
+                    return Err(cannot_write()(error));
+                }
                 turn = 1 - turn;
             }
             Ok(())
@@ -265,5 +275,25 @@ mod tests {
             read_intact(&dir.join(CHECKPOINT_FILES[1])),
             Some((8, b"eight, longer".to_vec()))
         );
+    }
+
+    #[test]
+    fn the_first_write_spares_the_newest_intact_file() {
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path();
+        assert_eq!(first_turn(dir), 0, "no checkpoint: a first");
+        let mut a = std::fs::File::create(dir.join(CHECKPOINT_FILES[0])).unwrap();
+        write_in_place(&mut a, 7, b"seven").unwrap();
+        assert_eq!(first_turn(dir), 1, "only a: b first");
+        let mut b = std::fs::File::create(dir.join(CHECKPOINT_FILES[1])).unwrap();
+        write_in_place(&mut b, 8, b"eight").unwrap();
+        assert_eq!(first_turn(dir), 0, "b newer: a first");
+        write_in_place(&mut a, 9, b"nine").unwrap();
+        assert_eq!(first_turn(dir), 1, "a newer: b first");
+        // A torn a counts as none: b, the newest intact, is spared.
+        let mut torn = std::fs::read(dir.join(CHECKPOINT_FILES[0])).unwrap();
+        *torn.last_mut().unwrap() ^= 1;
+        std::fs::write(dir.join(CHECKPOINT_FILES[0]), torn).unwrap();
+        assert_eq!(first_turn(dir), 0, "a torn: a first");
     }
 }

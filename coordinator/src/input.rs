@@ -400,16 +400,29 @@ pub fn read_torque_noise(path: &Path, steps: usize, joints: usize) -> Result<Vec
 }
 
 /// Writes `contents` to `path` through a temporary file in the same folder
-/// and a rename, so a reader never sees half a file and a failed write
-/// leaves the old file as it was.
+/// and a rename, so a reader never sees half a file and a failed write (a
+/// full disk) leaves the old file as it was and no temporary behind. The
+/// error is the OS's own: it does not name the temporary, gone by then.
 pub fn write_atomically(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
     let folder = match path.parent() {
         Some(parent) if !parent.as_os_str().is_empty() => parent,
         _ => Path::new("."),
     };
-    let mut temporary = tempfile::NamedTempFile::new_in(folder)?;
-    temporary.write_all(contents)?;
+    // `.result.json.XXXXXX`: one a kill left behind says whose it is.
+    let prefix = format!(".{}.", path.file_name().unwrap_or_default().to_string_lossy());
+    let mut temporary = tempfile::Builder::new().prefix(&prefix).make_in(folder, |temporary| {
+        // Private until renamed, as tempfile's own.
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(temporary)
+    })?;
+    // Through the file itself: tempfile's wrapper adds the temporary's path
+    // to every error.
+    temporary.as_file_mut().write_all(contents)?;
     temporary.as_file().sync_data()?;
     temporary.persist(path).map_err(|e| e.error)?;
     Ok(())

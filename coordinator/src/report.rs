@@ -204,6 +204,7 @@ pub fn prepare_output(dir: &Path, force: bool) -> Result<(), RunError> {
             dir.display()
         )));
     }
+    let created = !dir.exists();
     std::fs::create_dir_all(dir)
         .map_err(|e| RunError::bad_input(format!("--out {}: cannot create the folder: {e}", dir.display())))?;
     // With --force the old run's files go now: a run that then fails or is
@@ -215,7 +216,13 @@ pub fn prepare_output(dir: &Path, force: bool) -> Result<(), RunError> {
     let probe = dir.join(".robopt-write-probe");
     std::fs::write(&probe, b"")
         .and_then(|()| std::fs::remove_file(&probe))
-        .map_err(|e| RunError::bad_input(format!("--out {}: the folder is not writable: {e}", dir.display())))
+        .map_err(|e| {
+            // A refused run leaves nothing, not even the folder it made.
+            if created {
+                let _ = std::fs::remove_dir(dir);
+            }
+            RunError::bad_input(format!("--out {}: the folder is not writable: {e}", dir.display()))
+        })
 }
 
 pub fn history_csv(history: &[GenerationRecord]) -> String {
@@ -238,8 +245,9 @@ pub fn write_history(
     settings: &RunSettings,
     history: &[GenerationRecord],
 ) -> Result<(), RunError> {
-    write_atomically(&dir.join("history.csv"), history_csv(history).as_bytes())
-        .map_err(RunError::io(format!("cannot write history.csv in {}", dir.display())))?;
+    let csv = dir.join("history.csv");
+    write_atomically(&csv, history_csv(history).as_bytes())
+        .map_err(RunError::io(format!("cannot write {}", csv.display())))?;
     let title = plot::run_title(task, settings.optimizer.name(), settings.seed);
     plot::run_history(&dir.join("history.svg"), &title, history)
 }
@@ -249,8 +257,7 @@ pub fn write_history(
 pub fn write_result(dir: &Path, report: &RunReport) -> Result<PathBuf, RunError> {
     let json = serde_json::to_string_pretty(report).map_err(RunError::because("cannot encode the result"))?;
     let path = dir.join(RESULT_FILE);
-    write_atomically(&path, json.as_bytes())
-        .map_err(RunError::io(format!("cannot write {RESULT_FILE} in {}", dir.display())))?;
+    write_atomically(&path, json.as_bytes()).map_err(RunError::io(format!("cannot write {}", path.display())))?;
     Ok(path)
 }
 

@@ -88,12 +88,16 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         let (outcome, pool_report) = if let Some(options) = &options {
             let mut evaluator = PoolEvaluator::start(problem, settings.seed, options)?;
             let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks);
-            // The workers say goodbye and exit while the history is written.
+            // The workers say goodbye and exit while the last checkpoint and
+            // the history are written (the checkpoint first: a checkpoint
+            // that could not be written is the first failure, said as such).
             evaluator.stop_workers();
-            let history = outcome
-                .as_ref()
-                .ok()
-                .map(|o| report::write_history(&out_dir, &label, &settings, &o.history));
+            let history = outcome.as_ref().ok().map(|o| {
+                hooks
+                    .checkpoint
+                    .finish()
+                    .and_then(|()| report::write_history(&out_dir, &label, &settings, &o.history))
+            });
             let pool_report = evaluator.finish();
             let outcome = outcome?;
             history.unwrap_or(Ok(()))?;
@@ -101,11 +105,13 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         } else {
             let mut evaluator = InProcess::new(problem, settings.seed);
             let outcome = run_to_end(problem, &mut state, &mut evaluator, &mut hooks)?;
+            // A checkpoint that could not be written (a full disk) is the
+            // first failure and is said as such, before the history tries.
+            hooks.checkpoint.finish()?;
             report::write_history(&out_dir, &label, &settings, &outcome.history)?;
             (outcome, None)
         };
         hooks.progress.bar.finish_and_clear();
-        hooks.checkpoint.finish()?;
         let wall_s = started.elapsed().as_secs_f64();
         let cpu_s = report::cpu_seconds() - cpu_start;
         let mut report = RunReport::new(&label, &source, problem, &settings, workers, outcome, wall_s, cpu_s);
@@ -160,6 +166,12 @@ fn after_failure(error: RunError, out_dir: &std::path::Path, created_folder: boo
             },
             RunError::Failed { message, source } => RunError::Failed {
                 message: format!("{message} (the last checkpoint stays: {resume} continues the run)"),
+                source,
+            },
+            // A checkpoint, history or result that could not be written
+            // (a full disk): the checkpoint before it stands.
+            RunError::Io { context, source } => RunError::Io {
+                context: format!("{context} (the last checkpoint stays: {resume} continues the run)"),
                 source,
             },
             other => other,
