@@ -11,7 +11,7 @@
 
 use std::fmt::Write as _;
 
-use crate::planar::{Trajectory, MAX_STEPS, MIN_STEPS};
+use crate::planar::Trajectory;
 use crate::robust::{Redraw, Robust};
 use crate::ProblemError;
 
@@ -395,26 +395,7 @@ impl DhProblem {
     /// The checks that need the whole problem (the rest are made while
     /// reading): the step count, the noise factors, the masses.
     pub fn validate(&self) -> Result<(), ProblemError> {
-        let steps = self.steps();
-        if steps < MIN_STEPS {
-            return Err(ProblemError::invalid(
-                "simulation.dt",
-                self.dt,
-                format!(
-                    "round(Tg/dt) = {steps} step{} for a {} s task: fewer than the {MIN_STEPS} a simulated motion needs; choose dt <= {} s",
-                    if steps == 1 { "" } else { "s" },
-                    self.task.duration,
-                    self.task.duration / MIN_STEPS as f64
-                ),
-            ));
-        }
-        if steps > MAX_STEPS {
-            return Err(ProblemError::invalid(
-                "simulation.dt",
-                self.dt,
-                format!("round(Tg/dt) = {steps} steps is more than the {MAX_STEPS} one simulation may take"),
-            ));
-        }
+        crate::planar::check_steps(self.task.duration, self.dt)?;
         let factors = self.noise_factors();
         if factors.len() > MAX_NOISE_FACTORS {
             return Err(ProblemError::invalid(

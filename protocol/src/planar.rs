@@ -374,27 +374,7 @@ impl PlanarProblem {
                 "must be finite (m/s²)",
             ));
         }
-        let steps = self.steps();
-        if steps < MIN_STEPS {
-            return Err(ProblemError::invalid(
-                "simulation.dt",
-                sim.dt,
-                format!(
-                    "round(Tg/dt) = {steps} step{} for a {} s task: fewer than the {MIN_STEPS} a simulated motion needs \
-                     (explicit Euler follows nothing in fewer); choose dt <= {} s",
-                    if steps == 1 { "" } else { "s" },
-                    task.duration,
-                    task.duration / MIN_STEPS as f64
-                ),
-            ));
-        }
-        if steps > MAX_STEPS {
-            return Err(ProblemError::invalid(
-                "simulation.dt",
-                sim.dt,
-                format!("round(Tg/dt) = {steps} steps is more than the {MAX_STEPS} one simulation may take"),
-            ));
-        }
+        check_steps(task.duration, sim.dt)?;
 
         if !self.reachable_by_some_design() {
             return Err(ProblemError::invalid(
@@ -457,6 +437,54 @@ fn positive_finite(field: &str, value: f64, unit: &str) -> Result<(), ProblemErr
     }
 }
 
+/// A number as a person reads it: plain, or with an exponent where plain
+/// would run to hundreds of digits (1e308, 5e-324).
+pub fn shown(value: f64) -> String {
+    let magnitude = value.abs();
+    if value == 0.0 || !value.is_finite() || (1e-4..1e7).contains(&magnitude) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
+/// `N = round(Tg/dt)` within [`MIN_STEPS`] … [`MAX_STEPS`]: the error names
+/// `simulation.dt` and the task's duration, either of which may be off.
+pub(crate) fn check_steps(duration: f64, dt: f64) -> Result<(), ProblemError> {
+    let exact = duration / dt;
+    let steps = exact.round();
+    let what = |steps: String| {
+        format!(
+            "round(Tg/dt) = {steps} step{} for task.duration = {} s",
+            if steps == "1" { "" } else { "s" },
+            shown(duration)
+        )
+    };
+    if steps < MIN_STEPS as f64 {
+        return Err(ProblemError::invalid(
+            "simulation.dt",
+            shown(dt),
+            format!(
+                "{}: fewer than the {MIN_STEPS} a simulated motion needs (explicit Euler follows nothing in \
+                 fewer); choose dt <= {} s or a longer task",
+                what(format!("{steps}")),
+                shown(duration / MIN_STEPS as f64)
+            ),
+        ));
+    }
+    if steps > MAX_STEPS as f64 {
+        return Err(ProblemError::invalid(
+            "simulation.dt",
+            shown(dt),
+            format!(
+                "{} is more than the {MAX_STEPS} one simulation may take",
+                what(shown(steps))
+            ),
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn fmt_pair(pair: [f64; 2]) -> String {
     format!("[{}, {}]", pair[0], pair[1])
 }
@@ -517,7 +545,7 @@ mod tests {
             ("[simulation]\ndt = 0.0\n", "simulation.dt = 0"),
             (
                 "[simulation]\ndt = 1.0\n",
-                "simulation.dt = 1: round(Tg/dt) = 1 step for a 1 s task",
+                "simulation.dt = 1: round(Tg/dt) = 1 step for task.duration = 1 s",
             ),
             ("[simulation]\ndt = 0.05\n[task]\nduration = 0.8\n", "16 steps"),
             ("[simulation]\ndt = -0.001\n", "simulation.dt = -0.001"),

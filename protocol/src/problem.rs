@@ -16,6 +16,61 @@ pub enum Problem {
     Dh(DhProblem),
 }
 
+/// The sections of a planar problem: each a table of keys (a list in their
+/// place would be read field by field, by position).
+const PLANAR_SECTIONS: [&str; 6] = ["task", "bounds", "tolerance", "disturbance", "simulation", "robust"];
+
+/// A planar problem from its document, unvalidated. A value of the wrong
+/// type or length is named with the value as written, not only its type.
+fn planar_from_table(table: toml::Table) -> Result<PlanarProblem, ProblemError> {
+    for (key, value) in &table {
+        if PLANAR_SECTIONS.contains(&key.as_str()) && !value.is_table() {
+            return Err(ProblemError::invalid(
+                key.as_str(),
+                value,
+                format!("must be a section ([{key}] and its keys)"),
+            ));
+        }
+    }
+    // A DH file that lost its [arm] reads as planar: say what it lacks.
+    let task = table.get("task").and_then(|t| t.as_table());
+    if let Some(key) = ["start_q", "destination_q", "ik_seed"]
+        .iter()
+        .find(|k| task.is_some_and(|t| t.contains_key(**k)))
+    {
+        return Err(ProblemError::invalid(
+            format!("task.{key}"),
+            &task.map(|t| &t[*key]).map(|v| v.to_string()).unwrap_or_default(),
+            "a key of an arm described by its links: such a file needs [arm] kind = \"dh\" and its [[arm.link]] (without [arm] the arm is the planar 2R)",
+        ));
+    }
+    let document = toml::Value::Table(table);
+    document.clone().try_into().map_err(|e: toml::de::Error| {
+        let message = e.to_string();
+        let message = message.trim_end();
+        // serde's "…\nin `task.duration`": the key, and so its value.
+        let located = message.rsplit_once("in `").and_then(|(reason, rest)| {
+            let path = rest.strip_suffix('`')?;
+            let value = path.split('.').try_fold(&document, |at, key| {
+                let (name, index) = match key.split_once('[') {
+                    Some((name, index)) => (name, index.trim_end_matches(']').parse::<usize>().ok()),
+                    None => (key, None),
+                };
+                let at = at.get(name)?;
+                match index {
+                    Some(i) => at.get(i),
+                    None => Some(at),
+                }
+            })?;
+            Some(ProblemError::invalid(path, value, reason.trim_end()))
+        });
+        located.unwrap_or_else(|| ProblemError::Syntax {
+            path: "<text>".into(),
+            message: message.to_string(),
+        })
+    })
+}
+
 impl Default for Problem {
     fn default() -> Self {
         Problem::Planar(PlanarProblem::default())
@@ -75,13 +130,7 @@ impl Problem {
                         ));
                     }
                 }
-                let problem: PlanarProblem =
-                    toml::Value::Table(table)
-                        .try_into()
-                        .map_err(|e: toml::de::Error| ProblemError::Syntax {
-                            path: "<text>".into(),
-                            message: e.to_string().trim_end().to_string(),
-                        })?;
+                let problem = planar_from_table(table)?;
                 problem.validate()?;
                 Ok(Problem::Planar(problem))
             }
