@@ -40,7 +40,7 @@ fn planar_from_table(table: toml::Table) -> Result<PlanarProblem, ProblemError> 
     {
         return Err(ProblemError::invalid(
             format!("task.{key}"),
-            &task.map(|t| &t[*key]).map(|v| v.to_string()).unwrap_or_default(),
+            task.map(|t| &t[*key]).map(|v| v.to_string()).unwrap_or_default(),
             "a key of an arm described by its links: such a file needs [arm] kind = \"dh\" and its [[arm.link]] (without [arm] the arm is the planar 2R)",
         ));
     }

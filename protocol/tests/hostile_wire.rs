@@ -215,7 +215,7 @@ mod wire {
     /// as the count field states, at most [`MAX_BATCH_ITEMS`].
     fn batch_fits(bytes: &[u8], header: usize, item: usize, count_at: usize) -> bool {
         bytes.len() >= header
-            && (bytes.len() - header) % item == 0
+            && (bytes.len() - header).is_multiple_of(item)
             && (bytes.len() - header) / item <= MAX_BATCH_ITEMS
             && u32_at(bytes, count_at) == Some(((bytes.len() - header) / item) as u32)
     }
