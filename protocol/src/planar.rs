@@ -460,7 +460,8 @@ pub(crate) fn check_steps(duration: f64, dt: f64) -> Result<(), ProblemError> {
             shown(duration)
         )
     };
-    if steps < MIN_STEPS as f64 {
+    // A NaN (a problem built in code, not read) is refused too.
+    if steps.is_nan() || steps < MIN_STEPS as f64 {
         return Err(ProblemError::invalid(
             "simulation.dt",
             shown(dt),

@@ -279,6 +279,21 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
         .collect()
 }
 
+/// Removes the files of a pool when a test fails: its processes are killed
+/// then (see [`Proc`]), and a SIGKILL leaves them. Made before the test's
+/// processes, it is dropped after them.
+pub struct PoolGuard(pub String);
+
+impl Drop for PoolGuard {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            if let Ok(pool) = robopt_protocol::services::PoolName::parse(&self.0) {
+                robopt_protocol::services::remove_pool_files(&pool);
+            }
+        }
+    }
+}
+
 /// A pool name unique to this test process and `tag`.
 pub fn unique_pool(tag: &str) -> String {
     let mut name = format!("t{}-{tag}", std::process::id());

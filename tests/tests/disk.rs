@@ -349,6 +349,7 @@ fn with_two_workers_a_full_disk_mid_run_and_at_the_result_resumes_to_the_same_nu
     let dir = scratch("disk-pool");
     reference();
     let pool = unique_pool("disk");
+    let _files = robopt_tests::PoolGuard(pool.clone());
     // The first fill level that fails at a checkpoint mid-run, then the
     // first that fails at result.json.
     let mut wanted = vec!["a checkpoint mid-run", "result.json"];

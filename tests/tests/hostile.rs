@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use robopt_tests::{assert_pool_gone, read_result, result_numbers, scratch, unique_pool, Proc};
+use robopt_tests::{assert_pool_gone, read_result, result_numbers, scratch, unique_pool, PoolGuard, Proc};
 
 const TIMEOUT: Duration = Duration::from_secs(90);
 
@@ -29,6 +29,7 @@ fn answers(stdout: &str) -> BTreeMap<String, Vec<(u32, Vec<f64>)>> {
 #[test]
 fn a_worker_answers_hostile_designs_and_malformed_items_and_stays_up() {
     let pool = unique_pool("hostile-c");
+    let _files = PoolGuard(pool.clone());
     let worker = Proc::start("robopt-worker", &["--pool", &pool, "--once", "--join-timeout-s", "60"]);
     let (code, stdout, stderr) = Proc::start("robopt-rogue", &["coordinator", &pool]).finish(TIMEOUT);
     assert_eq!(code, Some(0), "the rogue coordinator: {stderr}");
@@ -134,6 +135,7 @@ fn a_worker_answers_hostile_designs_and_malformed_items_and_stays_up() {
 fn a_flooding_duplicating_worker_changes_no_number() {
     let dir = scratch("hostile-w");
     let pool = unique_pool("hostile-w");
+    let _files = PoolGuard(pool.clone());
     let solo_out = dir.join("solo");
     let pooled_out = dir.join("pooled");
     let run = |out: &std::path::Path, extra: &[&str]| {
@@ -191,7 +193,12 @@ fn a_flooding_duplicating_worker_changes_no_number() {
     assert_eq!(count("workers_joined"), 2, "{stats}");
     assert!(count("duplicate_results") > 0, "every rogue result came twice: {stats}");
     assert!(count("stray_results") > 0, "results for items never sent: {stats}");
-    assert!(count("refused_workers") > 0, "hellos of another protocol: {stats}");
+    // The rogue's 16 ids of another protocol, each counted once however
+    // often it repeats them, and said on stderr for the first five only.
+    assert_eq!(count("refused_workers"), 16, "hellos of another protocol: {stats}");
+    let said = stderr.matches("robopt: refused a worker").count();
+    assert_eq!(said, 5, "refusals said at most five times: {stderr}");
+    assert!(stderr.contains("robopt: refused more workers"), "{stderr}");
     assert!(
         count("dropped_messages") > 16,
         "unknown kinds, id 0, strangers, other runs: {stats}"

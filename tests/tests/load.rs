@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use robopt_tests::{assert_pool_gone, read_result, result_numbers, scratch, unique_pool, worker_pids, Proc};
+use robopt_tests::{assert_pool_gone, read_result, result_numbers, scratch, unique_pool, worker_pids, PoolGuard, Proc};
 use serde_json::Value;
 
 const TIMEOUT: Duration = Duration::from_secs(300);
@@ -51,6 +51,7 @@ fn rss_kb(pid: u32) -> u64 {
 fn thirty_two_workers_on_two_cores_give_the_numbers_of_none() {
     let dir = scratch("load32");
     let pool = unique_pool("load32");
+    let _files = PoolGuard(pool.clone());
     let solo = finish_run(
         start_run("paper:cubic-i", "8", "7", &dir.join("w0"), &["--workers", "0"]),
         &dir.join("w0"),
@@ -82,6 +83,7 @@ fn eight_runs_at_once_each_equal_their_solo_run() {
     let dir = scratch("load8");
     let seeds: Vec<String> = (1..=8).map(|s| s.to_string()).collect();
     let pools: Vec<String> = (1..=8).map(|s| unique_pool(&format!("load8-{s}"))).collect();
+    let _files: Vec<PoolGuard> = pools.iter().cloned().map(PoolGuard).collect();
     let flags = |pool: &str| {
         vec![
             "--workers".to_string(),
@@ -124,10 +126,12 @@ fn two_hundred_runs_on_one_external_pool_leave_nothing_and_memory_stays_flat() {
     const RUNS: usize = 200;
     let dir = scratch("load200");
     let pool = unique_pool("load200");
+    let _files = PoolGuard(pool.clone());
     let workers: Vec<Proc> = (0..2)
         .map(|_| Proc::start("robopt-worker", &["--pool", &pool, "--join-timeout-s", "60"]))
         .collect();
-    let pids: Vec<u32> = workers.iter().map(Proc::pid).collect();
+    let mut pids: Vec<u32> = workers.iter().map(Proc::pid).collect();
+    pids.sort_unstable();
     let mut first_of_seed: Vec<Option<Value>> = vec![None; 4];
     let mut rss_after_first = Vec::new();
     for run in 0..RUNS {

@@ -34,12 +34,7 @@ pub struct Shown(pub f64);
 
 impl std::fmt::Display for Shown {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let magnitude = self.0.abs();
-        if self.0 == 0.0 || !self.0.is_finite() || (1e-4..1e7).contains(&magnitude) {
-            write!(f, "{}", self.0)
-        } else {
-            write!(f, "{:e}", self.0)
-        }
+        f.write_str(&robopt_protocol::planar::shown(self.0))
     }
 }
 

@@ -46,7 +46,7 @@ pub struct TransportStats {
     pub refused_workers: u64,
     /// The ids of the last workers refused, to count each once.
     #[serde(skip)]
-    pub recently_refused: [u64; 8],
+    pub recently_refused: [u64; 32],
     pub dropped_messages: u64,
     /// Sum of the items the workers that said goodbye report having costed.
     pub items_costed_by_workers: u64,
@@ -74,6 +74,14 @@ pub struct ShmTransport {
     _services: PoolServices,
     _lock: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
     node: Node<Ipc>,
+}
+
+/// The pool's nodes as listed during one drain, for the hellos of new ids.
+#[derive(Default)]
+struct NodeListing {
+    listed: bool,
+    /// None: the listing failed.
+    listing: Option<Vec<services::PoolNode>>,
 }
 
 /// How long the coordinator waits for another process's cleanup of a dead
@@ -188,7 +196,9 @@ impl ShmTransport {
         self.workers.len()
     }
 
-    fn admit(&mut self, hello: &WorkerHello) -> Result<Option<TransportEvent>, RunError> {
+    /// `nodes`: the pool's nodes, listed at the first hello of a new id in
+    /// this drain.
+    fn admit(&mut self, hello: &WorkerHello, nodes: &mut NodeListing) -> Result<Option<TransportEvent>, RunError> {
         if self.stopping {
             return Ok(None); // the run is over: it may join the next one
         }
@@ -203,8 +213,18 @@ impl ShmTransport {
             // naming an id with no living node in the pool is not a
             // worker's (shared memory and work would go to nobody).
             let name = services::worker_node_name(hello.worker_id);
-            let has_node =
-                services::pool_nodes(&self.pool).is_ok_and(|nodes| nodes.iter().any(|n| n.alive && n.name == name));
+            // Listed once per drain, at the first hello of a new id (a
+            // flood of strangers' hellos costs one listing; a worker whose
+            // node came after it is admitted at its next hello). A listing
+            // that failed admits: the liveness check judges the worker.
+            if !nodes.listed {
+                nodes.listing = services::pool_nodes(&self.pool).ok();
+                nodes.listed = true;
+            }
+            let has_node = nodes
+                .listing
+                .as_ref()
+                .is_none_or(|listing| listing.iter().any(|n| n.alive && n.name == name));
             if !has_node {
                 self.stats.dropped_messages += 1;
                 log_dropped(
@@ -262,6 +282,7 @@ impl ShmTransport {
     /// What arrived since the last call, without waiting.
     pub fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
         let mut events = Vec::new();
+        let mut nodes = NodeListing::default();
         let _ = self.listener.try_wait(|_| {});
         loop {
             let hello = match self.hello.receive() {
@@ -270,7 +291,7 @@ impl ShmTransport {
                 Err(e) => return Err(RunError::failed_because("cannot receive hellos", e)),
             };
             match hello.kind() {
-                Some(HelloKind::Hello) => events.extend(self.admit(&hello)?),
+                Some(HelloKind::Hello) => events.extend(self.admit(&hello, &mut nodes)?),
                 Some(HelloKind::Goodbye) if hello.protocol_version == PROTOCOL_VERSION => {
                     if self.workers.remove(&hello.worker_id).is_some() {
                         self.stats.goodbyes += 1;
