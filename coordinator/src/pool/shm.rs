@@ -320,6 +320,12 @@ impl ShmTransport {
             let message: &ResultMessage = sample.payload();
             if message.run_id != self.run_id || !self.workers.contains_key(&message.worker_id) {
                 self.stats.dropped_messages += 1;
+                // Once the run is stopping, a worker's last results may come
+                // after its goodbye (hellos are read first): counted, not
+                // said, so that the reason the run ended stands alone.
+                if self.stopping {
+                    continue;
+                }
                 log_dropped(
                     self.stats.dropped_messages,
                     &format!(

@@ -123,7 +123,13 @@ fn worker(pool: &PoolName) -> Result<(), Failure> {
         while let Some(sample) = control.receive()? {
             let message = *sample.payload();
             match message.kind() {
-                Some(ControlKind::Welcome) if message.worker_id == id => run = Some(message.run_id),
+                Some(ControlKind::Welcome) if message.worker_id == id => {
+                    if run.is_none() {
+                        // A flood the coordinator is surely up to read.
+                        send_hellos(flood(id, 50))?;
+                    }
+                    run = Some(message.run_id);
+                }
                 Some(ControlKind::Stop) if run == Some(message.run_id) && message.addresses(id) => {
                     let goodbye = WorkerHello::new(PROTOCOL_VERSION, HelloKind::Goodbye, id, 1, costed);
                     send_hellos(vec![goodbye])?;
@@ -245,6 +251,10 @@ fn coordinator(pool: &PoolName) -> Result<(), Failure> {
         problem_port.loan_uninit()?.write_payload(m).send()?;
     }
     say(PoolControl::new(ControlKind::Welcome, worker, run_id))?;
+    // A worker takes work only once it has read its welcome (work of a run
+    // it has not joined is not its own): give it the moment robopt's
+    // dispatcher would.
+    std::thread::sleep(Duration::from_millis(300));
 
     let items = hostile_items(&nominal, all);
     let text: Vec<String> = nominal.iter().map(|v| v.to_string()).collect();
