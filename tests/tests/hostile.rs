@@ -168,7 +168,7 @@ fn a_flooding_duplicating_worker_changes_no_number() {
             &pool,
             "--no-spawn",
             "--workers",
-            "2",
+            "1",
             "--join-timeout-s",
             "30",
         ],
