@@ -4,9 +4,11 @@
 
 use super::lanes::Lanes;
 use super::model::LaneModel;
-use super::rnea::bias_torque;
+use super::rnea::{bias_torque_alongside, Alongside};
 use super::spatial::{AxisRotation, Spatial};
-use super::unroll::{for_joints, for_joints_rev};
+use std::mem::MaybeUninit;
+
+use super::unroll::{assume_init_square, for_joints, for_joints_rev};
 
 /// `M(q)` (kg·m²), symmetric. Composite inertias inward,
 /// `I^c_{i−1} = I_{i−1} + X_iᵀ I^c_i X_i`; then `M_ii = Sᵀ I^c_i S` and, with
@@ -16,7 +18,7 @@ pub fn mass_matrix<const W: usize, const N: usize>(
     model: &LaneModel<W, N>,
     rotations: &[AxisRotation<W>; N],
 ) -> [[Lanes<W>; N]; N] {
-    let mut m = [[Lanes::ZERO; N]; N];
+    let mut m = [const { [const { MaybeUninit::uninit() }; N] }; N];
     let mut child = model.joints[0].body;
     for_joints_rev!(N, i => {
         let mut composite = model.joints[i].body;
@@ -29,64 +31,84 @@ pub fn mass_matrix<const W: usize, const N: usize>(
             angular: [composite.rotational[0][2], composite.rotational[1][2], composite.rotational[2][2]],
             linear: [-h[1], h[0], Lanes::ZERO],
         };
-        m[i][i] = f.angular[2];
+        m[i][i] = MaybeUninit::new(f.angular[2]);
         for j in (2..=i).rev() {
             f = model.force_out(j, &rotations[j], &f);
-            m[i][j - 1] = f.angular[2];
-            m[j - 1][i] = f.angular[2];
+            m[i][j - 1] = MaybeUninit::new(f.angular[2]);
+            m[j - 1][i] = MaybeUninit::new(f.angular[2]);
         }
         if i >= 1 {
             // Into body 0 only the moment about joint 1 is wanted.
-            m[i][0] = model.force_out_moment_z(1, &rotations[1], &f);
-            m[0][i] = m[i][0];
+            let moment = model.force_out_moment_z(1, &rotations[1], &f);
+            m[i][0] = MaybeUninit::new(moment);
+            m[0][i] = MaybeUninit::new(moment);
         }
         if i > 0 {
             child = model.rigid_out(i, &rotations[i], &composite);
         }
     });
-    m
+    // SAFETY: row i got (i, i), (i, j−1) for j = i … 2 and (i, 0), i.e.
+    // every (i, j ≤ i), each mirrored to (j, i): all N² entries.
+    unsafe { assume_init_square(m) }
 }
 
 /// `M = L D Lᵀ` of a symmetric positive definite M (L unit lower
 /// triangular): `D_j = M_jj − Σ_{k<j} L_jk² D_k`,
-/// `L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j`.
+/// `L_ij = (M_ij − Σ_{k<j} L_ik L_jk D_k) / D_j`, in place in a copy of M,
+/// a column at a time so that the forward dynamics can interleave the
+/// columns with the bias torque's recursion: L below the diagonal, D on it,
+/// and `L_jk D_k` in the upper triangle's (k, j), where M's copy of
+/// `M_kj = M_jk` is no longer read.
 #[derive(Debug, Clone, Copy)]
 pub struct Ldlt<const W: usize, const N: usize> {
-    lower: [[Lanes<W>; N]; N],
+    factors: [[Lanes<W>; N]; N],
     inverse_pivot: [Lanes<W>; N],
 }
 
 impl<const W: usize, const N: usize> Ldlt<W, N> {
     #[inline(always)]
     pub fn new(m: &[[Lanes<W>; N]; N]) -> Self {
-        let mut lower = [[Lanes::ZERO; N]; N];
-        let mut pivots = [Lanes::ZERO; N];
-        let mut inverse_pivot = [Lanes::ZERO; N];
+        let mut factors = Ldlt::unfactored(m);
         for_joints!(N, j => {
-            // L_jk D_k of row j.
-            let mut scaled = [Lanes::ZERO; N];
-            let mut pivot = m[j][j];
-            for k in 0..j {
-                scaled[k] = lower[j][k] * pivots[k];
-                pivot = lower[j][k].neg_mul_add(scaled[k], pivot);
-            }
-            pivots[j] = pivot;
-            inverse_pivot[j] = Lanes::splat(1.0) / pivot;
-            for i in j + 1..N {
-                let mut sum = m[i][j];
-                for k in 0..j {
-                    sum = lower[i][k].neg_mul_add(scaled[k], sum);
-                }
-                lower[i][j] = sum * inverse_pivot[j];
-            }
+            factors.column(j);
         });
-        Ldlt { lower, inverse_pivot }
+        factors
+    }
+
+    /// M before any column is factored ([`Ldlt::column`] j = 0 … N−1 in
+    /// turn factors it).
+    #[inline(always)]
+    pub fn unfactored(m: &[[Lanes<W>; N]; N]) -> Self {
+        Ldlt {
+            factors: *m,
+            inverse_pivot: [Lanes::ZERO; N],
+        }
+    }
+
+    /// Column j of L and D_j (columns 0 … j−1 done).
+    #[inline(always)]
+    pub fn column(&mut self, j: usize) {
+        let f = &mut self.factors;
+        let mut pivot = f[j][j];
+        for k in 0..j {
+            f[k][j] = f[j][k] * f[k][k];
+            pivot = f[j][k].neg_mul_add(f[k][j], pivot);
+        }
+        f[j][j] = pivot;
+        self.inverse_pivot[j] = Lanes::splat(1.0) / pivot;
+        for i in j + 1..N {
+            let mut sum = f[i][j];
+            for k in 0..j {
+                sum = f[i][k].neg_mul_add(f[k][j], sum);
+            }
+            f[i][j] = sum * self.inverse_pivot[j];
+        }
     }
 
     /// x with `M x = b`: `L y = b`, then `Lᵀ x = D⁻¹ y`.
     #[inline(always)]
     pub fn solve(&self, b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
-        let lower = &self.lower;
+        let lower = &self.factors;
         let mut x = *b;
         for_joints!(N, i => {
             for k in 0..i {
@@ -120,14 +142,23 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     qd: &[Lanes<W>; N],
     tau: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
-    // The factorisation is one long chain of dependent operations; the
-    // bias torque, independent of it, comes after it in the instruction
-    // stream so the processor can fill the chain's waits with it.
-    let factors = Ldlt::new(&mass_matrix(model, rotations));
-    let bias = bias_torque(model, rotations, qd);
+    // The factorisation is one long chain of dependent operations, the
+    // bias torque another, independent of it: a column of the one after
+    // each body of the other, so the processor fills either's waits with
+    // the other's work (the same operations, so the same bits, as one after
+    // the other).
+    let mut factors = Ldlt::unfactored(&mass_matrix(model, rotations));
+    let bias = bias_torque_alongside(model, rotations, qd, &mut factors);
     let mut rhs = [Lanes::ZERO; N];
     for_joints!(N, i => {
         rhs[i] = model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i];
     });
     factors.solve(&rhs)
+}
+
+impl<const W: usize, const N: usize> Alongside for Ldlt<W, N> {
+    #[inline(always)]
+    fn step(&mut self, joint: usize) {
+        self.column(joint);
+    }
 }

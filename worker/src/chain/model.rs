@@ -12,7 +12,9 @@ use super::body::link_inertia;
 use super::lanes::Lanes;
 use super::spatial::{ArticulatedInertia, AxisRotation, Mat3, RigidInertia, Spatial, Vec3};
 use super::spec::Chain;
-use super::unroll::for_joints;
+use std::mem::MaybeUninit;
+
+use super::unroll::{assume_init, for_joints};
 
 /// The DH geometry of one link in every lane: what the kinematics need.
 #[derive(Debug, Clone, Copy, Default)]
@@ -108,11 +110,12 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
     /// The joint rotations `Rz(q_i + θ_i)` of a configuration.
     #[inline(always)]
     pub fn joint_rotations(&self, q: &[Lanes<W>; N]) -> [AxisRotation<W>; N] {
-        let mut rotations = [AxisRotation::default(); N];
+        let mut rotations = [const { MaybeUninit::uninit() }; N];
         for_joints!(N, i => {
-            rotations[i] = AxisRotation::of_angle(q[i] + self.joints[i].theta);
+            rotations[i] = MaybeUninit::new(AxisRotation::of_angle(q[i] + self.joints[i].theta));
         });
-        rotations
+        // SAFETY: `for_joints!` wrote every one of the N entries.
+        unsafe { assume_init(rotations) }
     }
 
     /// A motion of body i−1 (frame (i−1)′, or the world for i = 1) as seen

@@ -19,7 +19,7 @@ pub fn inverse_dynamics<const W: usize, const N: usize>(
     qd: &[Lanes<W>; N],
     qdd: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
-    let tau = newton_euler(model, rotations, qd, Some(qdd));
+    let tau = newton_euler(model, rotations, qd, Some(qdd), &mut ());
     let mut out = tau;
     for_joints!(N, i => {
         out[i] = model.joints[i].friction.mul_add(qd[i], tau[i]);
@@ -35,7 +35,30 @@ pub fn bias_torque<const W: usize, const N: usize>(
     rotations: &[AxisRotation<W>; N],
     qd: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
-    newton_euler(model, rotations, qd, None)
+    newton_euler(model, rotations, qd, None, &mut ())
+}
+
+/// Work independent of the recursion, done a joint at a time between its
+/// bodies: the processor fills the waits of one long chain of dependent
+/// operations with the other's.
+pub trait Alongside {
+    fn step(&mut self, joint: usize);
+}
+
+impl Alongside for () {
+    #[inline(always)]
+    fn step(&mut self, _: usize) {}
+}
+
+/// [`bias_torque`] with `alongside.step(i)` after body i's outward step.
+#[inline(always)]
+pub fn bias_torque_alongside<const W: usize, const N: usize>(
+    model: &LaneModel<W, N>,
+    rotations: &[AxisRotation<W>; N],
+    qd: &[Lanes<W>; N],
+    alongside: &mut impl Alongside,
+) -> [Lanes<W>; N] {
+    newton_euler(model, rotations, qd, None, alongside)
 }
 
 #[inline(always)]
@@ -44,6 +67,7 @@ fn newton_euler<const W: usize, const N: usize>(
     rotations: &[AxisRotation<W>; N],
     qd: &[Lanes<W>; N],
     qdd: Option<&[Lanes<W>; N]>,
+    alongside: &mut impl Alongside,
 ) -> [Lanes<W>; N] {
     let (mut velocity, mut acceleration) = (Spatial::default(), Spatial::default());
     let mut force = [Spatial::default(); N];
@@ -63,6 +87,7 @@ fn newton_euler<const W: usize, const N: usize>(
             velocity = v;
             acceleration = a;
         }
+        alongside.step(i);
     });
     let mut tau = [Lanes::ZERO; N];
     let mut child = Spatial::default();
@@ -72,8 +97,11 @@ fn newton_euler<const W: usize, const N: usize>(
             f = f.add(&child);
         }
         tau[i] = f.angular[2];
-        if i > 0 {
+        if i > 1 {
             child = model.force_out(i, &rotations[i], &f);
+        } else if i == 1 {
+            // Into body 0 only the moment about joint 1 is wanted.
+            child.angular[2] = model.force_out_moment_z(1, &rotations[1], &f);
         }
     });
     tau

@@ -510,8 +510,10 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
         if let Some((values, stride, first)) = noise {
             let step = &values[k * N * stride..(k + 1) * N * stride];
             for_joints!(N, j => {
+                // One bounds check per joint, none per lane.
+                let lanes = &step[j * stride + first..j * stride + first + W];
                 for l in 0..W {
-                    tau[j].0[l] = commanded[j] + step[j * stride + first + l];
+                    tau[j].0[l] = commanded[j] + lanes[l];
                 }
             });
         }

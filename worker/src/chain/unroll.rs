@@ -81,3 +81,26 @@ pub(crate) use {for_joints, for_joints_rev};
 
 // The copies are only correct while no chain has more joints than copies.
 const _: () = assert!(super::spec::MAX_JOINTS <= 7);
+
+/// `[T; N]` from entries all of which the caller wrote: arrays the kernel
+/// fills entry by entry start uninitialised instead of zeroed (the zeroing
+/// was a memset every step, one LLVM does not drop when separate stores
+/// cover it).
+///
+/// # Safety
+/// Every entry of `entries` must have been written.
+#[inline(always)]
+pub(crate) unsafe fn assume_init<T, const N: usize>(entries: [std::mem::MaybeUninit<T>; N]) -> [T; N] {
+    // SAFETY: `MaybeUninit<T>` has T's layout, and the caller wrote every entry.
+    unsafe { (&raw const entries).cast::<[T; N]>().read() }
+}
+
+/// [`assume_init`] of an N × N array.
+///
+/// # Safety
+/// Every entry of `entries` must have been written.
+#[inline(always)]
+pub(crate) unsafe fn assume_init_square<T, const N: usize>(entries: [[std::mem::MaybeUninit<T>; N]; N]) -> [[T; N]; N] {
+    // SAFETY: as in `assume_init`, row by row.
+    unsafe { (&raw const entries).cast::<[[T; N]; N]>().read() }
+}
