@@ -86,6 +86,9 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
     }
 
     /// Column j of L and D_j (columns 0 … j−1 done).
+    // Indexed loops, as in the rest of the kernel: with j a constant
+    // (`for_joints!`) every index is one, and the entries stay in registers.
+    #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     pub fn column(&mut self, j: usize) {
         let f = &mut self.factors;

@@ -512,6 +512,7 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
             for_joints!(N, j => {
                 // One bounds check per joint, none per lane.
                 let lanes = &step[j * stride + first..j * stride + first + W];
+                #[allow(clippy::needless_range_loop)]
                 for l in 0..W {
                     tau[j].0[l] = commanded[j] + lanes[l];
                 }
