@@ -8,7 +8,7 @@ use super::rnea::{bias_torque_alongside, Alongside};
 use super::spatial::{AxisRotation, Spatial};
 use std::mem::MaybeUninit;
 
-use super::unroll::{assume_init_square, for_joints, for_joints_rev};
+use super::unroll::{assert_unrolled, assume_init_square, for_joints, for_joints_rev};
 
 /// `M(q)` (kg·m²), symmetric. Composite inertias inward,
 /// `I^c_{i−1} = I_{i−1} + X_iᵀ I^c_i X_i`; then `M_ii = Sᵀ I^c_i S` and, with
@@ -47,8 +47,10 @@ pub fn mass_matrix<const W: usize, const N: usize>(
             child = model.rigid_out(i, &rotations[i], &composite);
         }
     });
+    const { assert_unrolled(N) };
     // SAFETY: row i got (i, i), (i, j−1) for j = i … 2 and (i, 0), i.e.
-    // every (i, j ≤ i), each mirrored to (j, i): all N² entries.
+    // every (i, j ≤ i), each mirrored to (j, i): all N² entries (every
+    // row: N ≤ 7, checked at compile time above).
     unsafe { assume_init_square(m) }
 }
 

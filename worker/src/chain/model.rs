@@ -14,7 +14,7 @@ use super::spatial::{ArticulatedInertia, AxisRotation, Mat3, RigidInertia, Spati
 use super::spec::Chain;
 use std::mem::MaybeUninit;
 
-use super::unroll::{assume_init, for_joints};
+use super::unroll::{assert_unrolled, assume_init, for_joints};
 
 /// The DH geometry of one link in every lane: what the kinematics need.
 #[derive(Debug, Clone, Copy, Default)]
@@ -114,7 +114,9 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
         for_joints!(N, i => {
             rotations[i] = MaybeUninit::new(AxisRotation::of_angle(q[i] + self.joints[i].theta));
         });
-        // SAFETY: `for_joints!` wrote every one of the N entries.
+        const { assert_unrolled(N) };
+        // SAFETY: `for_joints!` wrote every one of the N entries (N ≤ 7,
+        // checked at compile time above).
         unsafe { assume_init(rotations) }
     }
 

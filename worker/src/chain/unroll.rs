@@ -82,6 +82,12 @@ pub(crate) use {for_joints, for_joints_rev};
 // The copies are only correct while no chain has more joints than copies.
 const _: () = assert!(super::spec::MAX_JOINTS <= 7);
 
+/// Stops at compile time an instance with more joints than `for_joints!`
+/// has copies (where an array filled by it would be left partly unwritten).
+pub(crate) const fn assert_unrolled(n: usize) {
+    assert!(n <= 7, "for_joints! covers at most 7 joints");
+}
+
 /// `[T; N]` from entries all of which the caller wrote: arrays the kernel
 /// fills entry by entry start uninitialised instead of zeroed (the zeroing
 /// was a memset every step, one LLVM does not drop when separate stores
