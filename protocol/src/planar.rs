@@ -453,10 +453,11 @@ pub fn shown(value: f64) -> String {
 pub(crate) fn check_steps(duration: f64, dt: f64) -> Result<(), ProblemError> {
     let exact = duration / dt;
     let steps = exact.round();
-    let what = |steps: String| {
+    let what = |steps: f64| {
         format!(
-            "round(Tg/dt) = {steps} step{} for task.duration = {} s",
-            if steps == "1" { "" } else { "s" },
+            "round(Tg/dt) = {} step{} for task.duration = {} s",
+            shown(steps),
+            if steps == 1.0 { "" } else { "s" },
             shown(duration)
         )
     };
@@ -468,7 +469,7 @@ pub(crate) fn check_steps(duration: f64, dt: f64) -> Result<(), ProblemError> {
             format!(
                 "{}: fewer than the {MIN_STEPS} a simulated motion needs (explicit Euler follows nothing in \
                  fewer); choose dt <= {} s or a longer task",
-                what(format!("{steps}")),
+                what(steps),
                 shown(duration / MIN_STEPS as f64)
             ),
         ));
@@ -477,10 +478,7 @@ pub(crate) fn check_steps(duration: f64, dt: f64) -> Result<(), ProblemError> {
         return Err(ProblemError::invalid(
             "simulation.dt",
             shown(dt),
-            format!(
-                "{} is more than the {MAX_STEPS} one simulation may take",
-                what(shown(steps))
-            ),
+            format!("{} is more than the {MAX_STEPS} one simulation may take", what(steps)),
         ));
     }
     Ok(())

@@ -76,13 +76,9 @@ pub struct ShmTransport {
     node: Node<Ipc>,
 }
 
-/// The pool's nodes as listed during one drain, for the hellos of new ids.
-#[derive(Default)]
-struct NodeListing {
-    listed: bool,
-    /// None: the listing failed.
-    listing: Option<Vec<services::PoolNode>>,
-}
+/// The pool's nodes, listed at most once during one drain, for the hellos
+/// of new ids (None inside: the listing failed).
+type NodeListing = std::cell::OnceCell<Option<Vec<services::PoolNode>>>;
 
 /// How long the coordinator waits for another process's cleanup of a dead
 /// node of its pool.
@@ -198,7 +194,7 @@ impl ShmTransport {
 
     /// `nodes`: the pool's nodes, listed at the first hello of a new id in
     /// this drain.
-    fn admit(&mut self, hello: &WorkerHello, nodes: &mut NodeListing) -> Result<Option<TransportEvent>, RunError> {
+    fn admit(&mut self, hello: &WorkerHello, nodes: &NodeListing) -> Result<Option<TransportEvent>, RunError> {
         if self.stopping {
             return Ok(None); // the run is over: it may join the next one
         }
@@ -217,12 +213,8 @@ impl ShmTransport {
             // flood of strangers' hellos costs one listing; a worker whose
             // node came after it is admitted at its next hello). A listing
             // that failed admits: the liveness check judges the worker.
-            if !nodes.listed {
-                nodes.listing = services::pool_nodes(&self.pool).ok();
-                nodes.listed = true;
-            }
             let has_node = nodes
-                .listing
+                .get_or_init(|| services::pool_nodes(&self.pool).ok())
                 .as_ref()
                 .is_none_or(|listing| listing.iter().any(|n| n.alive && n.name == name));
             if !has_node {
@@ -282,7 +274,7 @@ impl ShmTransport {
     /// What arrived since the last call, without waiting.
     pub fn drain(&mut self) -> Result<Vec<TransportEvent>, RunError> {
         let mut events = Vec::new();
-        let mut nodes = NodeListing::default();
+        let nodes = NodeListing::new();
         let _ = self.listener.try_wait(|_| {});
         loop {
             let hello = match self.hello.receive() {
@@ -291,7 +283,7 @@ impl ShmTransport {
                 Err(e) => return Err(RunError::failed_because("cannot receive hellos", e)),
             };
             match hello.kind() {
-                Some(HelloKind::Hello) => events.extend(self.admit(&hello, &mut nodes)?),
+                Some(HelloKind::Hello) => events.extend(self.admit(&hello, &nodes)?),
                 Some(HelloKind::Goodbye) if hello.protocol_version == PROTOCOL_VERSION => {
                     if self.workers.remove(&hello.worker_id).is_some() {
                         self.stats.goodbyes += 1;

@@ -4,7 +4,7 @@
 
 use super::lanes::Lanes;
 use super::model::LaneModel;
-use super::rnea::{bias_torque_alongside, Alongside};
+use super::rnea::{bias_torque, Alongside};
 use super::spatial::{AxisRotation, Spatial};
 use std::mem::MaybeUninit;
 
@@ -68,15 +68,6 @@ pub struct Ldlt<const W: usize, const N: usize> {
 }
 
 impl<const W: usize, const N: usize> Ldlt<W, N> {
-    #[inline(always)]
-    pub fn new(m: &[[Lanes<W>; N]; N]) -> Self {
-        let mut factors = Ldlt::unfactored(m);
-        for_joints!(N, j => {
-            factors.column(j);
-        });
-        factors
-    }
-
     /// M before any column is factored ([`Ldlt::column`] j = 0 … N−1 in
     /// turn factors it).
     #[inline(always)]
@@ -132,12 +123,6 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
     }
 }
 
-/// Solves `M x = b` by [`Ldlt`].
-#[inline(always)]
-pub fn solve_ldlt<const W: usize, const N: usize>(m: &[[Lanes<W>; N]; N], b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
-    Ldlt::new(m).solve(b)
-}
-
 /// Forward dynamics `q̈ = M(q)⁻¹ (τ − B q̇ − c(q, q̇))` (rad/s²) for applied
 /// joint torques τ (N·m).
 #[inline(always)]
@@ -153,7 +138,7 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     // the other's work (the same operations, so the same bits, as one after
     // the other).
     let mut factors = Ldlt::unfactored(&mass_matrix(model, rotations));
-    let bias = bias_torque_alongside(model, rotations, qd, &mut factors);
+    let bias = bias_torque(model, rotations, qd, &mut factors);
     let mut rhs = [Lanes::ZERO; N];
     for_joints!(N, i => {
         rhs[i] = model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i];

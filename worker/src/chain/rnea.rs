@@ -27,17 +27,6 @@ pub fn inverse_dynamics<const W: usize, const N: usize>(
     out
 }
 
-/// `c(q, q̇)`: Coriolis, centrifugal and gravity torques (no friction), the
-/// recursion at q̈ = 0, N·m.
-#[inline(always)]
-pub fn bias_torque<const W: usize, const N: usize>(
-    model: &LaneModel<W, N>,
-    rotations: &[AxisRotation<W>; N],
-    qd: &[Lanes<W>; N],
-) -> [Lanes<W>; N] {
-    newton_euler(model, rotations, qd, None, &mut ())
-}
-
 /// Work independent of the recursion, done a joint at a time between its
 /// bodies: the processor fills the waits of one long chain of dependent
 /// operations with the other's.
@@ -50,9 +39,11 @@ impl Alongside for () {
     fn step(&mut self, _: usize) {}
 }
 
-/// [`bias_torque`] with `alongside.step(i)` after body i's outward step.
+/// `c(q, q̇)`: Coriolis, centrifugal and gravity torques (no friction), the
+/// recursion at q̈ = 0, N·m; `alongside.step(i)` after body i's outward
+/// step (`&mut ()` for nothing).
 #[inline(always)]
-pub fn bias_torque_alongside<const W: usize, const N: usize>(
+pub fn bias_torque<const W: usize, const N: usize>(
     model: &LaneModel<W, N>,
     rotations: &[AxisRotation<W>; N],
     qd: &[Lanes<W>; N],
