@@ -3,7 +3,7 @@
 
 use super::lanes::Lanes;
 use super::model::LaneModel;
-use super::spatial::{cross, rotate_in, AxisRotation, Spatial};
+use super::spatial::{add_cross, rotate_in, AxisRotation, Spatial};
 use super::unroll::{for_joints, for_joints_rev};
 
 /// `τ = M(q) q̈ + c(q, q̇) + B q̇` (N·m) at the configuration whose joint
@@ -74,7 +74,7 @@ fn newton_euler<const W: usize, const N: usize>(
             }
             a.add_cross_joint_rate(&v, qd[i]);
             let body = &model.joints[i].body;
-            force[i] = body.apply(&a).add(&v.cross_force(&body.apply(&v)));
+            force[i] = body.net_force(&v, &a);
             velocity = v;
             acceleration = a;
         }
@@ -101,6 +101,7 @@ fn newton_euler<const W: usize, const N: usize>(
 /// Body 1's velocity, acceleration and force, `v_1 = (0, 0, w; 0, 0, 0)`
 /// (w = q̇_1) and `a_1 = (0, 0, q̈_1; R_zᵀ (−g))` (the shift along z moves
 /// nothing while ω = 0), without their exact zeros: the general steps
+/// ([`RigidInertia::net_force`](super::spatial::RigidInertia::net_force))
 /// multiply and add them, and IEEE arithmetic forbids the compiler to drop
 /// them (0·x is NaN for infinite x, −0 + 0 is +0). Every other term is
 /// rounded as in those steps, so the values are theirs but for the sign of
@@ -129,25 +130,74 @@ fn first_body<const W: usize, const N: usize>(
         angular: [zero, zero, alpha],
         linear: g,
     };
-    // I a = (Ī a_ω + h × a_v, m a_v − h × a_ω).
-    let hg = cross(h, g);
-    let mut force = Spatial {
-        angular: hg,
-        linear: [m * g[0], m * g[1], m * g[2]],
+    // a′ = g (ω × v_v = 0); Ī ω = Ī e_z w; ω × Ī ω = w (−(Ī ω)_y, (Ī ω)_x, 0),
+    // added to Ī ω̇ = Ī e_z q̈_1.
+    let momentum = [inertia[0][2] * w, inertia[1][2] * w];
+    let turned = if qdd.is_some() {
+        [
+            w.neg_mul_add(momentum[1], inertia[0][2] * alpha),
+            w.mul_add(momentum[0], inertia[1][2] * alpha),
+            inertia[2][2] * alpha,
+        ]
+    } else {
+        [-(w * momentum[1]), w * momentum[0], zero]
     };
+    let angular = add_cross(turned, h, g);
+    // f = m a′ + ω̇ × h + ω × (ω × h), ω × h = w (−h_y, h_x, 0).
+    let mut linear = [m * g[0], m * g[1], m * g[2]];
     if qdd.is_some() {
-        for k in 0..3 {
-            force.angular[k] = (inertia[k][2] * alpha) + hg[k];
-        }
-        force.linear[0] = m.mul_add(g[0], -(h[1] * alpha));
-        force.linear[1] = m.mul_add(g[1], h[0] * alpha);
+        linear[0] = alpha.neg_mul_add(h[1], linear[0]);
+        linear[1] = alpha.mul_add(h[0], linear[1]);
     }
-    // v ×* I v with I v = (Ī e_z w, −h × e_z w) = (n, p): (ω × n, ω × p).
-    let n = [inertia[0][2] * w, inertia[1][2] * w];
-    let p = [-(h[1] * w), h[0] * w];
-    force.angular[0] += -(w * n[1]);
-    force.angular[1] += w * n[0];
-    force.linear[0] += -(w * p[1]);
-    force.linear[1] += w * p[0];
-    (velocity, acceleration, force)
+    let spun = [-(w * h[1]), w * h[0]];
+    linear[0] = w.neg_mul_add(spun[1], linear[0]);
+    linear[1] = w.mul_add(spun[0], linear[1]);
+    (velocity, acceleration, Spatial { angular, linear })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::kinematics::tests_support::random_chain;
+    use rand::{RngExt, SeedableRng};
+
+    /// `first_body` drops exact zeros from the general steps: its values are
+    /// theirs (`==`, for which −0 and +0 are one value), whatever the body,
+    /// gravity, rates and accelerations.
+    #[test]
+    fn the_first_body_has_the_values_of_the_general_steps() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        for _ in 0..200 {
+            let mut chain = random_chain(&mut rng, 2);
+            chain.gravity = std::array::from_fn(|_| rng.random_range(-10.0..10.0));
+            let model = LaneModel::<1, 2>::new(|_| &chain);
+            let q = [
+                Lanes([rng.random_range(-3.0..3.0)]),
+                Lanes([rng.random_range(-3.0..3.0)]),
+            ];
+            let rotations = model.joint_rotations(&q);
+            let (w, qdd) = (
+                Lanes([rng.random_range(-3.0..3.0)]),
+                [Lanes([rng.random_range(-9.0..9.0)]); 2],
+            );
+            for qdd in [Some(&qdd), None] {
+                let (v, a, f) = first_body(&model, &rotations[0], w, qdd);
+                // The general steps from the world at rest, a_0 = −g.
+                let mut world = Spatial::default();
+                let mut v_general = model.motion_in(0, &rotations[0], &world);
+                v_general.angular[2] += w;
+                world.linear = model.gravity.map(|g| -g);
+                let mut a_general = model.motion_in(0, &rotations[0], &world);
+                if let Some(qdd) = qdd {
+                    a_general.angular[2] += qdd[0];
+                }
+                a_general.add_cross_joint_rate(&v_general, w);
+                let f_general = model.joints[0].body.net_force(&v_general, &a_general);
+                for (got, want) in [(v, v_general), (a, a_general), (f, f_general)] {
+                    assert_eq!(got.angular, want.angular);
+                    assert_eq!(got.linear, want.linear);
+                }
+            }
+        }
+    }
 }

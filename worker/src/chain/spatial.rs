@@ -249,6 +249,17 @@ pub fn cross<const W: usize>(a: Vec3<W>, b: Vec3<W>) -> Vec3<W> {
     ]
 }
 
+/// `base + a × b`, each component `base + a_J b_K − a_K b_J` in two fused
+/// multiply-adds (the second term first).
+#[inline(always)]
+pub fn add_cross<const W: usize>(base: Vec3<W>, a: Vec3<W>, b: Vec3<W>) -> Vec3<W> {
+    [
+        a[1].mul_add(b[2], a[2].neg_mul_add(b[1], base[0])),
+        a[2].mul_add(b[0], a[0].neg_mul_add(b[2], base[1])),
+        a[0].mul_add(b[1], a[1].neg_mul_add(b[0], base[2])),
+    ]
+}
+
 /// `M u` for a 3×3 M, each row summed left to right.
 #[inline(always)]
 pub fn mat_vec<const W: usize>(m: &Mat3<W>, u: Vec3<W>) -> Vec3<W> {
@@ -295,6 +306,28 @@ impl<const W: usize> RigidInertia<W> {
             out.linear[k] = self.mass.mul_add(motion.linear[k], -hw[k]);
         }
         out
+    }
+
+    /// The net force of a body moving with velocity v and acceleration a,
+    /// `I a + v ×* I v`, with the six cross products of that form folded
+    /// into three (the Jacobi identity): with `a′ = a_v + ω × v_v` (the
+    /// classical acceleration of the frame's origin),
+    /// `n = Ī ω̇ + ω × Ī ω + h × a′`, `f = m a′ + ω̇ × h + ω × (ω × h)`.
+    /// 57 operations where the form computed as written takes 81.
+    #[inline(always)]
+    pub fn net_force(&self, velocity: &Spatial<W>, acceleration: &Spatial<W>) -> Spatial<W> {
+        let (w, dw) = (velocity.angular, acceleration.angular);
+        let h = self.first_moment;
+        let classical = add_cross(acceleration.linear, w, velocity.linear);
+        let momentum = mat_vec(&self.rotational, w);
+        let angular = add_cross(add_cross(mat_vec(&self.rotational, dw), w, momentum), h, classical);
+        let scaled = [
+            self.mass * classical[0],
+            self.mass * classical[1],
+            self.mass * classical[2],
+        ];
+        let linear = add_cross(add_cross(scaled, dw, h), w, cross(w, h));
+        Spatial { angular, linear }
     }
 
     /// The same body in the parent's axes: `h' = R h`, `Ī' = R Ī Rᵀ`.
@@ -598,6 +631,35 @@ mod tests {
             let mut art = art.rotate_out::<0>(&rot);
             art.shift_out::<0>(d);
             assert!(close6(dense(&rigid2.to_articulated()), dense(&art)));
+        }
+    }
+
+    #[test]
+    fn the_net_force_is_i_a_plus_v_cross_star_i_v_in_dense_algebra() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        for _ in 0..200 {
+            let body = RigidInertia {
+                mass: l(rng.random_range(0.1..3.0)),
+                first_moment: std::array::from_fn(|_| l(rng.random_range(-1.0..1.0))),
+                rotational: from_mat3(random_symmetric(&mut rng)),
+            };
+            let (v, a) = (random_spatial(&mut rng), random_spatial(&mut rng));
+            let sv = spatial(&v);
+            let (w, lin) = (sv.fixed_rows::<3>(0).into_owned(), sv.fixed_rows::<3>(3).into_owned());
+            let mut cross_star = Matrix6::zeros();
+            cross_star.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(w));
+            cross_star.fixed_view_mut::<3, 3>(0, 3).copy_from(&skew(lin));
+            cross_star.fixed_view_mut::<3, 3>(3, 3).copy_from(&skew(w));
+            let inertia = dense(&body.to_articulated());
+            let want = inertia * spatial(&a) + cross_star * inertia * sv;
+            let got = spatial(&body.net_force(&v, &a));
+            assert!(
+                (got - want).amax() < 1e-13 * (1.0 + want.amax()),
+                "{got} against {want}"
+            );
+            // And the steps it replaces, in lanes.
+            let steps = body.apply(&a).add(&v.cross_force(&body.apply(&v)));
+            assert!((got - spatial(&steps)).amax() < 1e-13 * (1.0 + want.amax()));
         }
     }
 
