@@ -38,15 +38,18 @@ pub fn parse_settings(pairs: &[String]) -> Result<SettingsTable, String> {
 
 /// `A`'s settings from `given` (defaults for what is not given), checked.
 pub fn settings_of<A: Algorithm>(given: &SettingsTable) -> Result<A::Settings, String> {
-    let settings: A::Settings = read(given).map_err(|e| format!("--setting for {}: {e}", A::NAME))?;
-    A::check(&settings).map_err(|e| format!("--setting for {}: {e}", A::NAME))?;
+    // Whether from --setting, the problem file's [optimizer] or Python's
+    // `settings`: named by the optimizer, not by one of those.
+    let refused = |e: String| format!("settings of optimizer {}: {e}", A::NAME);
+    let settings: A::Settings = read(given).map_err(refused)?;
+    A::check(&settings).map_err(refused)?;
     Ok(settings)
 }
 
 fn read<T: DeserializeOwned>(given: &SettingsTable) -> Result<T, String> {
     toml::Value::Table(given.clone())
         .try_into()
-        .map_err(|e: toml::de::Error| e.to_string().trim_end().to_string())
+        .map_err(|e: toml::de::Error| e.to_string().trim_end().replace('\n', " "))
 }
 
 /// A fresh `A` from the user's settings.
@@ -225,7 +228,7 @@ mod tests {
         for (pairs, expected) in [
             (vec!["cr=1.5"], "cr = 1.5"),
             (vec!["x=1"], "unknown field `x`"),
-            (vec!["f=fast"], "f"),
+            (vec!["f=fast"], "string \"fast\", expected f64 in `f`"),
             (vec!["cr"], "expected KEY=VALUE"),
             (vec!["cr=0.1", "cr=0.2"], "given twice"),
         ] {
