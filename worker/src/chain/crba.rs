@@ -71,9 +71,9 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
     /// M before any column is factored ([`Ldlt::column`] j = 0 … N−1 in
     /// turn factors it).
     #[inline(always)]
-    pub fn unfactored(m: &[[Lanes<W>; N]; N]) -> Self {
+    pub fn unfactored(m: [[Lanes<W>; N]; N]) -> Self {
         Ldlt {
-            factors: *m,
+            factors: m,
             inverse_pivot: [Lanes::ZERO; N],
         }
     }
@@ -137,7 +137,7 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     // each body of the other, so the processor fills either's waits with
     // the other's work (the same operations, so the same bits, as one after
     // the other).
-    let mut factors = Ldlt::unfactored(&mass_matrix(model, rotations));
+    let mut factors = Ldlt::unfactored(mass_matrix(model, rotations));
     let bias = bias_torque(model, rotations, qd, &mut factors);
     let mut rhs = [Lanes::ZERO; N];
     for_joints!(N, i => {

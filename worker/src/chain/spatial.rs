@@ -532,6 +532,25 @@ mod tests {
         }
     }
 
+    fn random_rigid(rng: &mut impl rand::Rng) -> RigidInertia<1> {
+        RigidInertia {
+            mass: l(rng.random_range(0.1..3.0)),
+            first_moment: std::array::from_fn(|_| l(rng.random_range(-1.0..1.0))),
+            rotational: from_mat3(random_symmetric(rng)),
+        }
+    }
+
+    /// `v ×*` as a dense 6 × 6 matrix: `[[ω×, v×], [0, ω×]]`.
+    fn dense_cross_star(v: &Spatial<1>) -> Matrix6<f64> {
+        let sv = spatial(v);
+        let (w, lin) = (sv.fixed_rows::<3>(0).into_owned(), sv.fixed_rows::<3>(3).into_owned());
+        let mut cross_star = Matrix6::zeros();
+        cross_star.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(w));
+        cross_star.fixed_view_mut::<3, 3>(0, 3).copy_from(&skew(lin));
+        cross_star.fixed_view_mut::<3, 3>(3, 3).copy_from(&skew(w));
+        cross_star
+    }
+
     fn random_spatial(rng: &mut impl rand::Rng) -> Spatial<1> {
         Spatial {
             angular: std::array::from_fn(|_| l(rng.random_range(-1.0..1.0))),
@@ -612,11 +631,7 @@ mod tests {
     fn rigid_inertia_steps_agree_with_their_articulated_form() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         for _ in 0..50 {
-            let body = RigidInertia {
-                mass: l(rng.random_range(0.1..3.0)),
-                first_moment: std::array::from_fn(|_| l(rng.random_range(-1.0..1.0))),
-                rotational: from_mat3(random_symmetric(&mut rng)),
-            };
+            let body = random_rigid(&mut rng);
             let rot = AxisRotation::of_angle(l(rng.random_range(-3.0..3.0)));
             let d = l(rng.random_range(-1.0..1.0));
             let motion = random_spatial(&mut rng);
@@ -638,20 +653,10 @@ mod tests {
     fn the_net_force_is_i_a_plus_v_cross_star_i_v_in_dense_algebra() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         for _ in 0..200 {
-            let body = RigidInertia {
-                mass: l(rng.random_range(0.1..3.0)),
-                first_moment: std::array::from_fn(|_| l(rng.random_range(-1.0..1.0))),
-                rotational: from_mat3(random_symmetric(&mut rng)),
-            };
+            let body = random_rigid(&mut rng);
             let (v, a) = (random_spatial(&mut rng), random_spatial(&mut rng));
-            let sv = spatial(&v);
-            let (w, lin) = (sv.fixed_rows::<3>(0).into_owned(), sv.fixed_rows::<3>(3).into_owned());
-            let mut cross_star = Matrix6::zeros();
-            cross_star.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(w));
-            cross_star.fixed_view_mut::<3, 3>(0, 3).copy_from(&skew(lin));
-            cross_star.fixed_view_mut::<3, 3>(3, 3).copy_from(&skew(w));
             let inertia = dense(&body.to_articulated());
-            let want = inertia * spatial(&a) + cross_star * inertia * sv;
+            let want = inertia * spatial(&a) + dense_cross_star(&v) * inertia * spatial(&v);
             let got = spatial(&body.net_force(&v, &a));
             assert!(
                 (got - want).amax() < 1e-13 * (1.0 + want.amax()),
@@ -668,13 +673,9 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let v = random_spatial(&mut rng);
         let f = random_spatial(&mut rng);
+        assert!((spatial(&v.cross_force(&f)) - dense_cross_star(&v) * spatial(&f)).amax() < 1e-15);
         let sv = spatial(&v);
         let (w, lin) = (sv.fixed_rows::<3>(0).into_owned(), sv.fixed_rows::<3>(3).into_owned());
-        let mut cross_star = Matrix6::zeros();
-        cross_star.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew(w));
-        cross_star.fixed_view_mut::<3, 3>(0, 3).copy_from(&skew(lin));
-        cross_star.fixed_view_mut::<3, 3>(3, 3).copy_from(&skew(w));
-        assert!((spatial(&v.cross_force(&f)) - cross_star * spatial(&f)).amax() < 1e-15);
         let rate = l(0.7);
         let mut joint = Vector6::zeros();
         joint[2] = 0.7;

@@ -80,7 +80,7 @@ macro_rules! for_joints_rev {
 pub(crate) use {for_joints, for_joints_rev};
 
 // The copies are only correct while no chain has more joints than copies.
-const _: () = assert!(super::spec::MAX_JOINTS <= 7);
+const _: () = assert_unrolled(super::spec::MAX_JOINTS);
 
 /// Stops at compile time an instance with more joints than `for_joints!`
 /// has copies (where an array filled by it would be left partly unwritten).
