@@ -172,7 +172,12 @@ impl Serialize for Redraw {
 impl<'de> serde::Deserialize<'de> for Redraw {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Redraw, D::Error> {
         let value = toml::Value::deserialize(deserializer)?;
-        Redraw::from_toml("disturbance.common_random_numbers", &value).map_err(serde::de::Error::custom)
+        // The reason alone: serde places it at its key, and the planar
+        // reader names the key and the value.
+        Redraw::from_toml("disturbance.common_random_numbers", &value).map_err(|e| match e {
+            ProblemError::Invalid { reason, .. } => serde::de::Error::custom(reason),
+            other => serde::de::Error::custom(other),
+        })
     }
 }
 
