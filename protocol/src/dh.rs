@@ -3,7 +3,8 @@
 //! parameter fixed, fixed with a tolerance, or a design variable (with or
 //! without a tolerance); the task as Cartesian points (through inverse
 //! kinematics) or joint configurations; the AR(1) disturbance per joint;
-//! the Euler step.
+//! the period, the integrator, the controller and the error measure (SPEC
+//! §8, [`crate::control`]).
 //!
 //! Read by hand from the TOML tree rather than by serde's derive, so that
 //! every refusal names the key path and the value (`arm.link[3].m.bounds =
@@ -11,6 +12,7 @@
 
 use std::fmt::Write as _;
 
+use crate::control::{self, Control, ErrorMeasure, Integrator};
 use crate::planar::Trajectory;
 use crate::robust::{Redraw, Robust};
 use crate::ProblemError;
@@ -20,8 +22,10 @@ pub const MAX_LINKS: usize = 7;
 /// Noise factors an orthogonal array of at most 64 runs takes.
 pub const MAX_NOISE_FACTORS: usize = 32;
 
-/// The five parameters of a link, in the key-major order of design vectors
-/// and noise factors.
+/// The parameters of a problem that may be designed or toleranced, in the
+/// key-major order of design vectors and noise factors: the five of each
+/// link, then the controller's gains of each joint (SPEC §8: all kp, then
+/// all kd).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Key {
     A,
@@ -29,10 +33,18 @@ pub enum Key {
     Alpha,
     Theta,
     M,
+    /// `[control] kp`, one per joint.
+    Kp,
+    /// `[control] kd`, one per joint.
+    Kd,
 }
 
 impl Key {
+    /// The five keys of a link (the gains are the controller's, not a
+    /// link's: [`Key::GAINS`]).
     pub const ALL: [Key; 5] = [Key::A, Key::D, Key::Alpha, Key::Theta, Key::M];
+    /// The controller's gains, in their order after the links' keys.
+    pub const GAINS: [Key; 2] = [Key::Kp, Key::Kd];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -41,6 +53,8 @@ impl Key {
             Key::Alpha => "alpha",
             Key::Theta => "theta",
             Key::M => "m",
+            Key::Kp => "kp",
+            Key::Kd => "kd",
         }
     }
 
@@ -49,11 +63,19 @@ impl Key {
             Key::A | Key::D => "m",
             Key::Alpha | Key::Theta => "rad",
             Key::M => "kg",
+            Key::Kp => "N·m/rad",
+            Key::Kd => "N·m·s/rad",
         }
     }
 
+    /// Whether the key is a controller gain (kp or kd) rather than a link's.
+    pub fn is_gain(self) -> bool {
+        matches!(self, Key::Kp | Key::Kd)
+    }
+
+    /// The key of a name: a link's (`a`, …, `m`) or a gain's (`kp`, `kd`).
     pub fn from_name(name: &str) -> Option<Key> {
-        Key::ALL.into_iter().find(|k| k.name() == name)
+        Key::ALL.into_iter().chain(Key::GAINS).find(|k| k.name() == name)
     }
 }
 
@@ -118,6 +140,12 @@ pub struct DhLink {
 }
 
 impl DhLink {
+    /// The link's parameter of one of [`Key::ALL`].
+    ///
+    /// # Panics
+    ///
+    /// On a gain key ([`Key::GAINS`]): the gains are the controller's, not
+    /// a link's ([`DhProblem::param`] takes every key).
     pub fn param(&self, key: Key) -> &Param {
         match key {
             Key::A => &self.a,
@@ -125,6 +153,7 @@ impl DhLink {
             Key::Alpha => &self.alpha,
             Key::Theta => &self.theta,
             Key::M => &self.m,
+            Key::Kp | Key::Kd => panic!("{} is a gain of [control], not a parameter of a link", key.name()),
         }
     }
 }
@@ -159,15 +188,21 @@ pub struct DhTask {
     /// Tg, s; default 1.0.
     pub duration: f64,
     pub points: TaskPoints,
+    /// Hold time at the destination after the motion, s; default 0
+    /// (SPEC §8).
+    pub settle: f64,
+    /// What a simulation's error measures; default the final error.
+    pub error: ErrorMeasure,
 }
 
 /// A design variable of the problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variable {
-    /// `a2`, `m3`, …
+    /// `a2`, `m3`, `kp1`, …
     pub name: String,
     pub key: Key,
-    /// 0-based.
+    /// 0-based: the link, or for a gain ([`Key::Kp`], [`Key::Kd`]) the
+    /// joint.
     pub link: usize,
     pub bounds: [f64; 2],
 }
@@ -177,6 +212,7 @@ pub struct Variable {
 pub struct NoiseFactor {
     pub name: String,
     pub key: Key,
+    /// 0-based: the link, or the joint of a gain.
     pub link: usize,
     pub tolerance: f64,
 }
@@ -193,8 +229,14 @@ pub struct DhProblem {
     /// When the realisations are drawn anew; default never (common random
     /// numbers).
     pub common_random_numbers: Redraw,
-    /// Euler step, s; default 0.001.
+    /// The controller's period, s; default 0.001.
     pub dt: f64,
+    /// How the arm is integrated over a period; default explicit Euler.
+    pub integrator: Integrator,
+    /// Integration steps per period (each dt/substeps); default 1.
+    pub substeps: u32,
+    /// `[control]`; default open loop (SPEC §8).
+    pub control: Control,
     /// How the robust cost is estimated and scored.
     pub robust: Robust,
 }
@@ -204,13 +246,34 @@ impl DhProblem {
         self.arm.links.len()
     }
 
-    /// `N = round(Tg/dt)`.
+    /// `N = round(Tg/dt)`: the motion's periods.
     pub fn steps(&self) -> usize {
         (self.task.duration / self.dt).round() as usize
     }
 
+    /// `M = round(settle/dt)`: the hold's periods after the motion.
+    pub fn hold_steps(&self) -> usize {
+        (self.task.settle / self.dt).round() as usize
+    }
+
+    /// `N + M`: the periods one simulation takes.
+    pub fn total_steps(&self) -> usize {
+        self.steps() + self.hold_steps()
+    }
+
+    /// The parameter of `key` at `index` (0-based: the link, or the joint
+    /// of a gain); None for an index out of range or a gain of an
+    /// open-loop problem.
+    pub fn param(&self, key: Key, index: usize) -> Option<&Param> {
+        match key {
+            Key::Kp => self.control.kp.get(index),
+            Key::Kd => self.control.kd.get(index),
+            _ => self.arm.links.get(index).map(|link| link.param(key)),
+        }
+    }
+
     /// The design variables in design-vector order (key-major: all a, then
-    /// d, alpha, theta, m).
+    /// d, alpha, theta, m; then the gains, all kp, then all kd).
     pub fn variables(&self) -> Vec<Variable> {
         let mut out = Vec::new();
         for key in Key::ALL {
@@ -225,6 +288,7 @@ impl DhProblem {
                 }
             }
         }
+        out.extend(self.control.variables());
         out
     }
 
@@ -244,20 +308,23 @@ impl DhProblem {
                 }
             }
         }
+        out.extend(self.control.noise_factors());
         out
     }
 
-    /// No tolerance and no disturbance: one nominal simulation is the cost.
+    /// No tolerance (the gains' included) and no disturbance: one nominal
+    /// simulation is the cost.
     pub fn is_deterministic(&self) -> bool {
         self.noise_factors().is_empty() && self.torque_sigma.iter().all(|&s| s == 0.0)
     }
 
-    /// Reads `[arm]`, `[task]`, `[disturbance]` and `[simulation]` of a
-    /// problem whose `arm.kind` is "dh", refusing anything else.
+    /// Reads `[arm]`, `[task]`, `[disturbance]`, `[simulation]`,
+    /// `[control]` and `[robust]` of a problem whose `arm.kind` is "dh",
+    /// refusing anything else.
     pub fn from_table(root: &toml::Table) -> Result<DhProblem, ProblemError> {
         for key in root.keys() {
             match key.as_str() {
-                "arm" | "task" | "disturbance" | "simulation" | "robust" => {}
+                "arm" | "task" | "disturbance" | "simulation" | "control" | "robust" => {}
                 "bounds" | "tolerance" => {
                     return Err(ProblemError::invalid(
                         format!("[{key}]"),
@@ -268,7 +335,12 @@ impl DhProblem {
                         ),
                     ))
                 }
-                other => return Err(unknown(other, "a problem's sections are arm, task, disturbance, simulation, robust")),
+                other => {
+                    return Err(unknown(
+                        other,
+                        "a problem's sections are arm, task, disturbance, simulation, control, robust",
+                    ))
+                }
             }
         }
         let mut arm = Reader::section(root, "arm")?;
@@ -294,6 +366,12 @@ impl DhProblem {
         };
         let duration = task.number("duration")?.unwrap_or(1.0);
         positive(&task.path("duration"), duration, "s")?;
+        let settle = task.number("settle")?.unwrap_or(0.0);
+        control::check_settle(settle)?;
+        let error = match task.get("error") {
+            None => ErrorMeasure::default(),
+            Some(value) => ErrorMeasure::from_toml("task.error", value)?,
+        };
         let start = task.vec3("start")?;
         let destination = task.vec3("destination")?;
         let ik_seed = task.vector("ik_seed", n)?;
@@ -328,6 +406,8 @@ impl DhProblem {
             trajectory,
             duration,
             points,
+            settle,
+            error,
         };
 
         let mut disturbance = Reader::optional_section(root, "disturbance")?;
@@ -375,7 +455,17 @@ impl DhProblem {
         }
         let dt = simulation.number("dt")?.unwrap_or(0.001);
         positive("simulation.dt", dt, "s")?;
+        let integrator = match simulation.get("integrator") {
+            None => Integrator::default(),
+            Some(value) => Integrator::from_toml("simulation.integrator", value)?,
+        };
+        let substeps = match simulation.get("substeps") {
+            None => 1,
+            Some(value) => control::read_substeps("simulation.substeps", value)?,
+        };
         simulation.finish()?;
+
+        let control = Control::from_toml(root.get("control"), n)?;
 
         let problem = DhProblem {
             arm,
@@ -384,6 +474,9 @@ impl DhProblem {
             phi,
             common_random_numbers,
             dt,
+            integrator,
+            substeps,
+            control,
             robust: Robust::default(),
         };
         problem.validate()?;
@@ -393,17 +486,28 @@ impl DhProblem {
     }
 
     /// The checks that need the whole problem (the rest are made while
-    /// reading): the step count, the noise factors, the masses.
+    /// reading): the step count and the work of a simulation, the
+    /// controller, the noise factors and design variables.
     pub fn validate(&self) -> Result<(), ProblemError> {
         crate::planar::check_steps(self.task.duration, self.dt)?;
+        control::check_settle(self.task.settle)?;
+        control::check_substeps(self.substeps)?;
+        control::check_work(self.task.duration, self.task.settle, self.dt, self.substeps)?;
+        self.control.validate(self.joints())?;
         let factors = self.noise_factors();
         if factors.len() > MAX_NOISE_FACTORS {
+            let field = if factors.iter().any(|f| f.key.is_gain()) {
+                "arm.link and control"
+            } else {
+                "arm.link"
+            };
             return Err(ProblemError::invalid(
-                "arm.link",
+                field,
                 format!("{} toleranced parameters ({})", factors.len(), names(&factors)),
                 format!("an orthogonal array of at most 64 runs takes {MAX_NOISE_FACTORS} noise factors; fix some tolerances at 0"),
             ));
         }
+        crate::problem::check_design_size(&self.variables().into_iter().map(|v| v.name).collect::<Vec<_>>())?;
         Ok(())
     }
 
@@ -418,23 +522,7 @@ impl DhProblem {
         for link in &self.arm.links {
             let _ = writeln!(t, "\n[[arm.link]]");
             for key in Key::ALL {
-                let text = match *link.param(key) {
-                    Param::Fixed { value, tolerance: 0.0 } => float(value),
-                    Param::Fixed { value, tolerance } => {
-                        format!("{{ value = {}, tolerance = {} }}", float(value), float(tolerance))
-                    }
-                    Param::Design { bounds, tolerance: 0.0 } => {
-                        format!("{{ bounds = {} }}", toml_list(&bounds))
-                    }
-                    Param::Design { bounds, tolerance } => {
-                        format!(
-                            "{{ bounds = {}, tolerance = {} }}",
-                            toml_list(&bounds),
-                            float(tolerance)
-                        )
-                    }
-                };
-                let _ = writeln!(t, "{} = {text}", key.name());
+                let _ = writeln!(t, "{} = {}", key.name(), param_toml(link.param(key)));
             }
             match link.body {
                 LinkBody::Cylinder { radius } => {
@@ -470,17 +558,41 @@ impl DhProblem {
                 let _ = writeln!(t, "destination_q = {}", toml_list(destination_q));
             }
         }
+        let _ = writeln!(t, "settle = {}", float(self.task.settle));
+        let _ = writeln!(t, "error = \"{}\"", self.task.error);
         let _ = writeln!(t, "\n[disturbance]\ntorque_sigma = {}", toml_list(&self.torque_sigma));
         let _ = writeln!(t, "phi = {}", float(self.phi));
         let _ = writeln!(t, "common_random_numbers = {}", self.common_random_numbers.to_toml());
         let _ = writeln!(t, "\n[simulation]\ndt = {}", float(self.dt));
+        let _ = writeln!(t, "integrator = \"{}\"", self.integrator);
+        let _ = writeln!(t, "substeps = {}", self.substeps);
+        let _ = write!(t, "\n[control]\n{}", self.control.to_toml());
         let _ = write!(t, "\n[robust]\n{}", self.robust.to_toml());
         t
     }
 }
 
+/// A parameter as the TOML value it is read from: a number, `{ value,
+/// tolerance }`, `{ bounds }` or `{ bounds, tolerance }`.
+pub(crate) fn param_toml(param: &Param) -> String {
+    match *param {
+        Param::Fixed { value, tolerance: 0.0 } => float(value),
+        Param::Fixed { value, tolerance } => {
+            format!("{{ value = {}, tolerance = {} }}", float(value), float(tolerance))
+        }
+        Param::Design { bounds, tolerance: 0.0 } => format!("{{ bounds = {} }}", toml_list(&bounds)),
+        Param::Design { bounds, tolerance } => {
+            format!(
+                "{{ bounds = {}, tolerance = {} }}",
+                toml_list(&bounds),
+                float(tolerance)
+            )
+        }
+    }
+}
+
 /// Numbers as a TOML list that reads back exactly.
-fn toml_list(values: &[f64]) -> String {
+pub(crate) fn toml_list(values: &[f64]) -> String {
     format!("[{}]", values.iter().map(|v| float(*v)).collect::<Vec<_>>().join(", "))
 }
 
@@ -490,7 +602,7 @@ fn names(factors: &[NoiseFactor]) -> String {
 
 /// An f64 as TOML writes it back exactly (shortest round-trip digits, a
 /// decimal point or exponent always).
-fn float(v: f64) -> String {
+pub(crate) fn float(v: f64) -> String {
     let text = format!("{v:?}");
     if text.contains(['.', 'e', 'E', 'n', 'i']) {
         text
@@ -520,6 +632,15 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    /// The keys of `table`, whose path is `path` (`control`, `arm.link[2]`).
+    fn table(path: impl Into<String>, table: &'a toml::Table) -> Reader<'a> {
+        Reader {
+            path: path.into(),
+            table: Some(table),
+            read: Vec::new(),
+        }
+    }
+
     fn section(root: &'a toml::Table, name: &str) -> Result<Reader<'a>, ProblemError> {
         match root.get(name) {
             Some(toml::Value::Table(table)) => Ok(Reader {
@@ -809,58 +930,59 @@ impl<'a> Reader<'a> {
     /// A parameter: a number, `{ value, tolerance }` or `{ bounds, tolerance }`.
     fn param(&mut self, key: Key) -> Result<Option<Param>, ProblemError> {
         let path = self.path(key.name());
-        let Some(value) = self.get(key.name()) else {
-            return Ok(None);
-        };
-        let table = match value {
-            toml::Value::Integer(_) | toml::Value::Float(_) => {
-                return Ok(Some(Param::Fixed {
-                    value: number(&path, value)?,
-                    tolerance: 0.0,
-                }))
-            }
-            toml::Value::Table(table) => table,
-            other => {
-                return Err(ProblemError::invalid(
-                    path,
-                    other,
-                    format!(
-                        "a parameter is a number ({}), {{ value = x, tolerance = t }} or {{ bounds = [lo, hi], tolerance = t }}",
-                        key.unit()
-                    ),
-                ))
-            }
-        };
-        let mut inner = Reader {
-            path: path.clone(),
-            table: Some(table),
-            read: Vec::new(),
-        };
-        let fixed = inner.number("value")?;
-        let bounds = inner.pair("bounds")?;
-        let tolerance = inner.number("tolerance")?.unwrap_or(0.0);
-        inner.finish()?;
-        if tolerance < 0.0 {
+        self.get(key.name())
+            .map(|value| read_param(&path, value, key.unit()))
+            .transpose()
+    }
+}
+
+/// A parameter at `path` (a link's key or an entry of a gain list): a
+/// number, `{ value = x, tolerance = t }` or `{ bounds = [lo, hi] }` with or
+/// without `tolerance`; finite, lo <= hi, t >= 0.
+pub(crate) fn read_param(path: &str, value: &toml::Value, unit: &str) -> Result<Param, ProblemError> {
+    let table = match value {
+        toml::Value::Integer(_) | toml::Value::Float(_) => {
+            return Ok(Param::Fixed {
+                value: number(path, value)?,
+                tolerance: 0.0,
+            })
+        }
+        toml::Value::Table(table) => table,
+        other => {
             return Err(ProblemError::invalid(
-                format!("{path}.tolerance"),
-                tolerance,
-                format!("a tolerance is a ±3σ half-width >= 0 ({})", key.unit()),
-            ));
-        }
-        match (fixed, bounds) {
-            (Some(value), None) => Ok(Some(Param::Fixed { value, tolerance })),
-            (None, Some(bounds)) => Ok(Some(Param::Design { bounds, tolerance })),
-            (Some(_), Some(_)) => Err(ProblemError::invalid(
                 path,
-                value,
-                "give value (a fixed parameter) or bounds (a design variable), not both",
-            )),
-            (None, None) => Err(ProblemError::invalid(
-                path,
-                value,
-                "needs value (a fixed parameter) or bounds (a design variable)",
-            )),
+                other,
+                format!(
+                    "a parameter is a number ({unit}), {{ value = x, tolerance = t }} or {{ bounds = [lo, hi], tolerance = t }}"
+                ),
+            ))
         }
+    };
+    let mut inner = Reader::table(path, table);
+    let fixed = inner.number("value")?;
+    let bounds = inner.pair("bounds")?;
+    let tolerance = inner.number("tolerance")?.unwrap_or(0.0);
+    inner.finish()?;
+    if tolerance < 0.0 {
+        return Err(ProblemError::invalid(
+            format!("{path}.tolerance"),
+            tolerance,
+            format!("a tolerance is a ±3σ half-width >= 0 ({unit})"),
+        ));
+    }
+    match (fixed, bounds) {
+        (Some(value), None) => Ok(Param::Fixed { value, tolerance }),
+        (None, Some(bounds)) => Ok(Param::Design { bounds, tolerance }),
+        (Some(_), Some(_)) => Err(ProblemError::invalid(
+            path,
+            value,
+            "give value (a fixed parameter) or bounds (a design variable), not both",
+        )),
+        (None, None) => Err(ProblemError::invalid(
+            path,
+            value,
+            "needs value (a fixed parameter) or bounds (a design variable)",
+        )),
     }
 }
 
@@ -884,7 +1006,7 @@ fn describe(p: &Param) -> String {
 }
 
 /// A finite number (a TOML integer or float).
-fn number(path: &str, value: &toml::Value) -> Result<f64, ProblemError> {
+pub(crate) fn number(path: &str, value: &toml::Value) -> Result<f64, ProblemError> {
     let v = match value {
         toml::Value::Float(f) => *f,
         toml::Value::Integer(i) => *i as f64,

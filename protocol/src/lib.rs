@@ -3,6 +3,7 @@
 //! the fixed-layout messages of the worker pool, its service names and the
 //! one function that opens them.
 
+pub mod control;
 pub mod design;
 pub mod dh;
 pub mod error;
@@ -19,6 +20,7 @@ pub mod services;
 #[cfg(feature = "transport")]
 pub mod tls_events;
 
+pub use control::{Control, ControlKind, ErrorMeasure, Integrator};
 pub use design::{Design, DesignError};
 pub use dh::DhProblem;
 pub use error::ProblemError;

@@ -77,6 +77,7 @@ pub fn planar_case(name: &str) -> Result<PlanarProblem, ProblemError> {
                 destination,
                 duration,
                 elbow_sign: 1,
+                ..Task::default()
             };
         }
     }

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::{self, Control, ErrorMeasure, Integrator};
 use crate::robust::{Redraw, Robust};
 use crate::ProblemError;
 
@@ -45,6 +46,11 @@ pub struct Task {
     pub duration: f64,
     /// Sign of θ2 in the inverse kinematics, +1 or −1; default +1.
     pub elbow_sign: i32,
+    /// Hold time at the destination after the motion, s; default 0
+    /// (SPEC §8).
+    pub settle: f64,
+    /// What a simulation's error measures; default the final error.
+    pub error: ErrorMeasure,
 }
 
 impl Default for Task {
@@ -55,6 +61,8 @@ impl Default for Task {
             destination: [0.15, 0.45],
             duration: 1.0,
             elbow_sign: 1,
+            settle: 0.0,
+            error: ErrorMeasure::Final,
         }
     }
 }
@@ -174,12 +182,18 @@ impl Disturbance {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSettings {
-    /// Euler step, s; default 0.001.
+    /// The controller's period, s; default 0.001.
     pub dt: f64,
     /// Viscous friction B per joint, N·m·s/rad; default [2.0, 3.5].
     pub friction: [f64; 2],
     /// Gravity along −y, m/s²; default 9.81.
     pub gravity: f64,
+    /// How the arm is integrated over a period; default explicit Euler.
+    pub integrator: Integrator,
+    /// Integration steps per period (each dt/substeps), 1 to
+    /// [`control::MAX_SUBSTEPS`]; default 1.
+    #[serde(deserialize_with = "control::deserialize_substeps")]
+    pub substeps: u32,
 }
 
 impl Default for SimulationSettings {
@@ -188,6 +202,8 @@ impl Default for SimulationSettings {
             dt: 0.001,
             friction: [2.0, 3.5],
             gravity: 9.81,
+            integrator: Integrator::Euler,
+            substeps: 1,
         }
     }
 }
@@ -201,8 +217,14 @@ pub struct PlanarProblem {
     pub tolerance: Tolerance,
     pub disturbance: Disturbance,
     pub simulation: SimulationSettings,
+    /// The controller; default open loop. Written by serde but read by hand
+    /// ([`crate::Problem::from_table`] takes `[control]` out of the document
+    /// before serde reads the rest), so that a refusal names its key path.
+    #[serde(skip_deserializing)]
+    pub control: Control,
     /// How the robust cost is estimated and scored; default the study's L8
-    /// mean.
+    /// mean. Read, like `[control]`, after the rest (its checks need the
+    /// noise-factor count, which the gains change).
     pub robust: Robust,
 }
 
@@ -231,31 +253,58 @@ impl PlanarProblem {
         Ok(problem)
     }
 
-    /// Parses and validates a problem from TOML text.
+    /// Parses and validates a problem from TOML text (without `[arm]`:
+    /// [`crate::Problem::from_toml`] reads either kind).
     pub fn from_toml(text: &str) -> Result<PlanarProblem, ProblemError> {
-        let problem: PlanarProblem = toml::from_str(text).map_err(|e| ProblemError::Syntax {
+        let table: toml::Table = toml::from_str(text).map_err(|e| ProblemError::Syntax {
             path: "<text>".into(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        problem.validate()?;
-        Ok(problem)
+        crate::problem::planar_from_table(table)
     }
 
-    /// No tolerance and no disturbance: one simulation of the nominal arm is
-    /// the whole cost (the study's "computational error").
+    /// No tolerance (the gains' included) and no disturbance: one
+    /// simulation of the nominal arm is the whole cost (the study's
+    /// "computational error").
     pub fn is_deterministic(&self) -> bool {
-        self.tolerance.is_zero() && self.disturbance.is_off()
+        self.tolerance.is_zero() && self.control.noise_factors().is_empty() && self.disturbance.is_off()
     }
 
-    /// `N = round(Tg/dt)`.
+    /// `N = round(Tg/dt)`: the motion's periods.
     pub fn steps(&self) -> usize {
         (self.task.duration / self.simulation.dt).round() as usize
+    }
+
+    /// `M = round(settle/dt)`: the hold's periods after the motion.
+    pub fn hold_steps(&self) -> usize {
+        (self.task.settle / self.simulation.dt).round() as usize
+    }
+
+    /// `N + M`: the periods one simulation takes.
+    pub fn total_steps(&self) -> usize {
+        self.steps() + self.hold_steps()
+    }
+
+    /// The noise factors' names: l1, l2, m1, m2 (always, as in the study),
+    /// then the gains built within a tolerance (kp, then kd).
+    pub fn noise_factor_names(&self) -> Vec<String> {
+        crate::design::PARAMETERS
+            .iter()
+            .map(|(name, _)| name.to_string())
+            .chain(self.control.noise_factors().into_iter().map(|f| f.name))
+            .collect()
+    }
+
+    /// `4 +` the toleranced gains.
+    pub fn noise_factor_count(&self) -> usize {
+        4 + self.control.noise_factors().len()
     }
 
     /// Checks every field, so that no work starts on a problem that cannot
     /// mean anything. The error names the field and the value.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let task = &self.task;
+        control::check_settle(task.settle)?;
         for (name, point) in [("task.start", task.start), ("task.destination", task.destination)] {
             if !point.iter().all(|v| v.is_finite()) {
                 return Err(ProblemError::invalid(
@@ -375,6 +424,9 @@ impl PlanarProblem {
             ));
         }
         check_steps(task.duration, sim.dt)?;
+        control::check_substeps(sim.substeps)?;
+        control::check_work(task.duration, task.settle, sim.dt, sim.substeps)?;
+        self.control.validate(2)?;
 
         if !self.reachable_by_some_design() {
             return Err(ProblemError::invalid(

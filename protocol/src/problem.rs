@@ -6,8 +6,10 @@
 
 use std::path::Path;
 
+use crate::control::{Control, ErrorMeasure, Integrator};
 use crate::dh::DhProblem;
 use crate::planar::PlanarProblem;
+use crate::robust::Robust;
 use crate::ProblemError;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -18,11 +20,27 @@ pub enum Problem {
 
 /// The sections of a planar problem: each a table of keys (a list in their
 /// place would be read field by field, by position).
-const PLANAR_SECTIONS: [&str; 6] = ["task", "bounds", "tolerance", "disturbance", "simulation", "robust"];
+const PLANAR_SECTIONS: [&str; 7] = [
+    "task",
+    "bounds",
+    "tolerance",
+    "disturbance",
+    "simulation",
+    "control",
+    "robust",
+];
 
-/// A planar problem from its document, unvalidated. A value of the wrong
-/// type or length is named with the value as written, not only its type.
-fn planar_from_table(table: toml::Table) -> Result<PlanarProblem, ProblemError> {
+/// Design variables a problem may have: as many as a work item of the pool
+/// carries (five parameters of each of seven links).
+pub const MAX_DESIGN_VARIABLES: usize = 35;
+
+/// A planar problem from its document (without `[arm]`), validated: serde
+/// reads every section but `[control]` and `[robust]`, which are read by
+/// hand after it (`[control]` so that a refusal names its key path,
+/// `[robust]` with the noise-factor count the gains change). A value of the
+/// wrong type or length is named with the value as written, not only its
+/// type.
+pub(crate) fn planar_from_table(mut table: toml::Table) -> Result<PlanarProblem, ProblemError> {
     for (key, value) in &table {
         if PLANAR_SECTIONS.contains(&key.as_str()) && !value.is_table() {
             return Err(ProblemError::invalid(
@@ -44,6 +62,17 @@ fn planar_from_table(table: toml::Table) -> Result<PlanarProblem, ProblemError> 
             "a key of an arm described by its links: such a file needs [arm] kind = \"dh\" and its [[arm.link]] (without [arm] the arm is the planar 2R)",
         ));
     }
+    let control = table.remove("control");
+    let robust = table.remove("robust");
+    let mut problem = planar_serde(table)?;
+    problem.control = Control::from_toml(control.as_ref(), 2)?;
+    problem.validate()?;
+    problem.robust = Robust::from_toml(robust.as_ref(), problem.noise_factor_count())?;
+    Ok(problem)
+}
+
+/// What serde reads of a planar document.
+fn planar_serde(table: toml::Table) -> Result<PlanarProblem, ProblemError> {
     let document = toml::Value::Table(table);
     document.clone().try_into().map_err(|e: toml::de::Error| {
         let message = e.to_string();
@@ -130,9 +159,7 @@ impl Problem {
                         ));
                     }
                 }
-                let problem = planar_from_table(table)?;
-                problem.validate()?;
-                Ok(Problem::Planar(problem))
+                Ok(Problem::Planar(planar_from_table(table)?))
             }
             "dh" => Ok(Problem::Dh(DhProblem::from_table(&table)?)),
             other => Err(ProblemError::invalid(
@@ -193,7 +220,7 @@ impl Problem {
         }
     }
 
-    /// `N = round(Tg/dt)`.
+    /// `N = round(Tg/dt)`: the motion's periods.
     pub fn steps(&self) -> usize {
         match self {
             Problem::Planar(p) => p.steps(),
@@ -201,11 +228,66 @@ impl Problem {
         }
     }
 
-    /// The Euler step, s.
+    /// `M = round(settle/dt)`: the hold's periods at the destination after
+    /// the motion (SPEC §8).
+    pub fn hold_steps(&self) -> usize {
+        match self {
+            Problem::Planar(p) => p.hold_steps(),
+            Problem::Dh(p) => p.hold_steps(),
+        }
+    }
+
+    /// `N + M`: the periods one simulation takes.
+    pub fn total_steps(&self) -> usize {
+        self.steps() + self.hold_steps()
+    }
+
+    /// The controller's period, s (the integrator's step is
+    /// `dt / substeps`).
     pub fn dt(&self) -> f64 {
         match self {
             Problem::Planar(p) => p.simulation.dt,
             Problem::Dh(p) => p.dt,
+        }
+    }
+
+    /// `[control]`: open loop by default.
+    pub fn control(&self) -> &Control {
+        match self {
+            Problem::Planar(p) => &p.control,
+            Problem::Dh(p) => &p.control,
+        }
+    }
+
+    /// `[simulation] integrator`.
+    pub fn integrator(&self) -> Integrator {
+        match self {
+            Problem::Planar(p) => p.simulation.integrator,
+            Problem::Dh(p) => p.integrator,
+        }
+    }
+
+    /// `[simulation] substeps`: integration steps per period.
+    pub fn substeps(&self) -> u32 {
+        match self {
+            Problem::Planar(p) => p.simulation.substeps,
+            Problem::Dh(p) => p.substeps,
+        }
+    }
+
+    /// `[task] settle`, s.
+    pub fn settle(&self) -> f64 {
+        match self {
+            Problem::Planar(p) => p.task.settle,
+            Problem::Dh(p) => p.task.settle,
+        }
+    }
+
+    /// `[task] error`.
+    pub fn error_measure(&self) -> ErrorMeasure {
+        match self {
+            Problem::Planar(p) => p.task.error,
+            Problem::Dh(p) => p.task.error,
         }
     }
 
@@ -217,7 +299,8 @@ impl Problem {
         }
     }
 
-    /// No tolerance and no disturbance: one nominal simulation is the cost.
+    /// No tolerance (the gains' included) and no disturbance: one nominal
+    /// simulation is the cost.
     pub fn is_deterministic(&self) -> bool {
         match self {
             Problem::Planar(p) => p.is_deterministic(),
@@ -252,17 +335,29 @@ impl Problem {
     }
 
     /// The noise factors the estimators perturb: l1, l2, m1, m2 of the
-    /// planar arm; the toleranced parameters of a DH chain.
+    /// planar arm (always) and its toleranced gains; the toleranced
+    /// parameters of a DH chain, gains included.
     pub fn noise_factor_count(&self) -> usize {
         match self {
-            Problem::Planar(_) => 4,
+            Problem::Planar(p) => p.noise_factor_count(),
             Problem::Dh(p) => p.noise_factors().len(),
+        }
+    }
+
+    /// The noise factors' names, in their order: `l1, l2, m1, m2` of the
+    /// planar arm, the toleranced parameters of a DH chain in key-major
+    /// order; then the toleranced gains (all kp, then all kd).
+    pub fn noise_factor_names(&self) -> Vec<String> {
+        match self {
+            Problem::Planar(p) => p.noise_factor_names(),
+            Problem::Dh(p) => p.noise_factors().into_iter().map(|f| f.name).collect(),
         }
     }
 
     /// The design variables' names, units and bounds, in design-vector
     /// order (`l1, l2, m1, m2` for the planar arm; key-major `a…, d…,
-    /// alpha…, theta…, m…` for a DH chain).
+    /// alpha…, theta…, m…` for a DH chain; then the gains that are design
+    /// variables, all `kp…`, then all `kd…`).
     pub fn variables(&self) -> Vec<(String, &'static str, [f64; 2])> {
         match self {
             Problem::Planar(p) => {
@@ -271,6 +366,12 @@ impl Problem {
                     .iter()
                     .enumerate()
                     .map(|(i, (name, unit))| (name.to_string(), *unit, [lo[i], hi[i]]))
+                    .chain(
+                        p.control
+                            .variables()
+                            .into_iter()
+                            .map(|v| (v.name, v.key.unit(), v.bounds)),
+                    )
                     .collect()
             }
             Problem::Dh(p) => p
@@ -285,6 +386,20 @@ impl Problem {
     pub fn variable_names(&self) -> Vec<String> {
         self.variables().into_iter().map(|(name, ..)| name).collect()
     }
+}
+
+/// At most [`MAX_DESIGN_VARIABLES`] design variables (`names`, in order).
+pub(crate) fn check_design_size(names: &[String]) -> Result<(), ProblemError> {
+    if names.len() <= MAX_DESIGN_VARIABLES {
+        return Ok(());
+    }
+    Err(ProblemError::invalid(
+        "arm.link and control",
+        format!("{} design variables ({})", names.len(), names.join(", ")),
+        format!(
+            "a design vector holds at most {MAX_DESIGN_VARIABLES} variables (what a work item of the pool carries); fix some parameters or gains at a value"
+        ),
+    ))
 }
 
 impl serde::Serialize for Problem {

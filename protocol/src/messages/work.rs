@@ -9,8 +9,8 @@ use iceoryx2::prelude::*;
 use crate::Problem;
 
 /// Design variables a work item carries at most: five parameters of seven
-/// links.
-pub const MAX_DESIGN: usize = 35;
+/// links (a problem with more, counting its gains, is refused).
+pub const MAX_DESIGN: usize = crate::problem::MAX_DESIGN_VARIABLES;
 
 /// Runs one work item asks for at most (one lane-kernel call).
 pub const RUNS_PER_ITEM: usize = 8;
