@@ -37,6 +37,8 @@ const TOML_TOKENS: &[&str] = &[
     " = ", "=", "\n", "[", "]", "{", "}", ",", "\"", "'", "#", ".", "-", "+", "0", "1", "0.5", "-1.0", "1e308",
     "1e-320", "nan", "inf", "-inf", "true", "9223372036854775807", "99999999999999999999", "\"mc\"", "\"sobol\"",
     "é", "\u{0}", "\t", "\r\n",
+    "[control]", "kind = \"pd\"", "kp", "kd", "torque_limit", "value", "settle", "error", "integrator", "substeps",
+    "\"rk4\"", "\"path-rms\"", "\"open-loop\"",
 ];
 
 /// Pieces of `--design` text.
