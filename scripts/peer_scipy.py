@@ -1,6 +1,6 @@
 """The peer a Python user would write: SciPy's differential_evolution
 (rand1bin, NP 40, 50 generations, F 0.8, CR 0.5, no polish) over a
-numpy-vectorised implementation of robopt's robust cost (SPEC §2) on
+numpy-vectorised implementation of robopt's robust cost (docs/model.md §2) on
 paper:cubic-i: L8 corners of ±tolerance, AR(1) torque disturbance with
 common random numbers, explicit Euler at dt = 1 ms.
 

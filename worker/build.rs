@@ -1,9 +1,10 @@
 //! The identity of the model this crate builds: a hash of the source that
-//! decides the numbers (the worker's model files, the problem definition in
-//! protocol/, and the locked dependency versions), written to
-//! `$OUT_DIR/model_build.rs`. A worker and a coordinator built from other
-//! model code would compute other numbers; the pool's handshake compares
-//! this identity and refuses a mismatch.
+//! decides the numbers (the kernel crate, the worker's model files, the
+//! problem definition in protocol/, and the locked dependency versions),
+//! written to `$OUT_DIR/model_build.rs`. A worker and a coordinator built
+//! from other model code would compute other numbers; the pool's handshake
+//! compares this identity and refuses a mismatch. Lines that are only a
+//! comment do not count: editing a comment or a doc line leaves the id.
 
 use std::path::{Path, PathBuf};
 
@@ -31,11 +32,30 @@ fn sources(dir: &Path, skip: &[&str], out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The text without its comment-only lines (`//`, `///`, `//!`): what
+/// the compiler sees, but for comments at the end of a line of code.
+fn code_of(bytes: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(bytes.len());
+    for line in bytes.split(|&b| b == b'\n') {
+        let trimmed = line
+            .iter()
+            .position(|b| !b.is_ascii_whitespace())
+            .map_or(&[][..], |i| &line[i..]);
+        if !trimmed.starts_with(b"//") {
+            out.extend_from_slice(line);
+            out.push(b'\n');
+        }
+    }
+    out
+}
+
 fn main() {
     let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     // The worker's model: everything but the process around it.
     sources(&manifest.join("src"), &["serve", "bin"], &mut files);
+    // The kernel it runs.
+    sources(&manifest.join("kernel/src"), &[], &mut files);
     // The problem definition it reads.
     for name in ["problem.rs", "planar.rs", "dh.rs", "robust.rs", "design.rs", "paper.rs"] {
         files.push(manifest.join("../protocol/src").join(name));
@@ -48,10 +68,11 @@ fn main() {
         // counts as empty, under its name.
         let relative = file.strip_prefix(&manifest).unwrap_or(file);
         fnv1a(&mut hash, relative.to_string_lossy().as_bytes());
-        fnv1a(&mut hash, &std::fs::read(file).unwrap_or_default());
+        fnv1a(&mut hash, &code_of(&std::fs::read(file).unwrap_or_default()));
         println!("cargo:rerun-if-changed={}", file.display());
     }
     println!("cargo:rerun-if-changed=src");
+    println!("cargo:rerun-if-changed=kernel/src");
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("model_build.rs");
     let code =
         format!("/// A hash of the model's source (see build.rs).\npub const MODEL_BUILD_ID: u64 = {hash:#018x};\n");

@@ -13,7 +13,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use robopt_protocol::paper;
-use robopt_worker::kernel::Isa;
+use robopt_worker::planar::lanes::Isa;
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 use serde::Serialize;
 use serde_json::json;
@@ -89,7 +89,7 @@ pub fn kernel(designs: usize, rounds: usize) -> Result<KernelFigures, RunError> 
         let started = Instant::now();
         for &design in &designs_list {
             let plan = CommandPlan::new(&planar, design).map_err(RunError::failed)?;
-            for (corner, d) in robopt_worker::corners::corner_designs(design, planar.tolerance.as_array())
+            for (corner, d) in robopt_worker::planar::corners::corner_designs(design, planar.tolerance.as_array())
                 .iter()
                 .enumerate()
             {
@@ -151,8 +151,8 @@ pub struct ChainFigures {
 /// [`ChainFigures`] of each of [`CHAIN_PROBLEMS`].
 pub fn chain_kernel(designs: usize, rounds: usize) -> Result<Vec<ChainFigures>, RunError> {
     use robopt_protocol::Problem;
+    use robopt_worker::chain::cost::{chain_task, nominal_chain, ChainCost};
     use robopt_worker::chain::{simulate as chain_simulate, Plan};
-    use robopt_worker::chain_cost::{chain_task, nominal_chain, ChainCost};
     let mut figures = Vec::new();
     for (name, toml) in CHAIN_PROBLEMS {
         let problem = Problem::from_toml(toml).map_err(RunError::failed)?;

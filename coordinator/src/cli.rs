@@ -45,7 +45,7 @@ pub enum Command {
 
 #[derive(Debug, Clone, Args)]
 pub struct ProblemArgs {
-    /// A TOML problem file (SPEC §5; `[arm] kind = "dh"` for any serial arm, §7); every section optional.
+    /// A TOML problem file (docs/model.md §5; `[arm] kind = "dh"` for any serial arm, §7); every section optional.
     #[arg(long, value_name = "FILE", conflicts_with = "task")]
     pub problem: Option<PathBuf>,
     /// A built-in case: paper:cubic-i … paper:cubic-v, paper:quintic-i … paper:quintic-vi, paper:det-cubic, paper:det-quintic.

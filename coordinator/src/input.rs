@@ -169,7 +169,7 @@ pub fn problem_from_json(value: &serde_json::Value, source: &str, label: &str) -
 }
 
 /// `--problem FILE` or `--task NAME` (clap makes them exclusive); with
-/// neither, the default problem of SPEC §3.
+/// neither, the default problem of docs/model.md §3.
 pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedProblem, RunError> {
     match (file, task) {
         (Some(path), _) => {
@@ -199,7 +199,7 @@ pub fn load_problem(file: Option<&Path>, task: Option<&str>) -> Result<LoadedPro
         (None, None) => Ok(LoadedProblem {
             problem: Problem::default(),
             label: "default".into(),
-            source: "defaults (SPEC §3)".into(),
+            source: "defaults (docs/model.md §3)".into(),
             optimizer: OptimizerSection::default(),
         }),
     }

@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // Checked before any work, in every command (a worker started by `run`
     // inherits the variable, and checks it too).
-    if let Err(message) = robopt_worker::kernel::Isa::chosen() {
+    if let Err(message) = robopt_worker::planar::lanes::Isa::chosen() {
         eprintln!("robopt: {message}");
         return ExitCode::from(robopt_coordinator::error::EXIT_BAD_INPUT);
     }

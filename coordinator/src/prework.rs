@@ -1,10 +1,10 @@
-//! SPEC §7 "Checks before any work" for a DH arm, along the nominal
+//! docs/model.md §7 "Checks before any work" for a DH arm, along the nominal
 //! trajectory of one design: a mass matrix that is not positive definite is
 //! refused (naming the link), an explicit-Euler figure above 1 is warned of.
 
 use robopt_protocol::dh::DhProblem;
+use robopt_worker::chain::cost::{chain_task, nominal_chain};
 use robopt_worker::chain::{euler_check, mass_matrix_check, Plan};
-use robopt_worker::chain_cost::{chain_task, nominal_chain};
 
 use crate::RunError;
 

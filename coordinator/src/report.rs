@@ -1,4 +1,4 @@
-//! What a run leaves in its output folder: `result.json` (SPEC §5 keys),
+//! What a run leaves in its output folder: `result.json` (docs/model.md §5 keys),
 //! `history.csv` and `history.svg`. `result.json` is written last and
 //! atomically, so its presence means a finished run.
 
@@ -110,7 +110,7 @@ pub fn robust_json(problem: &Problem, cost: Option<f64>) -> serde_json::Value {
     value
 }
 
-/// Whether an output rests on the reconstructed defaults of SPEC §3.
+/// Whether an output rests on the reconstructed defaults of docs/model.md §3.
 /// (The planar arm's reconstructed bounds, tolerances or disturbance; a
 /// DH problem is the user's own throughout.)
 pub fn reconstructed_note(problem: &Problem) -> Option<&'static str> {

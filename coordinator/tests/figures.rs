@@ -914,7 +914,11 @@ fn robopt_plot_redraws_a_run_s_history_and_arm_from_its_result() {
         "titled by task, optimizer and seed"
     );
     assert_renders(&out.join("history.svg"), &history);
-    let problem: robopt_protocol::PlanarProblem = serde_json::from_value(result["problem"].clone()).unwrap();
+    let problem = robopt_protocol::Problem::from_json(&result["problem"])
+        .unwrap()
+        .planar()
+        .unwrap()
+        .clone();
     let design: Design = serde_json::from_value(result["best_design"].clone()).unwrap();
     assert_arm_figure(&problem, design, 2, &out.join("arm.svg"), "plot arm.svg");
 

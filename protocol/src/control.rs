@@ -1,4 +1,4 @@
-//! What a simulation measures and how (SPEC §8), for either kind of arm:
+//! What a simulation measures and how (docs/model.md §8), for either kind of arm:
 //! the controller (`[control]`), the integrator (`[simulation] integrator`
 //! and `substeps`) and the error measure and hold (`[task] error` and
 //! `settle`). Every default is the study's: open loop, explicit Euler in
@@ -136,7 +136,7 @@ fn reason(error: ProblemError) -> String {
     }
 }
 
-/// `[control]`: the controller evaluated once per period (SPEC §8).
+/// `[control]`: the controller evaluated once per period (docs/model.md §8).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Control {
     pub kind: ControlKind,

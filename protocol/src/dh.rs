@@ -1,10 +1,10 @@
-//! The problem of any serial arm (SPEC §7): `[arm] kind = "dh"`, a chain of
+//! The problem of any serial arm (docs/model.md §7): `[arm] kind = "dh"`, a chain of
 //! 1 to 7 revolute joints in standard Denavit–Hartenberg parameters, each
 //! parameter fixed, fixed with a tolerance, or a design variable (with or
 //! without a tolerance); the task as Cartesian points (through inverse
 //! kinematics) or joint configurations; the AR(1) disturbance per joint;
-//! the period, the integrator, the controller and the error measure (SPEC
-//! §8, [`crate::control`]).
+//! the period, the integrator, the controller and the error measure
+//! (docs/model.md §8, [`crate::control`]).
 //!
 //! Read by hand from the TOML tree rather than by serde's derive, so that
 //! every refusal names the key path and the value (`arm.link[3].m.bounds =
@@ -24,7 +24,7 @@ pub const MAX_NOISE_FACTORS: usize = 32;
 
 /// The parameters of a problem that may be designed or toleranced, in the
 /// key-major order of design vectors and noise factors: the five of each
-/// link, then the controller's gains of each joint (SPEC §8: all kp, then
+/// link, then the controller's gains of each joint (docs/model.md §8: all kp, then
 /// all kd).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Key {
@@ -189,7 +189,7 @@ pub struct DhTask {
     pub duration: f64,
     pub points: TaskPoints,
     /// Hold time at the destination after the motion, s; default 0
-    /// (SPEC §8).
+    /// (docs/model.md §8).
     pub settle: f64,
     /// What a simulation's error measures; default the final error.
     pub error: ErrorMeasure,
@@ -235,7 +235,7 @@ pub struct DhProblem {
     pub integrator: Integrator,
     /// Integration steps per period (each dt/substeps); default 1.
     pub substeps: u32,
-    /// `[control]`; default open loop (SPEC §8).
+    /// `[control]`; default open loop (docs/model.md §8).
     pub control: Control,
     /// How the robust cost is estimated and scored.
     pub robust: Robust,

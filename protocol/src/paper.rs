@@ -1,4 +1,4 @@
-//! The built-in cases of the study (SPEC §3): `paper:det-cubic`,
+//! The built-in cases of the study (docs/model.md §3): `paper:det-cubic`,
 //! `paper:det-quintic`, `paper:cubic-i` … `paper:cubic-v` and
 //! `paper:quintic-i` … `paper:quintic-vi`. Their bounds, tolerances and
 //! disturbance are reconstructions (the study's tables are lost).
@@ -9,7 +9,7 @@ use crate::ProblemError;
 
 /// Stated by every output that rests on the §3 defaults.
 pub const RECONSTRUCTED_NOTE: &str = "bounds, tolerances and torque disturbance are reconstructed defaults \
-(SPEC §3: the study's tables are lost), chosen to match its reported magnitudes (about 1e-3 m)";
+(docs/model.md §3: the study's tables are lost), chosen to match its reported magnitudes (about 1e-3 m)";
 
 /// The robust tasks i–vi: (numeral, start, destination, Tg).
 pub const ROBUST_TASKS: [(&str, [f64; 2], [f64; 2], f64); 6] = [

@@ -1,8 +1,8 @@
 //! The problem of the study's arm, `[arm] kind = "planar-2r"` (the
-//! default, SPEC §2–§5): the task, the design box, the tolerances, the
+//! default, docs/model.md §2–§5): the task, the design box, the tolerances, the
 //! torque disturbance and the simulation settings. Every
 //! section of a problem file is optional and falls back to the defaults of
-//! SPEC §3; an unknown key is an error, so a typo never silently becomes a
+//! docs/model.md §3; an unknown key is an error, so a typo never silently becomes a
 //! default.
 
 use std::path::Path;
@@ -47,7 +47,7 @@ pub struct Task {
     /// Sign of θ2 in the inverse kinematics, +1 or −1; default +1.
     pub elbow_sign: i32,
     /// Hold time at the destination after the motion, s; default 0
-    /// (SPEC §8).
+    /// (docs/model.md §8).
     pub settle: f64,
     /// What a simulation's error measures; default the final error.
     pub error: ErrorMeasure,

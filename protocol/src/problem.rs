@@ -1,6 +1,6 @@
 //! A problem of either kind: the study's planar 2R arm (`[arm] kind =
-//! "planar-2r"`, the default, SPEC §2–§5) or any serial arm in DH
-//! parameters (`kind = "dh"`, SPEC §7). Read from a file, validated, and
+//! "planar-2r"`, the default, docs/model.md §2–§5) or any serial arm in DH
+//! parameters (`kind = "dh"`, docs/model.md §7). Read from a file, validated, and
 //! written back in the same schema (for results, checkpoints and the
 //! workers, which read it as if from a file).
 
@@ -229,7 +229,7 @@ impl Problem {
     }
 
     /// `M = round(settle/dt)`: the hold's periods at the destination after
-    /// the motion (SPEC §8).
+    /// the motion (docs/model.md §8).
     pub fn hold_steps(&self) -> usize {
         match self {
             Problem::Planar(p) => p.hold_steps(),

@@ -18,7 +18,7 @@ use crate::ProblemError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Estimator {
-    /// The orthogonal array of SPEC §2/§7 (L8 for the planar arm; the
+    /// The orthogonal array of docs/model.md §2/§7 (L8 for the planar arm; the
     /// smallest two-level array for the factor count of a DH chain), levels
     /// nominal ± t. The study's, and the default.
     Oa,
@@ -192,7 +192,7 @@ pub const MAX_SIMULATIONS: usize = 1 << 16;
 /// Most noise factors a full factorial takes (2^16 corners).
 pub const MAX_FULL_FACTORIAL_FACTORS: usize = 16;
 
-/// The runs of the orthogonal array SPEC §2/§7 picks for `factors` noise
+/// The runs of the orthogonal array docs/model.md §2/§7 picks for `factors` noise
 /// factors: L1 (the nominal run) without factors, else the smallest 2^p
 /// whose 2^(p−1) odd-weight columns hold them (L8 for the planar arm's 4).
 pub fn array_runs(factors: usize) -> usize {

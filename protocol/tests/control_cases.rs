@@ -1,4 +1,4 @@
-//! The problems of the reference values of SPEC §8
+//! The problems of the reference values of docs/model.md §8
 //! (`worker/tests/data/control_cases.json`): every case's "problem" is the
 //! JSON form of a problem file and loads through the problem reader with
 //! its validation, reads as it is written, and reads back from its own JSON;

@@ -1,4 +1,4 @@
-//! The problem-file keys of SPEC §8 for both kinds of arm: `[control]`
+//! The problem-file keys of docs/model.md §8 for both kinds of arm: `[control]`
 //! (kind, kp, kd, torque_limit), `[simulation] integrator` and `substeps`,
 //! `[task] settle` and `error`. Every refusal names its key path and the
 //! value as written; a problem with every key set reads back from its TOML

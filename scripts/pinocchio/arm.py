@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Turns a robopt DH problem file (SPEC section 7, `[arm] kind = "dh"`) and one
+"""Turns a robopt DH problem file (docs/model.md §7, `[arm] kind = "dh"`) and one
 design into the plain-text arm description that compare.cpp reads, so that
 the Pinocchio side uses the very numbers robopt reads from the same file.
 

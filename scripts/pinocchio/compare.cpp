@@ -1,5 +1,5 @@
 // The Pinocchio side of scripts/pinocchio/compare.sh: robopt's robust cost
-// of one design of a DH arm (SPEC section 7), computed with Pinocchio's
+// of one design of a DH arm (docs/model.md §7), computed with Pinocchio's
 // rigid-body algorithms, header-only.
 //
 //   compare check ARM           the nominal run without disturbance (final
@@ -149,7 +149,7 @@ Matrix3d rot_z(double angle) { return Eigen::AngleAxisd(angle, Vector3d::UnitZ()
 // X_i = Tz(d) Tx(a) Rx(alpha): frame i in the frame of joint i.
 pin::SE3 link_offset(const double *p) { return pin::SE3(rot_x(p[ALPHA]), Vector3d(p[A], 0.0, p[D])); }
 
-// The link body in frame i (SPEC section 7 "Link bodies").
+// The link body in frame i (docs/model.md §7 "Link bodies").
 pin::Inertia link_body(const double *p, double rho) {
   const double a = p[A], d = p[D], m = p[MASS];
   const Vector3d r(-a, -d * std::sin(p[ALPHA]), -d * std::cos(p[ALPHA]));
@@ -200,7 +200,7 @@ Vector3d tool_point(const pin::Model &model, pin::Data &data, const Arm &arm, co
   return data.oMi[arm.n].act(link_offset(p[arm.n - 1].data()).act(arm.tool));
 }
 
-// The orthogonal array's corners (SPEC section 7).
+// The orthogonal array's corners (docs/model.md §7).
 struct Corners {
   std::vector<std::pair<int, int>> factors;  // (link, key), key-major
   std::vector<Params> params;                // one per run

@@ -46,7 +46,7 @@ seconds=${PIN_SECONDS:-2}
 cache=${ROBOPT_PIN_CACHE:-$HOME/.cache/robopt-pinocchio}
 arms=(ur5-like-6r planar-2r-dh)
 # Same arm, same Euler steps: the two sides differ only by rounding (about
-# 1e-16 m here; SPEC: two correct implementations agree to 1e-13 m on a
+# 1e-16 m here; docs/model.md §7: two correct implementations agree to 1e-13 m on a
 # joint-space task). 1e-9 m leaves room for other compilers and processors
 # yet catches any modelling difference: 1 g more on the UR5's last link moves
 # its final tool point by 1.5e-7 m, a 0.5 mm larger radius of link 2 by 5e-8 m.

@@ -1,4 +1,4 @@
-//! Any serial arm end to end (SPEC §7): DH problem files through every
+//! Any serial arm end to end (docs/model.md §7): DH problem files through every
 //! command, the same numbers whatever the workers (a 6-joint problem of 64
 //! runs, split into items of 8), a worker killed mid-run on it, `--resume`,
 //! and bad DH input refused naming the field.

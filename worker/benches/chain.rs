@@ -1,5 +1,5 @@
 //! `cargo bench -p robopt-worker --bench chain`: the serial-chain physics of
-//! SPEC §7.
+//! docs/model.md §7.
 //!
 //! - `forward_dynamics/…`: one forward-dynamics evaluation (joint rotations
 //!   included, as in a time step) by ABA and by CRBA + Cholesky (LDLᵀ), at
@@ -21,13 +21,13 @@ use std::time::Duration;
 
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use robopt_protocol::{paper, Design, Trajectory};
+use robopt_protocol::{paper, Design};
 use robopt_worker::chain::{
     self, simulate::forward_dynamics, Chain, ChainTask, Endpoints, FdAlgorithm, LaneModel, Lanes, Link, NoiseFactor,
     Outcome, Parameter, ParameterKey, Plan,
 };
-use robopt_worker::corners::corner_designs;
-use robopt_worker::kernel::{simulate_lanes_on, Isa, LaneArms};
+use robopt_worker::planar::corners::corner_designs;
+use robopt_worker::planar::lanes::{simulate_lanes_on, Isa, LaneArms};
 use robopt_worker::CommandPlan;
 
 /// The CPU time this thread has run, ns, or None where the kernel does not
@@ -105,7 +105,7 @@ fn ur5() -> Chain {
 
 fn ur5_task() -> ChainTask {
     ChainTask {
-        trajectory: Trajectory::Quintic,
+        trajectory: robopt_kernel::TimeLaw::Quintic,
         duration_s: 1.0,
         endpoints: Endpoints::Joint {
             start_q: vec![0.0, -1.2, 1.5, -1.8, -FRAC_PI_2, 0.0],
@@ -123,7 +123,7 @@ fn planar_3r() -> (Chain, ChainTask) {
         .expect("a valid chain")
         .with_gravity([0.0, -9.81, 0.0]);
     let task = ChainTask {
-        trajectory: Trajectory::Quintic,
+        trajectory: robopt_kernel::TimeLaw::Quintic,
         duration_s: 1.0,
         endpoints: Endpoints::Cartesian {
             start: [0.55, 0.25, 0.0],
@@ -145,7 +145,7 @@ fn elbow_3r() -> (Chain, ChainTask) {
     .expect("a valid chain")
     .with_tool([0.05, 0.0, 0.0]);
     let task = ChainTask {
-        trajectory: Trajectory::Cubic,
+        trajectory: robopt_kernel::TimeLaw::Cubic,
         duration_s: 1.0,
         endpoints: Endpoints::Cartesian {
             start: [0.45, 0.1, 0.35],
@@ -160,7 +160,7 @@ fn elbow_3r() -> (Chain, ChainTask) {
 /// configurations as a joint-space task.
 fn planar_2r(design: Design) -> (Chain, ChainTask) {
     let problem = paper::planar_case("paper:cubic-i").expect("a built-in case");
-    let ik = |p| robopt_worker::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).expect("reachable");
+    let ik = |p| robopt_worker::planar::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).expect("reachable");
     let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
     let chain = Chain::new(&[
         Link::new(design.l1, 0.0, 0.0, 0.0, design.m1).with_friction(2.0),
@@ -169,7 +169,7 @@ fn planar_2r(design: Design) -> (Chain, ChainTask) {
     .expect("a valid chain")
     .with_gravity([0.0, -9.81, 0.0]);
     let task = ChainTask {
-        trajectory: problem.task.trajectory,
+        trajectory: robopt_worker::planar::trajectory::time_law_of(problem.task.trajectory),
         duration_s: problem.task.duration,
         endpoints: Endpoints::Joint {
             start_q: vec![qs[0], qs[1]],
@@ -297,7 +297,7 @@ fn run_group(c: &mut Bench, name: &str, nominal: &Chain, task: &ChainTask, algor
     group.finish();
 }
 
-/// SPEC §7's checks on the UR5-like arm along its motion: M regular, and
+/// docs/model.md §7's checks on the UR5-like arm along its motion: M regular, and
 /// the Euler figure at most 1 (printed, so the bench says what it ran).
 fn check_ur5(plan: &Plan) {
     let arm = ur5();

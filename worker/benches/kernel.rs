@@ -5,9 +5,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use robopt_protocol::{paper, Design};
-use robopt_worker::corners::corner_designs;
 use robopt_worker::disturbance::realisation;
-use robopt_worker::kernel::{simulate_lanes_on, Isa, LaneArms, LaneNoise};
+use robopt_worker::planar::corners::corner_designs;
+use robopt_worker::planar::lanes::{simulate_lanes_on, Isa, LaneArms, LaneNoise};
 use robopt_worker::{simulate, Arm, CommandPlan, CostModel};
 
 fn kernel(c: &mut Criterion) {

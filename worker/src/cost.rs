@@ -7,10 +7,10 @@
 
 use robopt_protocol::{Design, Problem};
 
-use crate::chain_cost::ChainCost;
-use crate::constraints::Feasibility;
+use crate::chain::cost::ChainCost;
 use crate::estimator::objective_value;
-use crate::planar_cost::PlanarCost;
+use crate::feasibility::Feasibility;
+use crate::planar::cost::PlanarCost;
 
 /// The mean of run errors, summed in run order: the one reduction used
 /// in-process and by the pool, so both give the same bits.
@@ -52,7 +52,7 @@ pub struct Evaluation {
     /// The objective of `run_errors_m` (in the objective's unit: m, or m²
     /// for `sn`); None when nothing could be simulated or a run diverged.
     pub cost: Option<f64>,
-    /// The runs whose simulation diverged ([`crate::simulation::diverged`]).
+    /// The runs whose simulation diverged ([`robopt_kernel::diverged`]).
     pub diverged_runs: Vec<usize>,
 }
 
@@ -61,18 +61,18 @@ pub struct Evaluation {
 pub fn feasibility(problem: &Problem, design: &[f64]) -> Feasibility {
     match problem {
         Problem::Planar(p) => match planar_design(design) {
-            Some(d) => crate::constraints::check(p, d),
+            Some(d) => crate::planar::constraints::check(p, d),
             None => wrong_length(design, 4),
         },
-        Problem::Dh(p) => crate::chain_cost::feasibility(p, design),
+        Problem::Dh(p) => crate::chain::cost::feasibility(p, design),
     }
 }
 
 /// The runs one cost of `problem` takes.
 pub fn runs(problem: &Problem) -> usize {
     match problem {
-        Problem::Planar(p) => crate::planar_cost::corner_count(p),
-        Problem::Dh(p) => crate::chain_cost::run_count(p),
+        Problem::Planar(p) => crate::planar::cost::corner_count(p),
+        Problem::Dh(p) => crate::chain::cost::run_count(p),
     }
 }
 
@@ -131,7 +131,7 @@ impl CostModel {
                 Some(d) => m.feasibility(d),
                 None => wrong_length(design, 4),
             },
-            CostModel::Chain(m) => crate::chain_cost::feasibility(m.problem(), design),
+            CostModel::Chain(m) => crate::chain::cost::feasibility(m.problem(), design),
         }
     }
 
@@ -172,7 +172,7 @@ impl CostModel {
                 let (array, columns) = if m.is_deterministic() {
                     ("nominal".to_string(), Vec::new())
                 } else if robust.estimator == robopt_protocol::Estimator::Oa {
-                    ("L8".to_string(), crate::corners::FACTOR_COLUMNS.to_vec())
+                    ("L8".to_string(), crate::planar::corners::FACTOR_COLUMNS.to_vec())
                 } else {
                     (robust.estimator.name().to_string(), Vec::new())
                 };
@@ -221,7 +221,7 @@ fn planar_design(design: &[f64]) -> Option<Design> {
 }
 
 fn wrong_length(design: &[f64], wanted: usize) -> Feasibility {
-    let why = crate::chain_cost::wrong_length(design, wanted);
+    let why = crate::chain::cost::wrong_length(design, wanted);
     Feasibility {
         violation: f64::MAX,
         reasons: vec![why.clone()],

@@ -1,4 +1,4 @@
-//! The AR(1) (Gauss–Markov) torque disturbance (SPEC §2) and the random
+//! The AR(1) (Gauss–Markov) torque disturbance (docs/model.md §2) and the random
 //! streams it is drawn from.
 //!
 //! The realisation of corner `r`, replicate `k` under run seed `seed` comes
@@ -54,6 +54,27 @@ pub fn realisation(
     let mut out = vec![[0.0; 2]; steps];
     fill_ar1(&mut stream(seed, corner, replicate), torque_sigma, phi, &mut out);
     out
+}
+
+/// Fills `out` (step-major: entry `k·n + j` is n_k of joint j) with one
+/// AR(1) realisation per joint drawn from `rng`: each step draws joint 1's
+/// standard normal, then joint 2's, … joint n's, and
+/// `n_0 = σj z_0`, `n_k = φ n_{k−1} + σj √(1−φ²) z_k`. For n = 2 these are
+/// the bits of [`disturbance::fill_ar1`].
+pub fn fill_ar1_joints(rng: &mut rand_chacha::ChaCha8Rng, sigma: &[f64], phi: f64, out: &mut [f64]) {
+    use rand_distr::{Distribution, StandardNormal};
+    let n = sigma.len();
+    let innovation = (1.0 - phi * phi).sqrt();
+    for k in 0..out.len() / n {
+        for j in 0..n {
+            let z: f64 = StandardNormal.sample(rng);
+            out[k * n + j] = if k == 0 {
+                sigma[j] * z
+            } else {
+                phi * out[(k - 1) * n + j] + sigma[j] * innovation * z
+            };
+        }
+    }
 }
 
 #[cfg(test)]

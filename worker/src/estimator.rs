@@ -5,7 +5,7 @@
 //! Simulation s of a cost of `runs × R` is run `r = s mod runs` under
 //! replicate `j = s div runs`. Run r sets noise factor f to
 //! `nominal_f + t_f·u_{r,f}`, where
-//! - `oa`: u = −1 / +1 at level 1 / 2 of the array row r (SPEC §2, §7);
+//! - `oa`: u = −1 / +1 at level 1 / 2 of the array row r (docs/model.md §2, §7);
 //! - `full-factorial`: u = +1 where bit f of r is set, else −1;
 //! - `mc`: u = z/3, z standard normal from stream
 //!   (seed, [`MC_POINTS`] + d, r), factor by factor;

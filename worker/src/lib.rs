@@ -1,30 +1,25 @@
-//! How one robot design is costed: kinematics, dynamics, trajectories, the
-//! torque disturbance, one corner simulation, the L8 corners and the robust
-//! cost. Knows nothing about optimizers.
+//! How one robot design is costed: the two kinds of arm (the study's
+//! planar 2R in `planar/`, any serial chain in `chain/` over the kernel
+//! crate), the torque disturbance, the estimators of the robust cost and
+//! the cost itself, Monte Carlo. Knows nothing about optimizers.
 
 pub mod build_id;
 pub mod chain;
-pub mod chain_cost;
-pub mod constraints;
-pub mod corners;
 pub mod cost;
 pub mod disturbance;
-pub mod dynamics;
 pub mod estimator;
-pub mod kernel;
-pub mod kinematics;
+pub mod feasibility;
 pub mod montecarlo;
-pub mod planar_cost;
+pub mod planar;
 #[cfg(feature = "serve")]
 pub mod serve;
-pub mod simulation;
 pub mod stats;
-pub mod trajectory;
-pub mod trig;
+pub use robopt_kernel as kernel;
+pub use robopt_kernel::trig;
 
 pub use build_id::MODEL_BUILD_ID;
-pub use constraints::Feasibility;
 pub use cost::{mean_error, CostModel, Evaluation};
-pub use dynamics::Arm;
 pub use estimator::{objective_value, sn_db};
-pub use simulation::{simulate, simulate_observed, CommandPlan, Outcome, StepRecord, Unreachable};
+pub use feasibility::Feasibility;
+pub use planar::dynamics::Arm;
+pub use planar::simulation::{simulate, simulate_observed, CommandPlan, Outcome, StepRecord, Unreachable};

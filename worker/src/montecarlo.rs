@@ -13,8 +13,8 @@ use robopt_protocol::{Design, PlanarProblem, Problem};
 use serde::Serialize;
 
 use crate::disturbance;
-use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
-use crate::simulation::CommandPlan;
+use crate::planar::lanes::{simulate_lanes, LaneArms, LaneNoise};
+use crate::planar::simulation::CommandPlan;
 use crate::stats::quantile_of_sorted;
 
 /// The "corner" numbers of the Monte Carlo streams (L8 uses 0–7).
@@ -187,10 +187,11 @@ fn chain(
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<f64>, McError> {
+    use crate::chain::cost::{chain_task, noise_factors, nominal_chain};
     use crate::chain::{simulate_runs, Outcome, Plan};
-    use crate::chain_cost::{chain_task, fill_ar1_joints, noise_factors, nominal_chain};
+    use crate::disturbance::fill_ar1_joints;
     if design.len() != problem.variables().len() {
-        return Err(McError::Unreachable(crate::chain_cost::wrong_length(
+        return Err(McError::Unreachable(crate::chain::cost::wrong_length(
             design,
             problem.variables().len(),
         )));
@@ -233,7 +234,7 @@ fn chain(
             let o = &s.outcomes[l];
             *slot = if !simulated
                 || !physical[l]
-                || crate::simulation::diverged(&plan.start_q, o.final_q(), o.final_qd())
+                || robopt_kernel::diverged(&plan.start_q, o.final_q(), o.final_qd())
                 || !o.final_error_m.is_finite()
             {
                 f64::INFINITY

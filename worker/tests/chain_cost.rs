@@ -5,7 +5,7 @@
 //! one; runs costed in any grouping; feasibility; Monte Carlo.
 
 use robopt_protocol::{paper, Problem};
-use robopt_worker::chain_cost::fill_ar1_joints;
+use robopt_worker::disturbance::fill_ar1_joints;
 use robopt_worker::montecarlo::monte_carlo;
 use robopt_worker::{disturbance, CostModel};
 use serde_json::Value;
@@ -63,7 +63,7 @@ fn the_reference_problems_cost_as_the_reference_says() {
             assert_eq!(evaluation.run_errors_m.len(), want_runs.len(), "{label}");
             let joint_space = case["problem"]["task"].get("start_q").is_some();
             for (r, (got, want)) in evaluation.run_errors_m.iter().zip(&want_runs).enumerate() {
-                // SPEC §7 "Agreement to expect": 1e-13 m (or 1e-11 relative)
+                // docs/model.md §7 "Agreement to expect": 1e-13 m (or 1e-11 relative)
                 // for joint-space tasks, about 1e-9 relative through the IK.
                 let tolerance = if joint_space {
                     1e-13f64.max(1e-11 * want)
@@ -113,7 +113,7 @@ fn planar_as_chain(case: &str) -> (Problem, Problem, Vec<f64>) {
     let planar = paper::planar_case(case).unwrap();
     let design = [0.43, 0.38, 2.4, 1.6];
     let q = |p: [f64; 2]| {
-        robopt_worker::kinematics::inverse_kinematics(design[0], design[1], p, planar.task.elbow_sign).unwrap()
+        robopt_worker::planar::kinematics::inverse_kinematics(design[0], design[1], p, planar.task.elbow_sign).unwrap()
     };
     let (qs, qf) = (q(planar.task.start), q(planar.task.destination));
     let t = planar.tolerance.as_array();

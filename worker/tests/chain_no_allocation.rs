@@ -5,9 +5,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use robopt_protocol::Trajectory;
+use robopt_kernel::TimeLaw;
 use robopt_worker::chain::{self, Chain, ChainTask, Endpoints, FdAlgorithm, Link, Outcome, Plan, RunNoise};
-use robopt_worker::kernel::Isa;
+use robopt_worker::planar::lanes::Isa;
 
 struct Counting;
 
@@ -55,7 +55,7 @@ fn simulating_a_chain_allocates_nothing() {
     ])
     .unwrap();
     let task = ChainTask {
-        trajectory: Trajectory::Quintic,
+        trajectory: TimeLaw::Quintic,
         duration_s: 0.3,
         endpoints: Endpoints::Joint {
             start_q: vec![0.1, 0.5, -0.4],

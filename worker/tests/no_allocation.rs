@@ -1,5 +1,5 @@
 //! The time-step loop allocates nothing, and costing a candidate allocates a
-//! fixed amount however long the motion is (SPEC, issue 2 "fast enough").
+//! fixed amount however long the motion is (issue 2, "fast enough").
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};

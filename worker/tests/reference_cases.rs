@@ -1,5 +1,5 @@
 //! Agreement with the independently computed reference values of
-//! `tests/data/reference_cases.json` (Pinocchio, SPEC §6): dynamics to
+//! `tests/data/reference_cases.json` (Pinocchio, docs/model.md §6): dynamics to
 //! 1e-12 relative, whole simulations and L8 costs to 1e-9 m.
 
 use std::path::PathBuf;
@@ -51,6 +51,7 @@ fn task(v: &Value) -> Task {
         destination: point("destination"),
         duration: v["duration"].as_f64().unwrap(),
         elbow_sign: v["elbow_sign"].as_i64().unwrap() as i32,
+        ..Task::default()
     }
 }
 

@@ -1,6 +1,6 @@
 //! Agreement with the independently computed reference values of
 //! `tests/data/serial_cases.json` (Pinocchio, checked against a numpy
-//! implementation; SPEC §7 "Agreement to expect"): dynamics to 1e-12
+//! implementation; docs/model.md §7 "Agreement to expect"): dynamics to 1e-12
 //! relative (forward dynamics about 1e-16 · cond(M)), kinematics to
 //! 1e-12 m, orthogonal arrays exactly, simulations and robust costs to
 //! 1e-9 m, the planar 2R as a chain to the planar model to 1e-13 m (or
@@ -14,7 +14,7 @@ use robopt_worker::chain::{
     self, Body, Chain, ChainTask, Endpoints, FdAlgorithm, IkError, Link, NoiseFactor, OrthogonalArray, Outcome,
     Parameter, Plan, RunNoise,
 };
-use robopt_worker::kernel::Isa;
+use robopt_worker::planar::lanes::Isa;
 use serde_json::Value;
 
 fn cases() -> Value {
@@ -173,7 +173,7 @@ fn task(v: &Value) -> ChainTask {
         }
     };
     ChainTask {
-        trajectory: trajectory(&v["trajectory"]),
+        trajectory: robopt_worker::planar::trajectory::time_law_of(trajectory(&v["trajectory"])),
         duration_s: number(&v["duration"]),
         endpoints,
     }
@@ -647,6 +647,7 @@ fn planar_errors(case: &Value, design: Design, tolerance: [f64; 4]) -> Vec<f64> 
             destination: [destination[0], destination[1]],
             duration: number(&t["duration"]),
             elbow_sign: t["elbow_sign"].as_i64().unwrap() as i32,
+            ..Task::default()
         },
         tolerance: Tolerance {
             l1: tolerance[0],
@@ -660,7 +661,7 @@ fn planar_errors(case: &Value, design: Design, tolerance: [f64; 4]) -> Vec<f64> 
     let corners: Vec<Design> = if tolerance.iter().all(|t| *t == 0.0) {
         vec![design]
     } else {
-        robopt_worker::corners::corner_designs(design, tolerance).to_vec()
+        robopt_worker::planar::corners::corner_designs(design, tolerance).to_vec()
     };
     corners
         .iter()
@@ -754,7 +755,7 @@ fn the_planar_2r_as_a_chain_agrees_with_the_planar_model() {
         for (label, got) in [("start", &plan.start_q), ("destination", &plan.destination_q)] {
             let p = numbers(&t[label]);
             let closed_form =
-                robopt_worker::kinematics::inverse_kinematics(design[0], design[1], [p[0], p[1]], 1).unwrap();
+                robopt_worker::planar::kinematics::inverse_kinematics(design[0], design[1], [p[0], p[1]], 1).unwrap();
             for j in 0..2 {
                 check(
                     &mut branch_worst,

@@ -74,7 +74,7 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
     let dt = problem.simulation.dt;
     let outcome = simulate_observed(&plan, &arm, noise.as_deref(), |record| {
         if let Some(csv) = trajectory_rows.as_mut() {
-            let [x, y] = robopt_worker::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
+            let [x, y] = robopt_worker::planar::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
             let _ = writeln!(
                 csv,
                 "{},{},{},{},{},{},{},{},{}",

@@ -7,9 +7,10 @@ use std::fmt::Write as _;
 
 use robopt_protocol::dh::DhProblem;
 use robopt_protocol::Problem;
+use robopt_worker::chain::cost::{chain_task, nominal_chain};
 use robopt_worker::chain::{simulate_observed, Chain, Parameter, Plan};
-use robopt_worker::chain_cost::{chain_task, fill_ar1_joints, nominal_chain};
 use robopt_worker::disturbance;
+use robopt_worker::disturbance::fill_ar1_joints;
 use serde_json::json;
 
 use super::common::{json_report, show_design, Subject, TextReport};
@@ -169,7 +170,7 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             path.display()
         )))?;
     }
-    let diverged = robopt_worker::simulation::diverged(&plan.start_q, outcome.final_q(), outcome.final_qd());
+    let diverged = robopt_worker::kernel::diverged(&plan.start_q, outcome.final_q(), outcome.final_qd());
 
     let overrides: serde_json::Map<String, serde_json::Value> = actual
         .overrides

@@ -10,9 +10,9 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use robopt_protocol::{Design, PlanarProblem, Problem};
-use robopt_worker::kinematics::{forward_kinematics, inverse_kinematics};
-use robopt_worker::planar_cost::PlanarCost;
-use robopt_worker::trajectory::JointTrajectory;
+use robopt_worker::planar::cost::PlanarCost;
+use robopt_worker::planar::kinematics::{forward_kinematics, inverse_kinematics};
+use robopt_worker::planar::trajectory::JointTrajectory;
 use robopt_worker::{mean_error, simulate, Arm, CommandPlan, Unreachable};
 
 use super::axis::{linear_ticks, Tick};

@@ -7,8 +7,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use robopt_protocol::dh::DhProblem;
 use robopt_protocol::Problem;
+use robopt_worker::chain::cost::{chain_task, nominal_chain, ChainCost};
 use robopt_worker::chain::{forward_kinematics, simulate, Chain, Plan};
-use robopt_worker::chain_cost::{chain_task, nominal_chain, ChainCost};
 use robopt_worker::CostModel;
 
 use super::arm::{

@@ -1,5 +1,5 @@
 //! Two-level orthogonal arrays chosen from the number of noise factors
-//! (SPEC §7 "Orthogonal array chosen from the factor count").
+//! (docs/model.md §7 "Orthogonal array chosen from the factor count").
 
 /// The two-level array `L_{2^p}(2^{2^p − 1})` with factors on its
 /// odd-weight columns.
@@ -84,7 +84,7 @@ fn bit_reverse(r: usize, p: u32) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corners::{FACTOR_COLUMNS, L8};
+    use crate::planar::corners::{FACTOR_COLUMNS, L8};
 
     #[test]
     fn the_array_size_follows_the_factor_count() {

@@ -1,4 +1,4 @@
-//! The two checks of SPEC §7 "Checks before any work", along given
+//! The two checks of docs/model.md §7 "Checks before any work", along given
 //! configurations (normally the nominal trajectory q(t_k), k = 0 … N):
 //! the mass matrix must be positive definite, and explicit Euler is stable
 //! only while `dt · λmax(M⁻¹B) < 2`.

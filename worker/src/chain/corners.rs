@@ -1,5 +1,5 @@
 //! The tolerance corners of a nominal chain that an orthogonal array picks
-//! (SPEC §7 "Design variables and noise factors").
+//! (docs/model.md §7 "Design variables and noise factors").
 
 use super::array::{OrthogonalArray, TooManyFactors};
 use super::spec::{Chain, ChainError, Parameter};
@@ -44,7 +44,7 @@ pub fn run_chain(
     Ok(chain)
 }
 
-/// The array for `factors` (key-major, as the SPEC orders them) and the
+/// The array for `factors` (key-major, as the model (docs/model.md) orders them) and the
 /// chain of every run: level 1 sets a factor to `nominal − t`, level 2 to
 /// `nominal + t`. Masses are not checked here (a corner with m ≤ 0 is
 /// infeasible: [`Chain::validate`]).
@@ -91,7 +91,10 @@ mod tests {
         .collect();
         let (array, runs) = run_chains(&chain, &factors).unwrap();
         assert_eq!(array.name(), "L8");
-        for (run, want) in runs.iter().zip(crate::corners::corner_designs(design, tolerance)) {
+        for (run, want) in runs
+            .iter()
+            .zip(crate::planar::corners::corner_designs(design, tolerance))
+        {
             let l = run.links();
             assert_eq!(Design::new(l[0].a, l[1].a, l[0].m, l[1].m), want);
         }

@@ -1,38 +1,23 @@
-//! Any serial arm (SPEC §7): a chain of 1 to 7 revolute joints described by
-//! standard Denavit–Hartenberg parameters, its kinematics and dynamics, the
-//! pre-work checks, one simulation and the 8-lane kernel that runs a
-//! candidate's tolerance corners, and the orthogonal array chosen from the
-//! number of noise factors. Pure physics: no problem files, no transport.
+//! Any serial arm (docs/model.md §7): the kernel's chain
+//! ([`robopt_kernel`]: its kinematics, dynamics, command plan and the
+//! 8-lane time loop), the pre-work checks, and the orthogonal array chosen
+//! from the number of noise factors with the runs it gives. Pure physics:
+//! no problem files, no transport.
 
-pub mod aba;
 pub mod array;
-pub mod body;
 pub mod checks;
 pub mod corners;
-pub mod crba;
-mod dispatch;
-pub mod dynamics;
-pub mod kinematics;
-pub mod lanes;
-pub mod model;
-pub mod plan;
-pub mod rnea;
-pub mod simulate;
-pub mod spatial;
-pub mod spec;
-mod unroll;
+pub mod cost;
+
+pub use robopt_kernel::{aba, body, crba, dynamics, kinematics, lanes, model, plan, rnea, simulate, spatial, spec};
 
 pub use array::OrthogonalArray;
-pub use body::{link_inertia, LinkInertia};
 pub use checks::{euler_check, mass_matrix_check, EulerCheck, MassMatrixCheck};
 pub use corners::{run_chain, run_chains, CornerError, NoiseFactor};
-pub use dynamics::{articulated_pivots, energy, forward_dynamics, inverse_dynamics, mass_matrix};
-pub use kinematics::{distance, forward_kinematics, inverse_kinematics, jacobian, IkError, IkSolution};
-pub use lanes::Lanes;
-pub use model::LaneModel;
-pub use plan::{ChainTask, Endpoints, Plan, PlanError};
-pub use simulate::{
-    simulate, simulate_eight, simulate_observed, simulate_runs, simulate_runs_on, simulate_with, FdAlgorithm, Outcome,
-    RunNoise, SimulationError, KERNEL_FD, LANES,
+pub use robopt_kernel::{
+    articulated_pivots, distance, energy, forward_dynamics, forward_kinematics, inverse_dynamics, inverse_kinematics,
+    jacobian, link_inertia, mass_matrix, simulate_eight, simulate_observed, simulate_runs, simulate_runs_on,
+    simulate_with, Body, Chain, ChainError, ChainTask, Endpoints, FdAlgorithm, IkError, IkSolution, LaneModel, Lanes,
+    Link, LinkInertia, Outcome, Parameter, ParameterKey, Plan, PlanError, RunNoise, SimulationError, KERNEL_FD, LANES,
+    MAX_JOINTS,
 };
-pub use spec::{Body, Chain, ChainError, Link, Parameter, ParameterKey, MAX_JOINTS};

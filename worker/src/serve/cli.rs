@@ -78,7 +78,7 @@ pub fn run_cli(args: &WorkerArgs) -> u8 {
 /// Serves on the transport the arguments name; returns how it ended and
 /// whom it served ("pool NAME", "the coordinator at ENDPOINT").
 fn serve_from_args(args: &WorkerArgs) -> Result<(ServeEnd, String), ServeError> {
-    crate::kernel::Isa::chosen().map_err(ServeError::Usage)?;
+    crate::planar::lanes::Isa::chosen().map_err(ServeError::Usage)?;
     if !(args.join_timeout_s.is_finite() && args.join_timeout_s > 0.0) {
         return Err(ServeError::Usage(format!(
             "--join-timeout-s {}: must be a positive number of seconds",

@@ -1,10 +1,10 @@
-//! Inverse dynamics by the recursive Newton–Euler algorithm (SPEC §7
+//! Inverse dynamics by the recursive Newton–Euler algorithm (docs/model.md §7
 //! "Dynamics": Pinocchio's `rnea` plus B q̇), on lanes.
 
-use super::lanes::Lanes;
-use super::model::LaneModel;
-use super::spatial::{add_cross, rotate_in, AxisRotation, Spatial};
-use super::unroll::{for_joints, for_joints_rev};
+use crate::lanes::Lanes;
+use crate::model::LaneModel;
+use crate::spatial::{add_cross, rotate_in, AxisRotation, Spatial};
+use crate::unroll::{for_joints, for_joints_rev};
 
 /// `τ = M(q) q̈ + c(q, q̇) + B q̇` (N·m) at the configuration whose joint
 /// rotations are `rotations` ([`LaneModel::joint_rotations`]), q̇ in rad/s,
@@ -21,7 +21,7 @@ pub fn inverse_dynamics<const W: usize, const N: usize>(
 ) -> [Lanes<W>; N] {
     let tau = newton_euler(model, rotations, qd, Some(qdd), &mut ());
     let mut out = tau;
-    for_joints!(N, i => {
+    for_joints!(N, model.count(), i => {
         out[i] = model.joints[i].friction.mul_add(qd[i], tau[i]);
     });
     out
@@ -60,9 +60,10 @@ fn newton_euler<const W: usize, const N: usize>(
     qdd: Option<&[Lanes<W>; N]>,
     alongside: &mut impl Alongside,
 ) -> [Lanes<W>; N] {
+    let n = model.count();
     let (mut velocity, mut acceleration) = (Spatial::default(), Spatial::default());
     let mut force = [Spatial::default(); N];
-    for_joints!(N, i => {
+    for_joints!(N, n, i => {
         if i == 0 {
             (velocity, acceleration, force[0]) = first_body(model, &rotations[0], qd[0], qdd);
         } else {
@@ -82,9 +83,9 @@ fn newton_euler<const W: usize, const N: usize>(
     });
     let mut tau = [Lanes::ZERO; N];
     let mut child = Spatial::default();
-    for_joints_rev!(N, i => {
+    for_joints_rev!(N, n, i => {
         let mut f = force[i];
-        if i + 1 < N {
+        if i + 1 < n {
             f = f.add(&child);
         }
         tau[i] = f.angular[2];
@@ -101,7 +102,7 @@ fn newton_euler<const W: usize, const N: usize>(
 /// Body 1's velocity, acceleration and force, `v_1 = (0, 0, w; 0, 0, 0)`
 /// (w = q̇_1) and `a_1 = (0, 0, q̈_1; R_zᵀ (−g))` (the shift along z moves
 /// nothing while ω = 0), without their exact zeros: the general steps
-/// ([`RigidInertia::net_force`](super::spatial::RigidInertia::net_force))
+/// ([`RigidInertia::net_force`](crate::spatial::RigidInertia::net_force))
 /// multiply and add them, and IEEE arithmetic forbids the compiler to drop
 /// them (0·x is NaN for infinite x, −0 + 0 is +0). Every other term is
 /// rounded as in those steps, so the values are theirs but for the sign of
@@ -158,7 +159,7 @@ fn first_body<const W: usize, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::chain::kinematics::tests_support::random_chain;
+    use crate::testing::random_chain;
     use rand::{RngExt, SeedableRng};
 
     /// `first_body` drops exact zeros from the general steps: its values are

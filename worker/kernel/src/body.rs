@@ -1,6 +1,6 @@
-//! The rigid body of a link in its own frame i (SPEC §7 "Link bodies").
+//! The rigid body of a link in its own frame i (docs/model.md §7 "Link bodies").
 
-use super::spec::{Body, Link};
+use crate::spec::{Body, Link};
 use crate::trig::sincos;
 
 /// Mass, centre of mass and inertia about it of one link.
@@ -76,7 +76,7 @@ mod tests {
 
     #[test]
     fn a_thin_rod_along_x_has_the_planar_models_inertia() {
-        // SPEC §2: centre of mass at l/2, m l²/12 about it (across the rod).
+        // docs/model.md §2: centre of mass at l/2, m l²/12 about it (across the rod).
         let body = link_inertia(&Link::new(0.4, 0.0, 0.0, 0.0, 2.0));
         assert_eq!(body.com, [-0.2, -0.0, -0.0]);
         let want = 2.0 * 0.4 * 0.4 / 12.0;

@@ -1,4 +1,4 @@
-//! The description of a serial arm (SPEC §7 "Chain", "Link bodies"): per
+//! The description of a serial arm (docs/model.md §7 "Chain", "Link bodies"): per
 //! link its standard Denavit–Hartenberg parameters, mass, body and viscous
 //! friction; the chain's gravity and tool point. A parameter is named by key
 //! and link (`a1 … a7, d1 …, alpha1 …, theta1 …, m1 …`) so that a design
@@ -53,6 +53,13 @@ pub struct Link {
     /// [min, max] of q_i itself (not q_i + θ_i) at the start and destination
     /// configurations, rad; default [−π, π].
     pub joint_limits: [f64; 2],
+    /// The PD controller's gains on joint i (docs/model.md §8): Kp in
+    /// N·m/rad and Kd in N·m·s/rad; default 0 (used only by a plan whose
+    /// controller is PD).
+    pub kp: f64,
+    pub kd: f64,
+    /// |u_i| is clamped to this, N·m; default +∞ (no limit).
+    pub torque_limit: f64,
 }
 
 impl Link {
@@ -67,7 +74,23 @@ impl Link {
             body: Body::default(),
             friction: 0.0,
             joint_limits: [-PI, PI],
+            kp: 0.0,
+            kd: 0.0,
+            torque_limit: f64::INFINITY,
         }
+    }
+
+    /// PD gains Kp (N·m/rad) and Kd (N·m·s/rad).
+    pub fn with_gains(mut self, kp: f64, kd: f64) -> Link {
+        self.kp = kp;
+        self.kd = kd;
+        self
+    }
+
+    /// |u| ≤ `limit`, N·m (+∞: none).
+    pub fn with_torque_limit(mut self, limit: f64) -> Link {
+        self.torque_limit = limit;
+        self
     }
 
     pub fn with_radius(mut self, radius: f64) -> Link {
@@ -98,6 +121,8 @@ impl Link {
             ParameterKey::Alpha => self.alpha,
             ParameterKey::Theta => self.theta,
             ParameterKey::M => self.m,
+            ParameterKey::Kp => self.kp,
+            ParameterKey::Kd => self.kd,
         }
     }
 
@@ -108,6 +133,8 @@ impl Link {
             ParameterKey::Alpha => &mut self.alpha,
             ParameterKey::Theta => &mut self.theta,
             ParameterKey::M => &mut self.m,
+            ParameterKey::Kp => &mut self.kp,
+            ParameterKey::Kd => &mut self.kd,
         }
     }
 }
@@ -250,6 +277,8 @@ impl Chain {
                 ("theta", link.theta),
                 ("m", link.m),
                 ("friction", link.friction),
+                ("kp", link.kp),
+                ("kd", link.kd),
             ] {
                 if !value.is_finite() {
                     return Err(bad(number, field, value, "must be a finite number"));
@@ -264,6 +293,19 @@ impl Chain {
                     "friction",
                     link.friction,
                     "viscous friction cannot be negative (N·m·s/rad)",
+                ));
+            }
+            for (field, gain) in [("kp", link.kp), ("kd", link.kd)] {
+                if gain < 0.0 {
+                    return Err(bad(number, field, gain, "a controller gain cannot be negative"));
+                }
+            }
+            if !(link.torque_limit > 0.0) {
+                return Err(bad(
+                    number,
+                    "torque_limit",
+                    link.torque_limit,
+                    "a torque limit must be positive (N·m; +∞ for none)",
                 ));
             }
             let [low, high] = link.joint_limits;
@@ -307,7 +349,8 @@ impl Chain {
     }
 }
 
-/// Which parameter of a link: the SPEC's keys, in key-major order.
+/// Which parameter of a link and its joint, in key-major order: the body's
+/// (docs/model.md §7), then the controller's gains (§8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ParameterKey {
     A,
@@ -315,6 +358,8 @@ pub enum ParameterKey {
     Alpha,
     Theta,
     M,
+    Kp,
+    Kd,
 }
 
 impl ParameterKey {
@@ -327,6 +372,9 @@ impl ParameterKey {
         ParameterKey::M,
     ];
 
+    /// The controller's gains, after the body's keys.
+    pub const GAINS: [ParameterKey; 2] = [ParameterKey::Kp, ParameterKey::Kd];
+
     pub fn name(self) -> &'static str {
         match self {
             ParameterKey::A => "a",
@@ -334,15 +382,19 @@ impl ParameterKey {
             ParameterKey::Alpha => "alpha",
             ParameterKey::Theta => "theta",
             ParameterKey::M => "m",
+            ParameterKey::Kp => "kp",
+            ParameterKey::Kd => "kd",
         }
     }
 
-    /// m for lengths, rad for angles, kg for the mass.
+    /// m for lengths, rad for angles, kg for the mass; the gains' units.
     pub fn unit(self) -> &'static str {
         match self {
             ParameterKey::A | ParameterKey::D => "m",
             ParameterKey::Alpha | ParameterKey::Theta => "rad",
             ParameterKey::M => "kg",
+            ParameterKey::Kp => "N·m/rad",
+            ParameterKey::Kd => "N·m·s/rad",
         }
     }
 }
@@ -369,6 +421,7 @@ impl Parameter {
         let (key, number) = name.split_at(digits);
         let key = ParameterKey::ALL
             .into_iter()
+            .chain(ParameterKey::GAINS)
             .find(|k| k.name() == key)
             .ok_or_else(unknown)?;
         let link: usize = number.parse().map_err(|_| unknown())?;
@@ -408,7 +461,7 @@ pub enum ChainError {
     NotFinite { field: &'static str, value: f64 },
     #[error("{parameter}: the chain has {joints} links")]
     NoSuchLink { parameter: Parameter, joints: usize },
-    #[error("{0:?} is not a parameter name (a1 … a7, d1 …, alpha1 …, theta1 …, m1 …)")]
+    #[error("{0:?} is not a parameter name (a1 … a7, d1 …, alpha1 …, theta1 …, m1 …, kp1 …, kd1 …)")]
     UnknownParameter(String),
     #[error("{what} has {got} values; the chain has {joints} joints")]
     WrongLength {

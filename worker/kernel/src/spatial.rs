@@ -16,7 +16,7 @@
 //! Symmetric 3×3 blocks are stored whole and kept symmetric by writing both
 //! halves of every computed entry.
 
-use super::lanes::Lanes;
+use crate::lanes::Lanes;
 
 pub type Vec3<const W: usize> = [Lanes<W>; 3];
 pub type Mat3<const W: usize> = [[Lanes<W>; 3]; 3];

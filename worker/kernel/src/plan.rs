@@ -1,18 +1,19 @@
-//! What the controller commands for one nominal chain (SPEC §7 "Task", §2
+//! What the controller commands for one nominal chain (docs/model.md §7 "Task", §2
 //! "One simulation"): the end configurations, the desired point, and the
 //! commanded torque along the trajectory, built once per nominal design and
 //! shared by all its runs.
 
-use robopt_protocol::Trajectory;
+use crate::time_law::TimeLaw;
 
-use super::dispatch::with_joints;
-use super::kinematics::{forward_kinematics, inverse_kinematics, IkError};
-use super::lanes::Lanes;
-use super::model::LaneModel;
-use super::rnea::inverse_dynamics;
-use super::spec::{Chain, ChainError};
-use crate::kernel::Isa;
-use crate::trajectory::time_law;
+use crate::dispatch::with_joints;
+use crate::isa::Isa;
+use crate::kinematics::{forward_kinematics, inverse_kinematics, IkError};
+use crate::lanes::Lanes;
+use crate::model::LaneModel;
+use crate::rnea::inverse_dynamics;
+use crate::spec::{Chain, ChainError};
+use crate::time_law::time_law;
+use crate::unroll::ANY;
 
 /// Where a motion starts and ends.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,7 +33,7 @@ pub enum Endpoints {
 /// A point-to-point motion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChainTask {
-    pub trajectory: Trajectory,
+    pub trajectory: TimeLaw,
     /// Tg, s.
     pub duration_s: f64,
     pub endpoints: Endpoints,
@@ -66,7 +67,7 @@ pub struct Plan {
     pub desired_point: [f64; 3],
     /// Euler step, s.
     pub dt: f64,
-    pub trajectory: Trajectory,
+    pub trajectory: TimeLaw,
     /// Tg, s.
     pub duration_s: f64,
     /// IK updates to q_s and q_f (Cartesian tasks).
@@ -191,8 +192,9 @@ fn fill_torque<const N: usize>(isa: Isa, plan: &Plan, nominal: &Chain, out: &mut
         // SAFETY: as above.
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { fill_avx2(plan, &model, out) },
-        // One step at a time: see `simulate::runs_of` on the baseline.
-        _ => fill::<1, N>(plan, &LaneModel::<1, N>::new(|_| nominal), out),
+        // One step at a time on the plain instance: see
+        // `simulate::runs_of` on the baseline.
+        _ => fill::<1, ANY>(plan, &LaneModel::<1, ANY>::new(|_| nominal), out),
     }
 }
 
@@ -211,7 +213,8 @@ unsafe fn fill_avx2<const N: usize>(plan: &Plan, model: &LaneModel<8, N>, out: &
 /// τc of steps `first … first + W − 1` in the W lanes.
 #[inline(always)]
 fn fill<const W: usize, const N: usize>(plan: &Plan, model: &LaneModel<W, N>, out: &mut [f64]) {
-    let steps = out.len() / N;
+    let n = model.count();
+    let steps = out.len() / n;
     for first in (0..steps).step_by(W) {
         let mut q = [Lanes::<W>::ZERO; N];
         let mut qd = [Lanes::<W>::ZERO; N];
@@ -220,102 +223,15 @@ fn fill<const W: usize, const N: usize>(plan: &Plan, model: &LaneModel<W, N>, ou
             // The last block repeats its last step in the unused lanes.
             let k = (first + l).min(steps - 1);
             let t = k as f64 * plan.dt;
-            for j in 0..N {
+            for j in 0..n {
                 [q[j].0[l], qd[j].0[l], qdd[j].0[l]] = plan.sample(t, j);
             }
         }
         let tau = inverse_dynamics(model, &model.joint_rotations(&q), &qd, &qdd);
         for l in 0..W.min(steps - first) {
-            for j in 0..N {
-                out[(first + l) * N + j] = tau[j].0[l];
+            for j in 0..n {
+                out[(first + l) * n + j] = tau[j].0[l];
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::chain::dynamics::inverse_dynamics;
-    use crate::chain::kinematics::tests_support::random_chain;
-    use rand::{RngExt, SeedableRng};
-
-    fn task(n: usize) -> ChainTask {
-        ChainTask {
-            trajectory: Trajectory::Cubic,
-            duration_s: 0.0133,
-            endpoints: Endpoints::Joint {
-                start_q: (0..n).map(|j| 0.1 * j as f64).collect(),
-                destination_q: (0..n).map(|j| 0.5 - 0.2 * j as f64).collect(),
-            },
-        }
-    }
-
-    #[test]
-    fn the_commanded_torque_is_the_nominal_inverse_dynamics_at_each_step_on_every_isa() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
-        for n in 1..=7 {
-            let mut nominal = random_chain(&mut rng, n);
-            for link in nominal.links_mut() {
-                link.friction = rng.random_range(0.0..1.0);
-            }
-            let plan = Plan::new(&nominal, &task(n), 0.001).unwrap();
-            assert_eq!(plan.steps(), 13);
-            for k in 0..plan.steps() {
-                let t = k as f64 * plan.dt;
-                let [q, qd, qdd]: [Vec<f64>; 3] =
-                    std::array::from_fn(|v| (0..n).map(|j| plan.sample(t, j)[v]).collect());
-                let want = inverse_dynamics(&nominal, &q, &qd, &qdd).unwrap();
-                assert_eq!(
-                    &plan.commanded_torque()[k * n..(k + 1) * n],
-                    want.as_slice(),
-                    "n {n} step {k}"
-                );
-            }
-            for isa in Isa::available() {
-                assert_eq!(Plan::new_on(isa, &nominal, &task(n), 0.001).unwrap(), plan, "{isa:?}");
-            }
-        }
-    }
-
-    #[test]
-    fn a_joint_space_task_wants_the_nominal_tool_point_at_its_destination() {
-        let nominal = random_chain(&mut rand_chacha::ChaCha8Rng::seed_from_u64(42), 4);
-        // A duration of whole steps, so that t_N = Tg.
-        let task = ChainTask {
-            duration_s: 0.013,
-            ..task(4)
-        };
-        let plan = Plan::new(&nominal, &task, 0.001).unwrap();
-        let Endpoints::Joint { destination_q, .. } = &task.endpoints else {
-            unreachable!()
-        };
-        assert_eq!(plan.desired_point, forward_kinematics(&nominal, destination_q).unwrap());
-        assert_eq!(plan.configurations().count(), plan.steps() + 1);
-        let last = plan.configurations().last().unwrap();
-        for (a, b) in last.iter().zip(destination_q) {
-            assert!((a - b).abs() < 1e-15);
-        }
-    }
-
-    #[test]
-    fn an_unreachable_or_malformed_task_has_no_plan() {
-        let nominal = random_chain(&mut rand_chacha::ChaCha8Rng::seed_from_u64(43), 3);
-        let far = ChainTask {
-            trajectory: Trajectory::Quintic,
-            duration_s: 1.0,
-            endpoints: Endpoints::Cartesian {
-                start: [9.0, 0.0, 0.0],
-                destination: [0.1, 0.0, 0.0],
-                ik_seed: vec![],
-            },
-        };
-        let e = Plan::new(&nominal, &far, 0.001).unwrap_err();
-        assert!(matches!(e, PlanError::Unreachable { label: "start", .. }), "{e}");
-        assert!(matches!(
-            Plan::new(&nominal, &task(3), 0.0),
-            Err(PlanError::Time { field: "dt", .. })
-        ));
-        assert!(matches!(Plan::new(&nominal, &task(2), 0.001), Err(PlanError::Chain(_))));
     }
 }

@@ -8,13 +8,13 @@
 //! i−1 is `Tx(a_{i−1}) · Rx(α_{i−1}) · Tz(d_i) · Rz(q_i + θ_i)` (for i = 1,
 //! in the world frame 0: `Tz(d_1) · Rz(q_1 + θ_1)`).
 
-use super::body::link_inertia;
-use super::lanes::Lanes;
-use super::spatial::{ArticulatedInertia, AxisRotation, Mat3, RigidInertia, Spatial, Vec3};
-use super::spec::Chain;
+use crate::body::link_inertia;
+use crate::lanes::Lanes;
+use crate::spatial::{ArticulatedInertia, AxisRotation, Mat3, RigidInertia, Spatial, Vec3};
+use crate::spec::Chain;
 use std::mem::MaybeUninit;
 
-use super::unroll::{assert_unrolled, assume_init, for_joints};
+use crate::unroll::{assert_unrolled, assume_init, for_joints, slots, ANY};
 
 /// The DH geometry of one link in every lane: what the kinematics need.
 #[derive(Debug, Clone, Copy, Default)]
@@ -46,7 +46,8 @@ pub struct JointModel<const W: usize> {
     pub body: RigidInertia<W>,
 }
 
-/// W chains of N joints.
+/// W chains of N joints — or, for N = [`ANY`], of the `count()` joints
+/// of the chains in its first slots (the one plain instance).
 #[derive(Debug, Clone, Copy)]
 pub struct LaneModel<const W: usize, const N: usize> {
     pub links: [LinkGeometry<W>; N],
@@ -55,21 +56,25 @@ pub struct LaneModel<const W: usize, const N: usize> {
     pub gravity: Vec3<W>,
     /// The tool point in frame n, m.
     pub tool: Vec3<W>,
+    /// n, the chains' joint count.
+    joint_count: usize,
 }
 
 impl<const W: usize, const N: usize> LaneModel<W, N> {
-    /// Lane l is `chain(l)`; every chain must have N joints (the caller's
-    /// check: see `simulate.rs`).
+    /// Lane l is `chain(l)`; every chain must have N joints, or at most 7
+    /// for N = [`ANY`] (the caller's check: see `simulate.rs`).
     pub fn new<'a>(chain: impl Fn(usize) -> &'a Chain) -> Self {
+        let joint_count = chain(0).joints();
         let mut model = LaneModel {
             links: [LinkGeometry::default(); N],
             joints: [JointModel::default(); N],
             gravity: Default::default(),
             tool: Default::default(),
+            joint_count,
         };
         for lane in 0..W {
             let chain = chain(lane);
-            debug_assert_eq!(chain.joints(), N);
+            debug_assert!(chain.joints() == N || (N == ANY && chain.joints() == joint_count));
             for k in 0..3 {
                 model.gravity[k].0[lane] = chain.gravity[k];
                 model.tool[k].0[lane] = chain.tool[k];
@@ -107,16 +112,27 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
         model
     }
 
+    /// n: N, a constant, in the instances of a fixed joint count (so every
+    /// joint loop unrolls); the chains' own count in the plain instance.
+    #[inline(always)]
+    pub fn count(&self) -> usize {
+        if N == ANY {
+            self.joint_count
+        } else {
+            N
+        }
+    }
+
     /// The joint rotations `Rz(q_i + θ_i)` of a configuration.
     #[inline(always)]
     pub fn joint_rotations(&self, q: &[Lanes<W>; N]) -> [AxisRotation<W>; N] {
-        let mut rotations = [const { MaybeUninit::uninit() }; N];
-        for_joints!(N, i => {
+        let mut rotations: [MaybeUninit<AxisRotation<W>>; N] = slots(AxisRotation::default());
+        for_joints!(N, self.count(), i => {
             rotations[i] = MaybeUninit::new(AxisRotation::of_angle(q[i] + self.joints[i].theta));
         });
         const { assert_unrolled(N) };
         // SAFETY: `for_joints!` wrote every one of the N entries (N ≤ 7,
-        // checked at compile time above).
+        // checked at compile time above), or `slots` zeroed them (N = ANY).
         unsafe { assume_init(rotations) }
     }
 
@@ -205,7 +221,7 @@ fn set_rotation<const W: usize>(rotation: &mut AxisRotation<W>, lane: usize, cos
     rotation.sin2.0[lane] = one.sin2.0[0];
 }
 
-/// Link i's body (SPEC §7, frame i) in frame i′:
+/// Link i's body (docs/model.md §7, frame i) in frame i′:
 /// `c′ = (a, 0, 0) + Rx(α) c`, `I′_c = Rx(α) I_c Rx(α)ᵀ`, and about the origin
 /// `Ī = I′_c + m (|c′|² 1 − c′ c′ᵀ)`, `h = m c′`.
 struct ScalarBody {
@@ -214,7 +230,7 @@ struct ScalarBody {
     rotational: [[f64; 3]; 3],
 }
 
-fn body_in_joint_frame(link: &super::spec::Link, cos_alpha: f64, sin_alpha: f64) -> ScalarBody {
+fn body_in_joint_frame(link: &crate::spec::Link, cos_alpha: f64, sin_alpha: f64) -> ScalarBody {
     let body = link_inertia(link);
     let rx = [
         [1.0, 0.0, 0.0],

@@ -2,13 +2,13 @@
 //! forward dynamics by it and a square-root-free Cholesky factorisation
 //! (`M = L D Lᵀ`), on lanes.
 
-use super::lanes::Lanes;
-use super::model::LaneModel;
-use super::rnea::{bias_torque, Alongside};
-use super::spatial::{AxisRotation, Spatial};
+use crate::lanes::Lanes;
+use crate::model::LaneModel;
+use crate::rnea::{bias_torque, Alongside};
+use crate::spatial::{AxisRotation, Spatial};
 use std::mem::MaybeUninit;
 
-use super::unroll::{assert_unrolled, assume_init_square, for_joints, for_joints_rev};
+use crate::unroll::{assert_unrolled, assume_init_square, for_joints, for_joints_rev, square_slots};
 
 /// `M(q)` (kg·m²), symmetric. Composite inertias inward,
 /// `I^c_{i−1} = I_{i−1} + X_iᵀ I^c_i X_i`; then `M_ii = Sᵀ I^c_i S` and, with
@@ -18,11 +18,12 @@ pub fn mass_matrix<const W: usize, const N: usize>(
     model: &LaneModel<W, N>,
     rotations: &[AxisRotation<W>; N],
 ) -> [[Lanes<W>; N]; N] {
-    let mut m = [const { [const { MaybeUninit::uninit() }; N] }; N];
+    let n = model.count();
+    let mut m: [[MaybeUninit<Lanes<W>>; N]; N] = square_slots(Lanes::ZERO);
     let mut child = model.joints[0].body;
-    for_joints_rev!(N, i => {
+    for_joints_rev!(N, n, i => {
         let mut composite = model.joints[i].body;
-        if i + 1 < N {
+        if i + 1 < n {
             composite = composite.add(&child);
         }
         let h = composite.first_moment;
@@ -50,7 +51,8 @@ pub fn mass_matrix<const W: usize, const N: usize>(
     const { assert_unrolled(N) };
     // SAFETY: row i got (i, i), (i, j−1) for j = i … 2 and (i, 0), i.e.
     // every (i, j ≤ i), each mirrored to (j, i): all N² entries (every
-    // row: N ≤ 7, checked at compile time above).
+    // row: N ≤ 7, checked at compile time above), or `square_slots` zeroed
+    // them (N = ANY).
     unsafe { assume_init_square(m) }
 }
 
@@ -65,16 +67,29 @@ pub fn mass_matrix<const W: usize, const N: usize>(
 pub struct Ldlt<const W: usize, const N: usize> {
     factors: [[Lanes<W>; N]; N],
     inverse_pivot: [Lanes<W>; N],
+    /// n in the plain instance (see [`Ldlt::count`]).
+    count: usize,
 }
 
 impl<const W: usize, const N: usize> Ldlt<W, N> {
     /// M before any column is factored ([`Ldlt::column`] j = 0 … N−1 in
     /// turn factors it).
     #[inline(always)]
-    pub fn unfactored(m: [[Lanes<W>; N]; N]) -> Self {
+    pub fn unfactored(m: [[Lanes<W>; N]; N], count: usize) -> Self {
         Ldlt {
             factors: m,
             inverse_pivot: [Lanes::ZERO; N],
+            count,
+        }
+    }
+
+    /// n: the constant N, but in the plain instance ([`crate::unroll::ANY`]).
+    #[inline(always)]
+    fn count(&self) -> usize {
+        if N == crate::unroll::ANY {
+            self.count
+        } else {
+            N
         }
     }
 
@@ -84,6 +99,7 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
     #[allow(clippy::needless_range_loop)]
     #[inline(always)]
     pub fn column(&mut self, j: usize) {
+        let n = self.count();
         let f = &mut self.factors;
         let mut pivot = f[j][j];
         for k in 0..j {
@@ -92,7 +108,7 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
         }
         f[j][j] = pivot;
         self.inverse_pivot[j] = Lanes::splat(1.0) / pivot;
-        for i in j + 1..N {
+        for i in j + 1..n {
             let mut sum = f[i][j];
             for k in 0..j {
                 sum = f[i][k].neg_mul_add(f[k][j], sum);
@@ -104,18 +120,18 @@ impl<const W: usize, const N: usize> Ldlt<W, N> {
     /// x with `M x = b`: `L y = b`, then `Lᵀ x = D⁻¹ y`.
     #[inline(always)]
     pub fn solve(&self, b: &[Lanes<W>; N]) -> [Lanes<W>; N] {
-        let lower = &self.factors;
+        let (lower, n) = (&self.factors, self.count());
         let mut x = *b;
-        for_joints!(N, i => {
+        for_joints!(N, n, i => {
             for k in 0..i {
                 x[i] = lower[i][k].neg_mul_add(x[k], x[i]);
             }
         });
-        for_joints!(N, i => {
+        for_joints!(N, n, i => {
             x[i] = x[i] * self.inverse_pivot[i];
         });
-        for_joints_rev!(N, i => {
-            for k in i + 1..N {
+        for_joints_rev!(N, n, i => {
+            for k in i + 1..n {
                 x[i] = lower[k][i].neg_mul_add(x[k], x[i]);
             }
         });
@@ -137,10 +153,10 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     // each body of the other, so the processor fills either's waits with
     // the other's work (the same operations, so the same bits, as one after
     // the other).
-    let mut factors = Ldlt::unfactored(mass_matrix(model, rotations));
+    let mut factors = Ldlt::unfactored(mass_matrix(model, rotations), model.count());
     let bias = bias_torque(model, rotations, qd, &mut factors);
     let mut rhs = [Lanes::ZERO; N];
-    for_joints!(N, i => {
+    for_joints!(N, model.count(), i => {
         rhs[i] = model.joints[i].friction.neg_mul_add(qd[i], tau[i]) - bias[i];
     });
     factors.solve(&rhs)

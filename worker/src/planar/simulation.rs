@@ -1,13 +1,13 @@
-//! One experiment (SPEC §2 "One simulation"): the commanded torque of the
+//! One experiment (docs/model.md §2 "One simulation"): the commanded torque of the
 //! nominal design along the nominal trajectory, plus the disturbance, drives
 //! the arm as actually built; explicit Euler with step dt.
 
 use nalgebra::Vector2;
 use robopt_protocol::{Design, PlanarProblem};
 
-use crate::dynamics::Arm;
-use crate::kinematics::{distance, forward_kinematics, inverse_kinematics};
-use crate::trajectory::JointTrajectory;
+use crate::planar::dynamics::Arm;
+use crate::planar::kinematics::{distance, forward_kinematics, inverse_kinematics};
+use crate::planar::trajectory::JointTrajectory;
 
 /// What the controller commands for one nominal design: computed once per
 /// candidate and shared by all its corners.
@@ -67,7 +67,7 @@ impl CommandPlan {
         self.destination = task.destination;
         self.dt = dt;
         self.commanded_torque.resize(problem.steps(), Vector2::zeros());
-        crate::kernel::commanded_torque(&trajectory, &arm, dt, &mut self.commanded_torque);
+        crate::planar::lanes::commanded_torque(&trajectory, &arm, dt, &mut self.commanded_torque);
         Ok(())
     }
 
@@ -75,25 +75,6 @@ impl CommandPlan {
     pub fn steps(&self) -> usize {
         self.commanded_torque.len()
     }
-}
-
-/// A joint that turned farther than this from its start, rad (16 turns).
-pub const DIVERGED_TURN_RAD: f64 = 100.0;
-/// A joint rate beyond this, rad/s (about 95 000 rpm).
-pub const DIVERGED_RATE_RAD_S: f64 = 1.0e4;
-
-/// Whether a run diverged — explicit Euler went unstable (dt too large for
-/// the arm's inertia and friction) or the arm spun away: its final state is
-/// not finite, a joint turned more than [`DIVERGED_TURN_RAD`] from its
-/// start, or a joint rate exceeds [`DIVERGED_RATE_RAD_S`]. Such a run has no
-/// error worth the name; the cost counts it as +∞, so its design is
-/// infeasible, the same wherever it was costed.
-pub fn diverged(start_q: &[f64], final_q: &[f64], final_qd: &[f64]) -> bool {
-    let turned = start_q
-        .iter()
-        .zip(final_q)
-        .any(|(s, q)| !q.is_finite() || (q - s).abs() > DIVERGED_TURN_RAD);
-    turned || final_qd.iter().any(|r| !r.is_finite() || r.abs() > DIVERGED_RATE_RAD_S)
 }
 
 /// Where one experiment ended.
@@ -112,7 +93,7 @@ pub struct Outcome {
 impl Outcome {
     /// See [`diverged`].
     pub fn diverged(&self, plan: &CommandPlan) -> bool {
-        diverged(
+        robopt_kernel::diverged(
             plan.start_q.as_slice(),
             self.final_q.as_slice(),
             self.final_qd.as_slice(),
@@ -192,6 +173,8 @@ pub fn simulate_observed(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::chain::{self, Chain, ChainTask, Endpoints, Link, Plan};
+    use rand::{RngExt, SeedableRng};
 
     #[test]
     fn the_nominal_arm_without_noise_lands_within_the_integration_error() {
@@ -200,7 +183,7 @@ mod tests {
         let plan = CommandPlan::new(&problem, design).unwrap();
         assert_eq!(plan.steps(), 1000);
         let outcome = simulate(&plan, &Arm::new(design, &problem.simulation), None);
-        // SPEC §2: pure integration error, about 1e-3 m.
+        // docs/model.md §2: pure integration error, about 1e-3 m.
         assert!(
             outcome.final_error_m > 1e-5 && outcome.final_error_m < 1e-2,
             "{}",
@@ -226,5 +209,65 @@ mod tests {
     fn an_unreachable_task_has_no_plan() {
         let e = CommandPlan::new(&PlanarProblem::default(), Design::new(0.2, 0.2, 2.0, 2.0)).unwrap_err();
         assert_eq!(e.label, "start");
+    }
+
+    /// docs/model.md §7: the planar 2R of §2 is the chain n = 2, a = (l1, l2),
+    /// d = α = θ = 0, gravity [0, −9.81, 0]; its simulations agree with the
+    /// closed-form model to about 1e-13.
+    #[test]
+    fn the_planar_2r_as_a_chain_equals_the_planar_model() {
+        let problem = PlanarProblem::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(34);
+        for _ in 0..10 {
+            let design = Design::new(
+                rng.random_range(0.3..0.6),
+                rng.random_range(0.3..0.6),
+                rng.random_range(1.0..5.0),
+                rng.random_range(1.0..5.0),
+            );
+            let actual = Design::new(design.l1 + 1e-4, design.l2 - 1e-4, design.m1 - 1e-3, design.m2 + 1e-3);
+            let planar_plan = CommandPlan::new(&problem, design).unwrap();
+            let ik = |p| crate::planar::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).unwrap();
+            let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
+            let chain_of = |d: Design| {
+                Chain::new(&[
+                    Link::new(d.l1, 0.0, 0.0, 0.0, d.m1).with_friction(problem.simulation.friction[0]),
+                    Link::new(d.l2, 0.0, 0.0, 0.0, d.m2).with_friction(problem.simulation.friction[1]),
+                ])
+                .unwrap()
+                .with_gravity([0.0, -problem.simulation.gravity, 0.0])
+            };
+            let task = ChainTask {
+                trajectory: crate::planar::trajectory::time_law_of(problem.task.trajectory),
+                duration_s: problem.task.duration,
+                endpoints: Endpoints::Joint {
+                    start_q: vec![qs[0], qs[1]],
+                    destination_q: vec![qf[0], qf[1]],
+                },
+            };
+            let plan = Plan::new(&chain_of(design), &task, problem.simulation.dt).unwrap();
+            let noise2 = crate::disturbance::realisation(3, 0, 0, [0.01, 0.02], 0.8, plan.steps());
+            let noise: Vec<f64> = noise2.iter().flatten().copied().collect();
+            for with_noise in [false, true] {
+                let planar = simulate(
+                    &planar_plan,
+                    &crate::planar::dynamics::Arm::new(actual, &problem.simulation),
+                    with_noise.then_some(noise2.as_slice()),
+                );
+                let general =
+                    chain::simulate(&plan, &chain_of(actual), with_noise.then_some(noise.as_slice())).unwrap();
+                let deviation = (general.final_error_m - planar.final_error_m).abs();
+                assert!(
+                    deviation <= 1e-13 || deviation <= 1e-11 * planar.final_error_m,
+                    "{design:?}: {} vs {}",
+                    general.final_error_m,
+                    planar.final_error_m
+                );
+                for j in 0..2 {
+                    assert!((general.final_q()[j] - planar.final_q[j]).abs() < 1e-12);
+                    assert!((general.final_position[j] - planar.final_position[j]).abs() < 1e-13);
+                }
+            }
+        }
     }
 }

@@ -1,4 +1,4 @@
-//! One simulation of a serial chain (SPEC §7, the loop of §2 with n
+//! One simulation of a serial chain (docs/model.md §7, the loop of §2 with n
 //! joints), and the kernel that runs 8 of them at once as SIMD lanes.
 //!
 //! The time loop is written once, generic over the lane count W and the
@@ -10,17 +10,17 @@
 //! runs; the time loop allocates nothing, calls nothing dynamically, and
 //! its joint count is a compile-time constant.
 
-use super::aba;
-use super::crba;
-use super::dispatch::with_joints;
-use super::kinematics::{distance_lanes, tool_position_lanes};
-use super::lanes::Lanes;
-use super::model::LaneModel;
-use super::plan::Plan;
-use super::spatial::Vec3;
-use super::spec::{Chain, ChainError, MAX_JOINTS};
-use super::unroll::for_joints;
-use crate::kernel::Isa;
+use crate::aba;
+use crate::crba;
+use crate::dispatch::with_joints;
+use crate::isa::Isa;
+use crate::kinematics::{distance_lanes, tool_position_lanes};
+use crate::lanes::Lanes;
+use crate::model::LaneModel;
+use crate::plan::Plan;
+use crate::spatial::Vec3;
+use crate::spec::{Chain, ChainError, MAX_JOINTS};
+use crate::unroll::{for_joints, ANY};
 
 /// Runs per kernel call.
 pub const LANES: usize = 8;
@@ -231,13 +231,9 @@ pub fn simulate_with(
             });
         }
     }
-    let outcome = with_joints!(plan.joints(), N => match algorithm {
-        FdAlgorithm::Aba => scalar_run::<N, true>(plan, actual, noise.map(|n| (n, 1, 0))),
-        FdAlgorithm::CrbaCholesky => scalar_run::<N, false>(plan, actual, noise.map(|n| (n, 1, 0))),
-    });
-    outcome.ok_or(SimulationError::Chain {
-        run: 0,
-        source: ChainError::JointCount(plan.joints()),
+    Ok(match algorithm {
+        FdAlgorithm::Aba => scalar_run::<true>(plan, actual, noise.map(|n| (n, 1, 0))),
+        FdAlgorithm::CrbaCholesky => scalar_run::<false>(plan, actual, noise.map(|n| (n, 1, 0))),
     })
 }
 
@@ -273,17 +269,17 @@ pub fn simulate_observed(
             };
         }
         observe(k, &q, &qd, &tau);
-        let qdd = super::dynamics::forward_dynamics(actual, KERNEL_FD, &q, &qd, &tau).map_err(chain_error)?;
+        let qdd = crate::dynamics::forward_dynamics(actual, KERNEL_FD, &q, &qd, &tau).map_err(chain_error)?;
         for j in 0..n {
             q[j] = plan.dt.mul_add(qd[j], q[j]);
             qd[j] = plan.dt.mul_add(qdd[j], qd[j]);
         }
     }
-    let position = super::kinematics::forward_kinematics(actual, &q).map_err(chain_error)?;
+    let position = crate::kinematics::forward_kinematics(actual, &q).map_err(chain_error)?;
     let mut outcome = Outcome {
         joints: n,
         final_position: position,
-        final_error_m: super::kinematics::distance(position, plan.desired_point),
+        final_error_m: crate::kinematics::distance(position, plan.desired_point),
         ..Outcome::default()
     };
     outcome.final_q[..n].copy_from_slice(&q);
@@ -369,16 +365,13 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
         .map_err(|source| SimulationError::Chain { run, source })
 }
 
-/// One run on the scalar path: the 1-lane instance of the kernel, reading
-/// its disturbance as lane `first` of a layout of `stride` lanes.
+/// One run on the scalar path: the kernel's one plain instance (one lane,
+/// any joint count: [`ANY`]), reading its disturbance as lane `first` of a
+/// layout of `stride` lanes.
 #[inline(never)]
-fn scalar_run<const N: usize, const ABA: bool>(
-    plan: &Plan,
-    actual: &Chain,
-    noise: Option<(&[f64], usize, usize)>,
-) -> Outcome {
-    let model = LaneModel::<1, N>::new(|_| actual);
-    time_loop::<1, N, ABA>(plan, &model, noise).outcome(0)
+fn scalar_run<const ABA: bool>(plan: &Plan, actual: &Chain, noise: Option<(&[f64], usize, usize)>) -> Outcome {
+    let model = LaneModel::<1, ANY>::new(|_| actual);
+    time_loop::<1, ANY, ABA>(plan, &model, noise).outcome(0)
 }
 
 /// Each batch of up to 8 runs is one pass of 8 lanes with AVX-512 (a
@@ -404,18 +397,18 @@ fn runs_of<const N: usize>(
         // CRBA, `KERNEL_FD`); elsewhere ABA runs take the scalar path, the
         // same bits.
         #[cfg(target_arch = "x86_64")]
-        if matches!(isa, Isa::Avx512 | Isa::Avx2) && (cfg!(feature = "bench") || !aba) {
+        if matches!(isa, Isa::Avx512 | Isa::Avx2) && (cfg!(feature = "aba-lanes") || !aba) {
             // Unused lanes repeat the batch's last run (and have no noise).
             let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
             let noise = noise.map(|n| (n, LANES, 0));
             let end = match isa {
                 // SAFETY: the caller checked that the processor runs `isa`.
-                #[cfg(feature = "bench")]
+                #[cfg(feature = "aba-lanes")]
                 Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, noise) },
                 // SAFETY: as above.
                 Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, noise) },
                 // SAFETY: as above (AVX2 and FMA both checked).
-                #[cfg(feature = "bench")]
+                #[cfg(feature = "aba-lanes")]
                 _ if aba => unsafe { loop_avx2::<N, true>(plan, &model, noise) },
                 // SAFETY: as above.
                 _ => unsafe { loop_avx2::<N, false>(plan, &model, noise) },
@@ -429,9 +422,9 @@ fn runs_of<const N: usize>(
         for (l, (run, slot)) in batch.iter().zip(out.iter_mut()).enumerate() {
             let noise = noise.map(|n| (n, LANES, l));
             *slot = if aba {
-                scalar_run::<N, true>(plan, run, noise)
+                scalar_run::<true>(plan, run, noise)
             } else {
-                scalar_run::<N, false>(plan, run, noise)
+                scalar_run::<false>(plan, run, noise)
             };
         }
     }
@@ -457,8 +450,9 @@ unsafe fn loop_avx2<const N: usize, const ABA: bool>(
     time_loop::<LANES, N, ABA>(plan, model, noise)
 }
 
-/// The final state of W runs.
+/// The final state of W runs of n joints.
 struct LaneEnd<const W: usize, const N: usize> {
+    joints: usize,
     q: [Lanes<W>; N],
     qd: [Lanes<W>; N],
     position: Vec3<W>,
@@ -468,12 +462,12 @@ struct LaneEnd<const W: usize, const N: usize> {
 impl<const W: usize, const N: usize> LaneEnd<W, N> {
     fn outcome(&self, lane: usize) -> Outcome {
         let mut outcome = Outcome {
-            joints: N,
+            joints: self.joints,
             final_position: self.position.map(|x| x.0[lane]),
             final_error_m: self.error.0[lane],
             ..Outcome::default()
         };
-        for j in 0..N {
+        for j in 0..self.joints {
             outcome.final_q[j] = self.q[j].0[lane];
             outcome.final_qd[j] = self.qd[j].0[lane];
         }
@@ -496,20 +490,21 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
     } else {
         FdAlgorithm::CrbaCholesky
     };
+    let n = model.count();
     let dt = Lanes::splat(plan.dt);
     let mut q = [Lanes::ZERO; N];
     for (qj, start) in q.iter_mut().zip(&plan.start_q) {
         *qj = Lanes::splat(*start);
     }
     let mut qd = [Lanes::ZERO; N];
-    for (k, commanded) in plan.commanded_torque().chunks_exact(N).enumerate() {
+    for (k, commanded) in plan.commanded_torque().chunks_exact(n).enumerate() {
         let mut tau = [Lanes::ZERO; N];
-        for_joints!(N, j => {
+        for_joints!(N, n, j => {
             tau[j] = Lanes::splat(commanded[j]);
         });
         if let Some((values, stride, first)) = noise {
-            let step = &values[k * N * stride..(k + 1) * N * stride];
-            for_joints!(N, j => {
+            let step = &values[k * n * stride..(k + 1) * n * stride];
+            for_joints!(N, n, j => {
                 // One bounds check per joint, none per lane.
                 let lanes = &step[j * stride + first..j * stride + first + W];
                 #[allow(clippy::needless_range_loop)]
@@ -519,216 +514,26 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
             });
         }
         let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
-        for_joints!(N, j => {
+        for_joints!(N, n, j => {
             q[j] = dt.mul_add(qd[j], q[j]);
             qd[j] = dt.mul_add(qdd[j], qd[j]);
         });
     }
-    let position = tool_position_lanes(&model.links, model.tool, &q);
+    let position = tool_position_lanes(&model.links[..n], model.tool, &q[..n]);
     let [x, y, z] = plan.desired_point;
     let error = distance_lanes(position, [Lanes::splat(x), Lanes::splat(y), Lanes::splat(z)]);
-    LaneEnd { q, qd, position, error }
+    LaneEnd {
+        joints: n,
+        q,
+        qd,
+        position,
+        error,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::chain::kinematics::tests_support::random_chain;
-    use crate::chain::plan::{ChainTask, Endpoints};
-    use crate::chain::spec::Link;
-    use rand::{RngExt, SeedableRng};
-    use robopt_protocol::{Design, PlanarProblem as Problem, Trajectory};
-
-    fn joint_task(rng: &mut impl rand::Rng, n: usize, duration_s: f64) -> ChainTask {
-        let mut q = || (0..n).map(|_| rng.random_range(-1.5..1.5)).collect::<Vec<f64>>();
-        ChainTask {
-            trajectory: Trajectory::Quintic,
-            duration_s,
-            endpoints: Endpoints::Joint {
-                start_q: q(),
-                destination_q: q(),
-            },
-        }
-    }
-
-    /// 11 runs (a full batch and a padded one) of random corners of a
-    /// random chain with friction.
-    fn setup(rng: &mut impl rand::Rng, n: usize) -> (Plan, Vec<Chain>, Vec<Vec<f64>>) {
-        let mut nominal = random_chain(rng, n);
-        for link in nominal.links_mut() {
-            link.friction = rng.random_range(0.0..0.3);
-        }
-        let plan = Plan::new(&nominal, &joint_task(rng, n, 0.15), 0.001).unwrap();
-        let runs: Vec<Chain> = (0..11)
-            .map(|_| {
-                let mut run = nominal;
-                for link in run.links_mut() {
-                    link.a += rng.random_range(-1e-4..1e-4);
-                    link.m += rng.random_range(-1e-3..1e-3);
-                    link.alpha += rng.random_range(-1e-4..1e-4);
-                }
-                run
-            })
-            .collect();
-        let noise = (0..runs.len())
-            .map(|_| (0..plan.steps() * n).map(|_| rng.random_range(-0.02..0.02)).collect())
-            .collect();
-        (plan, runs, noise)
-    }
-
-    #[test]
-    fn every_lane_has_the_bits_of_the_scalar_path_on_every_isa() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
-        for n in 1..=7 {
-            let (plan, runs, noise) = setup(&mut rng, n);
-            let mut lanes_noise = RunNoise::new(runs.len(), plan.steps(), n);
-            for (r, realisation) in noise.iter().enumerate() {
-                lanes_noise.set_run(r, realisation).unwrap();
-            }
-            for algorithm in [FdAlgorithm::Aba, FdAlgorithm::CrbaCholesky] {
-                for with_noise in [false, true] {
-                    let scalar: Vec<Outcome> = runs
-                        .iter()
-                        .zip(&noise)
-                        .map(|(run, n)| {
-                            simulate_with(algorithm, &plan, run, with_noise.then_some(n.as_slice())).unwrap()
-                        })
-                        .collect();
-                    for isa in Isa::available() {
-                        let mut out = vec![Outcome::default(); runs.len()];
-                        let noise = with_noise.then_some(&lanes_noise);
-                        simulate_runs_on(isa, algorithm, &plan, &runs, noise, &mut out).unwrap();
-                        for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
-                            let bits = |o: &Outcome| {
-                                let mut b: Vec<u64> =
-                                    o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
-                                b.extend(o.final_position.map(f64::to_bits));
-                                b.push(o.final_error_m.to_bits());
-                                b
-                            };
-                            assert_eq!(
-                                bits(lane),
-                                bits(one),
-                                "n {n} {algorithm:?} {isa:?} noise {with_noise} run {r}"
-                            );
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn the_observed_simulation_has_the_bits_of_the_kernel_and_shows_every_step() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
-        for n in [1, 3, 6, 7] {
-            let (plan, runs, noise) = setup(&mut rng, n);
-            let mut seen = Vec::new();
-            let observed = simulate_observed(&plan, &runs[1], Some(&noise[1]), |k, q, _, tau| {
-                seen.push((k, q[0], tau[n - 1]))
-            })
-            .unwrap();
-            let plain = simulate(&plan, &runs[1], Some(&noise[1])).unwrap();
-            assert_eq!(observed, plain, "n {n}");
-            assert_eq!(seen.len(), plan.steps());
-            assert_eq!(seen[0].1, plan.start_q[0]);
-            let last = plan.steps() - 1;
-            assert_eq!(
-                seen[last].2,
-                plan.commanded_torque()[last * n + n - 1] + noise[1][last * n + n - 1]
-            );
-        }
-    }
-
-    #[test]
-    fn both_algorithms_simulate_the_same_motion() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(32);
-        for n in 1..=7 {
-            let (plan, runs, noise) = setup(&mut rng, n);
-            let aba = simulate_with(FdAlgorithm::Aba, &plan, &runs[0], Some(&noise[0])).unwrap();
-            let crba = simulate_with(FdAlgorithm::CrbaCholesky, &plan, &runs[0], Some(&noise[0])).unwrap();
-            assert!((aba.final_error_m - crba.final_error_m).abs() < 1e-12, "n {n}");
-            for (a, c) in aba.final_q().iter().zip(crba.final_q()) {
-                assert!((a - c).abs() < 1e-12, "n {n}");
-            }
-        }
-    }
-
-    #[test]
-    fn the_nominal_arm_without_noise_lands_within_a_shrinking_integration_error() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(33);
-        let mut nominal = random_chain(&mut rng, 3);
-        for link in nominal.links_mut() {
-            link.friction = 0.5;
-        }
-        let task = joint_task(&mut rng, 3, 0.5);
-        let error = |dt: f64| {
-            let plan = Plan::new(&nominal, &task, dt).unwrap();
-            simulate(&plan, &nominal, None).unwrap().final_error_m
-        };
-        // Explicit Euler is first order: 10× smaller dt, about 10× smaller error.
-        let ratio = error(1e-3) / error(1e-4);
-        assert!((5.0..20.0).contains(&ratio), "ratio {ratio}");
-    }
-
-    /// SPEC §7: the planar 2R of §2 is the chain n = 2, a = (l1, l2),
-    /// d = α = θ = 0, gravity [0, −9.81, 0]; its simulations agree with the
-    /// closed-form model to about 1e-13.
-    #[test]
-    fn the_planar_2r_as_a_chain_equals_the_planar_model() {
-        let problem = Problem::default();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(34);
-        for _ in 0..10 {
-            let design = Design::new(
-                rng.random_range(0.3..0.6),
-                rng.random_range(0.3..0.6),
-                rng.random_range(1.0..5.0),
-                rng.random_range(1.0..5.0),
-            );
-            let actual = Design::new(design.l1 + 1e-4, design.l2 - 1e-4, design.m1 - 1e-3, design.m2 + 1e-3);
-            let planar_plan = crate::simulation::CommandPlan::new(&problem, design).unwrap();
-            let ik = |p| crate::kinematics::inverse_kinematics(design.l1, design.l2, p, 1).unwrap();
-            let (qs, qf) = (ik(problem.task.start), ik(problem.task.destination));
-            let chain_of = |d: Design| {
-                Chain::new(&[
-                    Link::new(d.l1, 0.0, 0.0, 0.0, d.m1).with_friction(problem.simulation.friction[0]),
-                    Link::new(d.l2, 0.0, 0.0, 0.0, d.m2).with_friction(problem.simulation.friction[1]),
-                ])
-                .unwrap()
-                .with_gravity([0.0, -problem.simulation.gravity, 0.0])
-            };
-            let task = ChainTask {
-                trajectory: problem.task.trajectory,
-                duration_s: problem.task.duration,
-                endpoints: Endpoints::Joint {
-                    start_q: vec![qs[0], qs[1]],
-                    destination_q: vec![qf[0], qf[1]],
-                },
-            };
-            let plan = Plan::new(&chain_of(design), &task, problem.simulation.dt).unwrap();
-            let noise2 = crate::disturbance::realisation(3, 0, 0, [0.01, 0.02], 0.8, plan.steps());
-            let noise: Vec<f64> = noise2.iter().flatten().copied().collect();
-            for with_noise in [false, true] {
-                let planar = crate::simulation::simulate(
-                    &planar_plan,
-                    &crate::dynamics::Arm::new(actual, &problem.simulation),
-                    with_noise.then_some(noise2.as_slice()),
-                );
-                let general = simulate(&plan, &chain_of(actual), with_noise.then_some(noise.as_slice())).unwrap();
-                let deviation = (general.final_error_m - planar.final_error_m).abs();
-                assert!(
-                    deviation <= 1e-13 || deviation <= 1e-11 * planar.final_error_m,
-                    "{design:?}: {} vs {}",
-                    general.final_error_m,
-                    planar.final_error_m
-                );
-                for j in 0..2 {
-                    assert!((general.final_q()[j] - planar.final_q[j]).abs() < 1e-12);
-                    assert!((general.final_position[j] - planar.final_position[j]).abs() < 1e-13);
-                }
-            }
-        }
-    }
 
     #[test]
     fn a_reshaped_noise_has_each_runs_values_and_zeros_past_the_last_run() {
@@ -761,28 +566,5 @@ mod tests {
                 );
             }
         }
-    }
-
-    #[test]
-    fn inconsistent_calls_are_refused_not_run() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(35);
-        let (plan, runs, noise) = setup(&mut rng, 3);
-        let other = random_chain(&mut rng, 4);
-        assert!(matches!(
-            simulate(&plan, &other, None),
-            Err(SimulationError::JointCount { got: 4, want: 3, .. })
-        ));
-        assert!(simulate(&plan, &runs[0], Some(&noise[0][1..])).is_err());
-        let mut bad = runs[0];
-        bad.links_mut()[1].m = -1.0;
-        assert!(matches!(
-            simulate(&plan, &bad, None),
-            Err(SimulationError::Chain { .. })
-        ));
-        let mut out = vec![Outcome::default(); 2];
-        assert!(simulate_runs(&plan, &runs, None, &mut out).is_err());
-        let mut out = vec![Outcome::default(); runs.len()];
-        let wrong = RunNoise::new(runs.len(), plan.steps() + 1, 3);
-        assert!(simulate_runs(&plan, &runs, Some(&wrong), &mut out).is_err());
     }
 }

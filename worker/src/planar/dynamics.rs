@@ -1,5 +1,5 @@
 //! Lagrange–Euler dynamics of the planar RR arm with uniform thin-rod links
-//! (centre of mass at li/2, inertia mi·li²/12) and viscous friction (SPEC §2).
+//! (centre of mass at li/2, inertia mi·li²/12) and viscous friction (docs/model.md §2).
 
 use nalgebra::{Matrix2, Vector2};
 use robopt_protocol::{Design, SimulationSettings};

@@ -1,4 +1,4 @@
-//! The cost of one design of the planar 2R arm (SPEC §2 "Robust cost"): by
+//! The cost of one design of the planar 2R arm (docs/model.md §2 "Robust cost"): by
 //! default the mean final error over the 8 L8 tolerance corners, each with
 //! its own torque-disturbance realisation; in the deterministic case, the
 //! error of one simulation of the nominal arm without disturbance; or what
@@ -6,12 +6,13 @@
 
 use robopt_protocol::{Design, PlanarProblem, Redraw};
 
-use crate::chain_cost::fill_ar1_joints;
-use crate::constraints::{self, Feasibility};
-use crate::corners::{FACTOR_COLUMNS, L8};
+use crate::disturbance::fill_ar1_joints;
 use crate::estimator::{DrawCache, Simulations, MAX_CACHED_BYTES};
-use crate::kernel::{simulate_lanes, LaneArms, LaneNoise};
-use crate::simulation::{CommandPlan, Unreachable};
+use crate::feasibility::Feasibility;
+use crate::planar::constraints;
+use crate::planar::corners::{FACTOR_COLUMNS, L8};
+use crate::planar::lanes::{simulate_lanes, LaneArms, LaneNoise};
+use crate::planar::simulation::{CommandPlan, Unreachable};
 
 /// Lanes of the planar kernel.
 const LANES: usize = 8;
@@ -216,8 +217,8 @@ mod tests {
     use super::*;
 
     use crate::disturbance;
-    use crate::dynamics::Arm;
-    use crate::simulation::simulate;
+    use crate::planar::dynamics::Arm;
+    use crate::planar::simulation::simulate;
     use crate::CostModel;
     use robopt_protocol::Problem;
 

@@ -14,9 +14,11 @@
 use nalgebra::Vector2;
 use robopt_protocol::{Design, SimulationSettings};
 
-use crate::dynamics::Arm;
-use crate::simulation::CommandPlan;
-use crate::trajectory::JointTrajectory;
+pub use robopt_kernel::isa::{Isa, ISA_VARIABLE};
+
+use crate::planar::dynamics::Arm;
+use crate::planar::simulation::CommandPlan;
+use crate::planar::trajectory::JointTrajectory;
 use crate::trig::sincos;
 
 /// The constants of N built arms, one per lane (see [`Arm`]).
@@ -66,12 +68,12 @@ pub struct LaneOutcome<const N: usize> {
 
 impl<const N: usize> LaneOutcome<N> {
     /// Each lane's final error, m, or +∞ where its simulation diverged
-    /// ([`crate::simulation::diverged`]) — the errors a cost uses.
+    /// ([`robopt_kernel::diverged`]) — the errors a cost uses.
     pub fn errors(&self, plan: &CommandPlan) -> [f64; N] {
         std::array::from_fn(|l| {
             let q = [self.final_q[0][l], self.final_q[1][l]];
             let qd = [self.final_qd[0][l], self.final_qd[1][l]];
-            if crate::simulation::diverged(plan.start_q.as_slice(), &q, &qd) {
+            if robopt_kernel::diverged(plan.start_q.as_slice(), &q, &qd) {
                 f64::INFINITY
             } else {
                 self.final_error_m[l]
@@ -117,98 +119,6 @@ impl LaneNoise {
         for (k, n) in realisation.iter().enumerate() {
             self.values[(k * 2) * lanes + lane] = n[0];
             self.values[(k * 2 + 1) * lanes + lane] = n[1];
-        }
-    }
-}
-
-/// The environment variable that picks the kernels' instruction set
-/// (`avx512`, `avx2` or `baseline`) instead of the best one.
-pub const ISA_VARIABLE: &str = "ROBOPT_ISA";
-
-/// The instruction sets the kernel is compiled for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Isa {
-    Avx512,
-    Avx2,
-    Baseline,
-}
-
-impl Isa {
-    /// Whether this processor can run the kernel compiled for `self`: the
-    /// AVX2 path is compiled for AVX2 *and* FMA, so it needs both.
-    pub fn is_supported(self) -> bool {
-        match self {
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
-            #[cfg(not(target_arch = "x86_64"))]
-            Isa::Avx512 | Isa::Avx2 => false,
-            Isa::Baseline => true,
-        }
-    }
-
-    /// The one the kernels use: the best this processor has, or the one
-    /// [`ISA_VARIABLE`] names ([`Isa::chosen`]; a value that names none this
-    /// processor runs is ignored here, and refused by the programs'
-    /// start-up check).
-    pub fn detect() -> Isa {
-        static CHOSEN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| Isa::chosen().ok().flatten().unwrap_or_else(Isa::best))
-    }
-
-    /// The best one this processor has.
-    pub fn best() -> Isa {
-        [Isa::Avx512, Isa::Avx2]
-            .into_iter()
-            .find(|isa| isa.is_supported())
-            .unwrap_or(Isa::Baseline)
-    }
-
-    /// The instruction set [`ISA_VARIABLE`] asks for, if set: every one
-    /// gives the same bits, so this only changes the speed (`baseline`
-    /// runs the chain's runs one by one on the scalar path).
-    pub fn chosen() -> Result<Option<Isa>, String> {
-        let Some(value) = std::env::var_os(ISA_VARIABLE) else {
-            return Ok(None);
-        };
-        let value = value.to_string_lossy();
-        let spellings = |isas: &[Isa]| isas.iter().map(|isa| isa.key()).collect::<Vec<_>>().join(", ");
-        let all = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
-        let Some(isa) = all.into_iter().find(|isa| isa.key() == value) else {
-            return Err(format!("{ISA_VARIABLE} = '{value}': not one of {}", spellings(&all)));
-        };
-        if !isa.is_supported() {
-            return Err(format!(
-                "{ISA_VARIABLE} = '{value}': this processor does not run it (it runs {})",
-                spellings(&Isa::available())
-            ));
-        }
-        Ok(Some(isa))
-    }
-
-    /// How [`ISA_VARIABLE`] names it.
-    pub fn key(self) -> &'static str {
-        match self {
-            Isa::Avx512 => "avx512",
-            Isa::Avx2 => "avx2",
-            Isa::Baseline => "baseline",
-        }
-    }
-
-    /// Every one this processor can run.
-    pub fn available() -> Vec<Isa> {
-        [Isa::Avx512, Isa::Avx2, Isa::Baseline]
-            .into_iter()
-            .filter(|isa| isa.is_supported())
-            .collect()
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Isa::Avx512 => "avx512",
-            Isa::Avx2 => "avx2",
-            Isa::Baseline => "x86-64 baseline",
         }
     }
 }
@@ -358,10 +268,10 @@ fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&
     };
     for l in 0..N {
         let position =
-            crate::kinematics::forward_kinematics(arms.l1[l], arms.l2[l], nalgebra::Vector2::new(q1[l], q2[l]));
+            crate::planar::kinematics::forward_kinematics(arms.l1[l], arms.l2[l], nalgebra::Vector2::new(q1[l], q2[l]));
         outcome.final_position[0][l] = position[0];
         outcome.final_position[1][l] = position[1];
-        outcome.final_error_m[l] = crate::kinematics::distance(position, plan.destination);
+        outcome.final_error_m[l] = crate::planar::kinematics::distance(position, plan.destination);
     }
     outcome
 }
@@ -369,9 +279,9 @@ fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::corners::corner_designs;
     use crate::disturbance::realisation;
-    use crate::simulation::simulate;
+    use crate::planar::corners::corner_designs;
+    use crate::planar::simulation::simulate;
     use robopt_protocol::PlanarProblem;
 
     fn setup(duration: f64) -> (PlanarProblem, CommandPlan, [Design; 8], Vec<Vec<[f64; 2]>>) {

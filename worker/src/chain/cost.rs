@@ -1,4 +1,4 @@
-//! The cost of one design of a DH chain (SPEC §7): the runs of the
+//! The cost of one design of a DH chain (docs/model.md §7): the runs of the
 //! orthogonal array its noise factors pick, each with its own AR(1) torque
 //! disturbance over all n joints, simulated eight at a time in the chain's
 //! lane kernel; the cost is the mean of the runs' final errors.
@@ -10,10 +10,11 @@ use crate::chain::{
     self, Body, Chain, ChainError, ChainTask, Endpoints, Link, OrthogonalArray, Outcome, Parameter, ParameterKey, Plan,
     PlanError, RunNoise,
 };
-use crate::constraints::Feasibility;
 use crate::cost::CannotSimulate;
+use crate::disturbance::fill_ar1_joints;
 use crate::estimator::{DrawCache, Simulations, MAX_CACHED_BYTES};
-use crate::simulation::diverged;
+use crate::feasibility::Feasibility;
+use robopt_kernel::diverged;
 
 /// The chain's parameter of a problem's key.
 pub fn parameter_key(key: Key) -> ParameterKey {
@@ -23,6 +24,8 @@ pub fn parameter_key(key: Key) -> ParameterKey {
         Key::Alpha => ParameterKey::Alpha,
         Key::Theta => ParameterKey::Theta,
         Key::M => ParameterKey::M,
+        Key::Kp => ParameterKey::Kp,
+        Key::Kd => ParameterKey::Kd,
     }
 }
 
@@ -81,6 +84,8 @@ pub fn try_nominal_chain(problem: &DhProblem, design: &[f64]) -> Result<Chain, C
             Key::Alpha => link.alpha = x,
             Key::Theta => link.theta = x,
             Key::M => link.m = x,
+            Key::Kp => link.kp = x,
+            Key::Kd => link.kd = x,
         }
     }
     // The problem's validation bounded the link count to 1 … 7; the values
@@ -108,7 +113,7 @@ pub fn chain_task(problem: &DhProblem) -> ChainTask {
         },
     };
     ChainTask {
-        trajectory: problem.task.trajectory,
+        trajectory: crate::planar::trajectory::time_law_of(problem.task.trajectory),
         duration_s: problem.task.duration,
         endpoints,
     }
@@ -127,7 +132,7 @@ pub fn noise_factors(problem: &DhProblem) -> Vec<chain::NoiseFactor> {
 }
 
 /// The array the problem's noise factors pick: the smallest two-level
-/// array of SPEC §7 (L1, one nominal run, without factors).
+/// array of docs/model.md §7 (L1, one nominal run, without factors).
 fn array_of(problem: &DhProblem) -> OrthogonalArray {
     // Validation caps the factors at 32 (L64), far inside what an array holds.
     OrthogonalArray::for_factors(problem.noise_factors().len())
@@ -140,27 +145,6 @@ pub fn wrong_length(design: &[f64], variables: usize) -> String {
         "the design has {} values; the problem has {variables} variables",
         design.len()
     )
-}
-
-/// Fills `out` (step-major: entry `k·n + j` is n_k of joint j) with one
-/// AR(1) realisation per joint drawn from `rng`: each step draws joint 1's
-/// standard normal, then joint 2's, … joint n's, and
-/// `n_0 = σj z_0`, `n_k = φ n_{k−1} + σj √(1−φ²) z_k`. For n = 2 these are
-/// the bits of [`disturbance::fill_ar1`].
-pub fn fill_ar1_joints(rng: &mut rand_chacha::ChaCha8Rng, sigma: &[f64], phi: f64, out: &mut [f64]) {
-    use rand_distr::{Distribution, StandardNormal};
-    let n = sigma.len();
-    let innovation = (1.0 - phi * phi).sqrt();
-    for k in 0..out.len() / n {
-        for j in 0..n {
-            let z: f64 = StandardNormal.sample(rng);
-            out[k * n + j] = if k == 0 {
-                sigma[j] * z
-            } else {
-                phi * out[(k - 1) * n + j] + sigma[j] * innovation * z
-            };
-        }
-    }
 }
 
 /// The last plan built, for the design it was built for (a candidate's
@@ -467,7 +451,7 @@ pub fn feasibility(problem: &DhProblem, design: &[f64]) -> Feasibility {
             reasons.push(format!(
                 "{} = {} {} is outside its bounds [{low}, {high}]",
                 variable.name,
-                crate::constraints::Shown(value),
+                crate::feasibility::Shown(value),
                 variable.key.unit()
             ));
         }

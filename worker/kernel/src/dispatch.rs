@@ -1,6 +1,6 @@
 //! From run-time facts to compile-time code: the joint count n to the
 //! const-generic N = 1 … 7 instance (the instruction set is
-//! [`crate::kernel::Isa`]'s).
+//! [`crate::isa::Isa`]'s).
 
 /// `with_joints!(n, N => expr)` evaluates `expr` with a `const N: usize`
 /// equal to n (1 … 7), `None` for any other n.

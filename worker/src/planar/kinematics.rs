@@ -1,4 +1,4 @@
-//! Forward and inverse kinematics of the planar RR arm (SPEC §2). Joint
+//! Forward and inverse kinematics of the planar RR arm (docs/model.md §2). Joint
 //! angles are measured from +x, θ2 relative to link 1.
 
 use nalgebra::Vector2;

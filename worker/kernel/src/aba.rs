@@ -1,10 +1,10 @@
-//! Forward dynamics by Featherstone's articulated-body algorithm (SPEC §7
+//! Forward dynamics by Featherstone's articulated-body algorithm (docs/model.md §7
 //! "Dynamics": Pinocchio's `aba` at τ − B q̇), on lanes.
 
-use super::lanes::Lanes;
-use super::model::LaneModel;
-use super::spatial::{ArticulatedInertia, AxisRotation, Spatial};
-use super::unroll::{for_joints, for_joints_rev};
+use crate::lanes::Lanes;
+use crate::model::LaneModel;
+use crate::spatial::{ArticulatedInertia, AxisRotation, Spatial};
+use crate::unroll::{for_joints, for_joints_rev};
 
 /// `U = I^A S` for `S = (e_z, 0)`: the angular-z column `(A e_z; Bᵀ e_z)`.
 #[inline(always)]
@@ -46,10 +46,11 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     qd: &[Lanes<W>; N],
     tau: &[Lanes<W>; N],
 ) -> [Lanes<W>; N] {
+    let n = model.count();
     let mut bias_acceleration = [Spatial::default(); N];
     let mut bias_force = [Spatial::default(); N];
     let mut velocity = Spatial::default();
-    for_joints!(N, i => {
+    for_joints!(N, n, i => {
         let mut v = if i == 0 {
             Spatial::default()
         } else {
@@ -69,10 +70,10 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
     let mut reduced_torque = [Lanes::ZERO; N];
     let mut child_inertia = ArticulatedInertia::default();
     let mut child_force = Spatial::default();
-    for_joints_rev!(N, i => {
+    for_joints_rev!(N, n, i => {
         let mut ia = model.joints[i].body.to_articulated();
         let mut p = bias_force[i];
-        if i + 1 < N {
+        if i + 1 < n {
             ia.add_assign(&child_inertia);
             p = p.add(&child_force);
         }
@@ -100,7 +101,7 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
         acceleration.linear[k] = -model.gravity[k];
     }
     let mut qdd = [Lanes::ZERO; N];
-    for_joints!(N, i => {
+    for_joints!(N, n, i => {
         let mut a = model.motion_in(i, &rotations[i], &acceleration);
         if i > 0 {
             a = a.add(&bias_acceleration[i]);
@@ -117,11 +118,12 @@ pub fn forward_dynamics<const W: usize, const N: usize>(
 /// pivots of M factored tip first (det M = Π D_i); a `D_i ≈ 0` names link i
 /// as the one without inertia about its axis.
 pub fn articulated_pivots<const N: usize>(model: &LaneModel<1, N>, rotations: &[AxisRotation<1>; N]) -> [f64; N] {
+    let n = model.count();
     let mut pivots = [0.0; N];
     let mut child_inertia = ArticulatedInertia::default();
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let mut ia = model.joints[i].body.to_articulated();
-        if i + 1 < N {
+        if i + 1 < n {
             ia.add_assign(&child_inertia);
         }
         pivots[i] = ia.a[2][2].0[0];

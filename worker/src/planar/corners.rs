@@ -1,5 +1,5 @@
 //! The Taguchi L8(2⁷) orthogonal array and the tolerance corners it picks
-//! (SPEC §2).
+//! (docs/model.md §2).
 
 use robopt_protocol::Design;
 

@@ -1,4 +1,4 @@
-//! Kinematics of a serial chain (SPEC §7 "Chain", "Task"):
+//! Kinematics of a serial chain (docs/model.md §7 "Chain", "Task"):
 //! `A_i = Rz(q_i + θ_i) · Tz(d_i) · Tx(a_i) · Rx(α_i)`, the tool point, its
 //! 3×n position Jacobian, and position-only inverse kinematics by damped
 //! least squares. Only IEEE operations and [`crate::trig::sincos`], so the
@@ -6,10 +6,10 @@
 
 use nalgebra::{Matrix3, Matrix3xX, Vector3};
 
-use super::lanes::Lanes;
-use super::model::LinkGeometry;
-use super::spatial::{rotate_out, AxisRotation, Vec3};
-use super::spec::{Chain, ChainError, MAX_JOINTS};
+use crate::lanes::Lanes;
+use crate::model::LinkGeometry;
+use crate::spatial::{rotate_out, AxisRotation, Vec3};
+use crate::spec::{Chain, ChainError, MAX_JOINTS};
 
 /// λ of the damped least squares, m.
 pub const IK_DAMPING: f64 = 1e-4;
@@ -22,7 +22,7 @@ pub const IK_MAX_UPDATES: usize = 200;
 
 impl<const W: usize> LinkGeometry<W> {
     /// One link's geometry in every lane.
-    pub fn splat(link: &super::spec::Link) -> Self {
+    pub fn splat(link: &crate::spec::Link) -> Self {
         let (sin, cos) = crate::trig::sincos(link.alpha);
         LinkGeometry {
             a: Lanes::splat(link.a),
@@ -159,121 +159,5 @@ pub fn inverse_kinematics(chain: &Chain, target: [f64; 3], seed: &[f64]) -> Resu
             *qi += di;
         }
         update += 1;
-    }
-}
-
-#[cfg(test)]
-pub(crate) mod tests_support {
-    use super::*;
-    use crate::chain::spec::Link;
-    use rand::RngExt;
-
-    /// A random chain of cylinders (never singular) with a tool offset.
-    pub(crate) fn random_chain(rng: &mut impl rand::Rng, n: usize) -> Chain {
-        let links: Vec<Link> = (0..n)
-            .map(|_| {
-                Link::new(
-                    rng.random_range(-0.5..0.5),
-                    rng.random_range(-0.3..0.3),
-                    rng.random_range(-3.0..3.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(0.5..4.0),
-                )
-                .with_radius(rng.random_range(0.01..0.05))
-            })
-            .collect();
-        Chain::new(&links).unwrap().with_tool([
-            rng.random_range(-0.1..0.1),
-            rng.random_range(-0.1..0.1),
-            rng.random_range(-0.1..0.1),
-        ])
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::tests_support::random_chain;
-    use super::*;
-    use rand::{RngExt, SeedableRng};
-
-    #[test]
-    fn the_jacobian_is_the_derivative_of_the_tool_position() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for n in 1..=7 {
-            let chain = random_chain(&mut rng, n);
-            let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
-            let j = jacobian(&chain, &q).unwrap();
-            let h = 1e-6;
-            for i in 0..n {
-                let (mut plus, mut minus) = (q.clone(), q.clone());
-                plus[i] += h;
-                minus[i] -= h;
-                let p = forward_kinematics(&chain, &plus).unwrap();
-                let m = forward_kinematics(&chain, &minus).unwrap();
-                for r in 0..3 {
-                    let fd = (p[r] - m[r]) / (2.0 * h);
-                    assert!(
-                        (fd - j[(r, i)]).abs() < 1e-8,
-                        "n {n} column {i} row {r}: {fd} vs {}",
-                        j[(r, i)]
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn the_tool_position_is_the_product_of_the_dh_matrices() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        for n in 1..=7 {
-            let chain = random_chain(&mut rng, n);
-            let q: Vec<f64> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
-            let mut t = nalgebra::Matrix4::<f64>::identity();
-            for (link, qi) in chain.links().iter().zip(&q) {
-                let (c, s) = ((qi + link.theta).cos(), (qi + link.theta).sin());
-                let (ca, sa) = (link.alpha.cos(), link.alpha.sin());
-                #[rustfmt::skip]
-                let a = nalgebra::Matrix4::new(
-                    c, -s * ca, s * sa, link.a * c,
-                    s, c * ca, -c * sa, link.a * s,
-                    0.0, sa, ca, link.d,
-                    0.0, 0.0, 0.0, 1.0,
-                );
-                t *= a;
-            }
-            let want = t * nalgebra::Vector4::new(chain.tool[0], chain.tool[1], chain.tool[2], 1.0);
-            let got = forward_kinematics(&chain, &q).unwrap();
-            for r in 0..3 {
-                assert!((got[r] - want[r]).abs() < 1e-14, "n {n}: {got:?} vs {want}");
-            }
-        }
-    }
-
-    #[test]
-    fn inverse_kinematics_reaches_a_reachable_point_and_refuses_a_far_one() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        for n in 3..=7 {
-            let chain = random_chain(&mut rng, n);
-            let goal: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let target = forward_kinematics(&chain, &goal).unwrap();
-            let seed: Vec<f64> = goal.iter().map(|g| g + rng.random_range(-0.2..0.2)).collect();
-            let solution = inverse_kinematics(&chain, target, &seed).unwrap();
-            assert!(solution.residual_m <= IK_TOLERANCE);
-            let back = forward_kinematics(&chain, &solution.q).unwrap();
-            assert!(distance(back, target) <= IK_TOLERANCE);
-            let far = inverse_kinematics(&chain, [10.0, 0.0, 0.0], &seed).unwrap_err();
-            assert!(
-                matches!(far, IkError::Unreachable { residual_m } if residual_m > 5.0),
-                "{far}"
-            );
-        }
-    }
-
-    #[test]
-    fn a_seed_on_the_target_takes_no_update() {
-        let chain = random_chain(&mut rand_chacha::ChaCha8Rng::seed_from_u64(10), 3);
-        let q = [0.3, -0.2, 0.5];
-        let solution = inverse_kinematics(&chain, forward_kinematics(&chain, &q).unwrap(), &q).unwrap();
-        assert_eq!((solution.iterations, solution.q.as_slice()), (0, &q[..]));
     }
 }
