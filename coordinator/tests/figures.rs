@@ -836,7 +836,7 @@ fn assert_arm_figure(problem: &robopt_protocol::PlanarProblem, design: Design, s
         (ix_scale + iy_scale).abs() < 0.01 * ix_scale,
         "{name}: the inset's scales"
     );
-    let spread = plot::destination_spread(problem, design, seed).unwrap();
+    let spread = plot::destination_spread(problem, &design.to_array(), seed).unwrap();
     let ends: Vec<(f64, f64)> = figure
         .dots
         .iter()

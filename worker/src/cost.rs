@@ -5,7 +5,7 @@
 //! errors. The planar arm's closed-form model is [`PlanarCost`]; a DH chain
 //! is costed by the general chain's kernel.
 
-use robopt_protocol::{Design, Problem};
+use robopt_protocol::Problem;
 
 use crate::chain::cost::ChainCost;
 use crate::estimator::objective_value;
@@ -54,16 +54,17 @@ pub struct Evaluation {
     pub cost: Option<f64>,
     /// The runs whose simulation diverged ([`robopt_kernel::diverged`]).
     pub diverged_runs: Vec<usize>,
+    /// The error of the design itself (every noise factor nominal, no
+    /// disturbance; docs/model.md §8), m; +∞ where it diverged, None when
+    /// it cannot be simulated.
+    pub nominal_error_m: Option<f64>,
 }
 
 /// Whether `design` (the problem's variables in order) may be simulated:
 /// its bounds, the reach of both task points, the joint limits at them.
 pub fn feasibility(problem: &Problem, design: &[f64]) -> Feasibility {
     match problem {
-        Problem::Planar(p) => match planar_design(design) {
-            Some(d) => crate::planar::constraints::check(p, d),
-            None => wrong_length(design, 4),
-        },
+        Problem::Planar(p) => crate::planar::constraints::check(p, design),
         Problem::Dh(p) => crate::chain::cost::feasibility(p, design),
     }
 }
@@ -110,7 +111,7 @@ impl CostModel {
     /// Values a design vector has.
     pub fn variables(&self) -> usize {
         match self {
-            CostModel::Planar(_) => 4,
+            CostModel::Planar(m) => 4 + m.problem().control.variables().len(),
             CostModel::Chain(m) => m.variables(),
         }
     }
@@ -127,10 +128,7 @@ impl CostModel {
     /// in order).
     pub fn feasibility(&self, design: &[f64]) -> Feasibility {
         match self {
-            CostModel::Planar(m) => match planar_design(design) {
-                Some(d) => m.feasibility(d),
-                None => wrong_length(design, 4),
-            },
+            CostModel::Planar(m) => m.feasibility(design),
             CostModel::Chain(m) => crate::chain::cost::feasibility(m.problem(), design),
         }
     }
@@ -149,13 +147,21 @@ impl CostModel {
         out: &mut [f64],
     ) -> Result<(), CannotSimulate> {
         match self {
-            CostModel::Planar(m) => {
-                let d = planar_design(design)
-                    .ok_or_else(|| CannotSimulate(format!("{} values for l1, l2, m1, m2", design.len())))?;
-                m.corner_errors(d, replicate, runs, out)
-                    .map_err(|e| CannotSimulate(e.to_string()))
-            }
+            CostModel::Planar(m) => m
+                .corner_errors(design, replicate, runs, out)
+                .map_err(|e| CannotSimulate(e.to_string())),
             CostModel::Chain(m) => m.corner_errors(design, replicate, runs, out),
+        }
+    }
+
+    /// The nominal error of `design` (docs/model.md §8): one simulation of
+    /// the design itself, every noise factor nominal, no disturbance, the
+    /// problem's controller, integrator and error measure (`final` under
+    /// `spread`); +∞ where it diverged.
+    pub fn nominal_error(&mut self, design: &[f64]) -> Result<f64, CannotSimulate> {
+        match self {
+            CostModel::Planar(m) => m.nominal_error(design).map_err(|e| CannotSimulate(e.to_string())),
+            CostModel::Chain(m) => m.nominal_error(design),
         }
     }
 
@@ -167,21 +173,16 @@ impl CostModel {
         let robust = *self.robust();
         let (array, columns, parameter_names, run_parameters) = match self {
             CostModel::Planar(m) => {
-                let nominal = planar_design(design).unwrap_or(Design::new(0.0, 0.0, 0.0, 0.0));
-                let corners = m.corner_designs(nominal);
+                let values = m.corner_values(design);
                 let (array, columns) = if m.is_deterministic() {
                     ("nominal".to_string(), Vec::new())
                 } else if robust.estimator == robopt_protocol::Estimator::Oa {
-                    ("L8".to_string(), crate::planar::corners::FACTOR_COLUMNS.to_vec())
+                    let array = crate::planar::cost::array_of(m.problem());
+                    (array.name(), array.factor_columns().to_vec())
                 } else {
                     (robust.estimator.name().to_string(), Vec::new())
                 };
-                let names = robopt_protocol::design::PARAMETERS
-                    .iter()
-                    .map(|(n, _)| n.to_string())
-                    .collect();
-                let values = corners.iter().map(|d| d.to_array().to_vec()).collect();
-                (array, columns, names, values)
+                (array, columns, m.factor_names(), values)
             }
             CostModel::Chain(m) => m.describe_runs(design),
         };
@@ -197,8 +198,10 @@ impl CostModel {
                 }
                 Err(_) => (Vec::new(), None, None, Vec::new()),
             };
+        let nominal_error_m = self.nominal_error(design).ok();
         Evaluation {
             feasibility,
+            nominal_error_m,
             array,
             estimator: robust.estimator.name().to_string(),
             objective: robust.objective.label(),
@@ -211,20 +214,5 @@ impl CostModel {
             mean_error_m,
             diverged_runs,
         }
-    }
-}
-
-/// The planar design of a vector of four values.
-fn planar_design(design: &[f64]) -> Option<Design> {
-    let [l1, l2, m1, m2]: [f64; 4] = design.try_into().ok()?;
-    Some(Design::new(l1, l2, m1, m2))
-}
-
-fn wrong_length(design: &[f64], wanted: usize) -> Feasibility {
-    let why = crate::chain::cost::wrong_length(design, wanted);
-    Feasibility {
-        violation: f64::MAX,
-        reasons: vec![why.clone()],
-        unreachable: Some(why),
     }
 }

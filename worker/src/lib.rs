@@ -11,6 +11,7 @@ pub mod estimator;
 pub mod feasibility;
 pub mod montecarlo;
 pub mod planar;
+pub mod scheme;
 #[cfg(feature = "serve")]
 pub mod serve;
 pub mod stats;

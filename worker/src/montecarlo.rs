@@ -1,7 +1,9 @@
 //! The Monte Carlo check of a design: does the 8-corner estimate tell the
-//! truth? Each sample builds the arm with l, m drawn from
-//! N(nominal, (tol/3)²) (tol being the ±3σ half-width) and drives it with a
-//! fresh torque disturbance; the statistics of the final error follow.
+//! truth? Each sample builds the arm with every noise factor (lengths,
+//! masses, toleranced gains) drawn from N(nominal, (tol/3)²) (tol being the
+//! ±3σ half-width) and drives it with a fresh torque disturbance; the
+//! statistics of its error in the problem's measure (docs/model.md §8)
+//! follow.
 //!
 //! Sample i draws its design from stream (seed, [`DESIGN_STREAM`], i) and its
 //! disturbance from stream (seed, [`NOISE_STREAM`], i), so the result does
@@ -12,7 +14,10 @@ use robopt_protocol::dh::DhProblem;
 use robopt_protocol::{Design, PlanarProblem, Problem};
 use serde::Serialize;
 
+use robopt_protocol::control::ErrorMeasure;
+
 use crate::disturbance;
+use crate::planar::cost::{arm_of, factors as planar_factors, measured_lanes, nominal_build, Build};
 use crate::planar::lanes::{simulate_lanes, LaneArms, LaneNoise};
 use crate::planar::simulation::CommandPlan;
 use crate::stats::quantile_of_sorted;
@@ -40,29 +45,34 @@ pub struct McStats {
 const LANES: usize = 8;
 
 /// The errors of samples `first .. first + LANES` (some lanes may be past the
-/// end; their results are dropped by the caller).
+/// end; their results are dropped by the caller): l1, l2, m1, m2 and then
+/// each toleranced gain drawn in that order from the sample's stream.
+#[allow(clippy::too_many_arguments)]
 fn batch(
     problem: &PlanarProblem,
     plan: &CommandPlan,
-    nominal: Design,
+    nominal: &Build,
+    factors: &[(usize, f64)],
+    nominal_end: Option<[f64; 2]>,
     seed: u64,
     first: usize,
     noise: &mut LaneNoise,
     scratch: &mut Vec<[f64; 2]>,
 ) -> [f64; LANES] {
-    let sigma = problem.tolerance.as_array().map(|t| t / 3.0);
-    let centre = nominal.to_array();
-    let designs: [Design; LANES] = std::array::from_fn(|l| {
+    let builds: [Build; LANES] = std::array::from_fn(|l| {
         let mut rng = disturbance::stream(seed, DESIGN_STREAM, (first + l) as u32);
-        Design::from_array(std::array::from_fn(|p| {
+        let mut build = *nominal;
+        for &(i, t) in factors {
             let z: f64 = StandardNormal.sample(&mut rng);
-            centre[p] + sigma[p] * z
-        }))
+            build[i] = nominal[i] + t / 3.0 * z;
+        }
+        build
     });
-    let arms = LaneArms::new(&designs, &problem.simulation);
+    let arms = LaneArms::of(&builds.map(|b| arm_of(&b, problem)));
     let d = &problem.disturbance;
+    let measure = problem.task.error;
     if d.is_off() {
-        return simulate_lanes(plan, &arms, None).errors(plan);
+        return measured_lanes(plan, &simulate_lanes(plan, &arms, None), measure, nominal_end);
     }
     let steps = plan.steps();
     scratch.resize(steps, [0.0; 2]);
@@ -72,7 +82,7 @@ fn batch(
         disturbance::fill_ar1(&mut rng, d.torque_sigma, d.phi, scratch);
         noise.set_lane(LANES, l, scratch);
     }
-    simulate_lanes(plan, &arms, Some(noise)).errors(plan)
+    measured_lanes(plan, &simulate_lanes(plan, &arms, Some(noise)), measure, nominal_end)
 }
 
 /// Why a Monte Carlo check gave no statistics.
@@ -122,12 +132,7 @@ pub fn monte_carlo_errors_until(
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<f64>, McError> {
     match problem {
-        Problem::Planar(p) => {
-            let [l1, l2, m1, m2]: [f64; 4] = design
-                .try_into()
-                .map_err(|_| McError::Unreachable(format!("{} values for l1, l2, m1, m2", design.len())))?;
-            planar(p, Design::new(l1, l2, m1, m2), samples, seed, threads, stop)
-        }
+        Problem::Planar(p) => planar(p, design, samples, seed, threads, stop),
         Problem::Dh(p) => chain(p, design, samples, seed, threads, stop),
     }
 }
@@ -197,9 +202,20 @@ fn chain(
         )));
     }
     let nominal = nominal_chain(problem, design);
-    let plan =
-        Plan::new(&nominal, &chain_task(problem), problem.dt).map_err(|e| McError::Unreachable(e.to_string()))?;
+    let scheme = crate::scheme::scheme_of(&Problem::Dh(problem.clone()), false);
+    let plan = Plan::with_scheme(&nominal, &chain_task(problem), problem.dt, scheme)
+        .map_err(|e| McError::Unreachable(e.to_string()))?;
     let factors = noise_factors(problem);
+    let measure = problem.task.error;
+    let nominal_end = if measure == ErrorMeasure::Spread {
+        let mut end = [Outcome::default()];
+        simulate_runs(&plan, std::slice::from_ref(&nominal), None, &mut end)
+            .map_err(|e| McError::Unreachable(e.to_string()))?;
+        let finite = crate::chain::cost::measured(&plan, &end[0], ErrorMeasure::Final, None).is_finite();
+        finite.then_some(end[0].final_position)
+    } else {
+        None
+    };
     let disturbed = problem.torque_sigma.iter().any(|&s| s != 0.0);
     let (steps, joints) = (plan.steps(), plan.joints());
     let batch = |first: usize, out: &mut [f64], s: &mut ChainScratch| {
@@ -231,15 +247,10 @@ fn chain(
         let noise = disturbed.then_some(&s.noise);
         let simulated = simulate_runs(&plan, &s.chains, noise, &mut s.outcomes).is_ok();
         for (l, slot) in out.iter_mut().enumerate() {
-            let o = &s.outcomes[l];
-            *slot = if !simulated
-                || !physical[l]
-                || robopt_kernel::diverged(&plan.start_q, o.final_q(), o.final_qd())
-                || !o.final_error_m.is_finite()
-            {
+            *slot = if !simulated || !physical[l] {
                 f64::INFINITY
             } else {
-                o.final_error_m
+                crate::chain::cost::measured(&plan, &s.outcomes[l], measure, nominal_end)
             };
         }
     };
@@ -249,15 +260,42 @@ fn chain(
 /// The Monte Carlo check of the planar arm.
 fn planar(
     problem: &PlanarProblem,
-    nominal: Design,
+    design: &[f64],
     samples: usize,
     seed: u64,
     threads: usize,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<f64>, McError> {
-    let plan = CommandPlan::new(problem, nominal).map_err(|e| McError::Unreachable(e.to_string()))?;
+    let nominal = nominal_build(problem, design).ok_or_else(|| {
+        McError::Unreachable(crate::chain::cost::wrong_length(
+            design,
+            4 + problem.control.variables().len(),
+        ))
+    })?;
+    let arm = Design::new(nominal[0], nominal[1], nominal[2], nominal[3]);
+    let plan = CommandPlan::new(problem, arm).map_err(|e| McError::Unreachable(e.to_string()))?;
+    let factors = planar_factors(problem);
+    let nominal_end = if problem.task.error == ErrorMeasure::Spread {
+        let mut cost = crate::planar::cost::PlanarCost::new(problem, seed);
+        let run = cost
+            .nominal_run(design)
+            .map_err(|e| McError::Unreachable(e.to_string()))?;
+        run.final_error_m.is_finite().then_some(run.end)
+    } else {
+        None
+    };
     let batch = |first: usize, out: &mut [f64], (noise, scratch): &mut (LaneNoise, Vec<[f64; 2]>)| {
-        out.copy_from_slice(&batch(problem, &plan, nominal, seed, first, noise, scratch));
+        out.copy_from_slice(&batch(
+            problem,
+            &plan,
+            &nominal,
+            &factors,
+            nominal_end,
+            seed,
+            first,
+            noise,
+            scratch,
+        ));
     };
     in_batches(samples, threads, stop, &batch)
 }

@@ -13,7 +13,7 @@ use robopt_protocol::{Design, PlanarProblem, Problem};
 use robopt_worker::planar::cost::PlanarCost;
 use robopt_worker::planar::kinematics::{forward_kinematics, inverse_kinematics};
 use robopt_worker::planar::trajectory::JointTrajectory;
-use robopt_worker::{mean_error, simulate, Arm, CommandPlan, Unreachable};
+use robopt_worker::{mean_error, simulate, CommandPlan, Unreachable};
 
 use super::axis::{linear_ticks, Tick};
 use super::frame::{
@@ -45,23 +45,29 @@ pub struct DestinationSpread {
 /// the first draw of a run that re-draws them.
 pub fn destination_spread(
     problem: &PlanarProblem,
-    design: Design,
+    design: &[f64],
     seed: u64,
 ) -> Result<DestinationSpread, Unreachable> {
-    let plan = CommandPlan::new(problem, design)?;
+    let arm = arm_design(design);
+    let plan = CommandPlan::new(problem, arm)?;
     let d = &problem.disturbance;
     let mut cost = PlanarCost::new(problem, seed);
-    let corners = cost.corner_designs(design);
+    let corners = cost.corner_arms(design);
     let outcomes: Vec<_> = corners
         .iter()
         .enumerate()
         .map(|(s, corner)| {
             let noise = (!d.is_off()).then(|| cost.realisation_of(s, 0));
-            simulate(&plan, &Arm::new(*corner, &problem.simulation), noise.as_deref())
+            simulate(&plan, corner, noise.as_deref())
         })
         .collect();
     let corner_errors_m: Vec<f64> = outcomes.iter().map(|o| o.final_error_m).collect();
-    let nominal = simulate(&plan, &Arm::new(design, &problem.simulation), None);
+    let nominal_build = robopt_worker::planar::cost::nominal_build(problem, design).unwrap_or_default();
+    let nominal = simulate(
+        &plan,
+        &robopt_worker::planar::cost::arm_of(&nominal_build, problem),
+        None,
+    );
     Ok(DestinationSpread {
         desired: problem.task.destination,
         corner_ends: outcomes.iter().map(|o| o.final_position).collect(),
@@ -223,20 +229,29 @@ fn mm(p: [f64; 2], desired: [f64; 2]) -> (f64, f64) {
 /// The SVG of [`arm_motion`].
 pub fn arm_motion_svg(problem: &Problem, design: &[f64], seed: u64) -> Result<String, RunError> {
     match problem {
-        Problem::Planar(p) => match design {
-            &[l1, l2, m1, m2] => planar_motion_svg(p, Design::new(l1, l2, m1, m2), seed),
-            _ => Err(RunError::failed(format!(
-                "a planar design has 4 values, not {}",
-                design.len()
-            ))),
-        },
+        Problem::Planar(p) => {
+            if design.len() < 4 {
+                return Err(RunError::failed(format!(
+                    "a planar design has at least 4 values, not {}",
+                    design.len()
+                )));
+            }
+            planar_motion_svg(p, design, seed)
+        }
         Problem::Dh(p) => super::chain_arm::chain_motion_svg(p, design, seed),
     }
 }
 
-fn planar_motion_svg(problem: &PlanarProblem, design: Design, seed: u64) -> Result<String, RunError> {
+/// l1, l2, m1, m2 of a planar design vector (its first four values).
+fn arm_design(design: &[f64]) -> Design {
+    let at = |i: usize| design.get(i).copied().unwrap_or(f64::NAN);
+    Design::new(at(0), at(1), at(2), at(3))
+}
+
+fn planar_motion_svg(problem: &PlanarProblem, design_vector: &[f64], seed: u64) -> Result<String, RunError> {
     let unreachable = RunError::because("cannot draw the arm");
-    let spread = destination_spread(problem, design, seed).map_err(unreachable)?;
+    let spread = destination_spread(problem, design_vector, seed).map_err(unreachable)?;
+    let design = arm_design(design_vector);
     let motion = nominal_motion(problem, design).map_err(RunError::because("cannot draw the arm"))?;
     let task = &problem.task;
     let deterministic = problem.is_deterministic();
@@ -403,7 +418,7 @@ mod tests {
         let problem = robopt_protocol::paper::planar_case("paper:cubic-i").unwrap();
         let design = Design::new(0.42, 0.37, 2.5, 1.5);
         for seed in [1, 7] {
-            let spread = destination_spread(&problem, design, seed).unwrap();
+            let spread = destination_spread(&problem, &design.to_array(), seed).unwrap();
             let evaluation =
                 robopt_worker::CostModel::new(&Problem::Planar(problem.clone()), seed).evaluate(&design.to_array(), 0);
             assert_eq!(spread.corner_errors_m, evaluation.run_errors_m, "seed {seed}");
@@ -414,9 +429,9 @@ mod tests {
             }
         }
         let det = robopt_protocol::paper::planar_case("paper:det-cubic").unwrap();
-        let spread = destination_spread(&det, design, 1).unwrap();
+        let spread = destination_spread(&det, &design.to_array(), 1).unwrap();
         assert_eq!(spread.corner_ends, vec![spread.nominal_end]);
-        assert!(destination_spread(&problem, Design::new(0.2, 0.2, 2.0, 2.0), 1).is_err());
+        assert!(destination_spread(&problem, &[0.2, 0.2, 2.0, 2.0], 1).is_err());
     }
 
     #[test]

@@ -65,6 +65,33 @@ impl<const W: usize> Lanes<W> {
         Lanes(out)
     }
 
+    /// `self` clamped to `[−limit, limit]` (limit ≥ 0; a NaN stays NaN).
+    #[inline(always)]
+    pub fn clamp_magnitude(self, limit: Self) -> Self {
+        let mut out = self.0;
+        for l in 0..W {
+            if out[l] > limit.0[l] {
+                out[l] = limit.0[l];
+            } else if out[l] < -limit.0[l] {
+                out[l] = -limit.0[l];
+            }
+        }
+        Lanes(out)
+    }
+
+    /// The larger of `self` and `x` in each lane, NaN where `x` is NaN (a
+    /// NaN already in `self` stays: `x > NaN` is false).
+    #[inline(always)]
+    pub fn max_or_nan(self, x: Self) -> Self {
+        let mut out = self.0;
+        for l in 0..W {
+            if x.0[l] > out[l] || x.0[l].is_nan() {
+                out[l] = x.0[l];
+            }
+        }
+        Lanes(out)
+    }
+
     /// (sin, cos) by [`crate::trig::sincos`] in every lane.
     #[inline(always)]
     pub fn sincos(self) -> (Self, Self) {

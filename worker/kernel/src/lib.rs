@@ -23,6 +23,7 @@ pub mod lanes;
 pub mod model;
 pub mod plan;
 pub mod rnea;
+pub mod scheme;
 pub mod simulate;
 pub mod spatial;
 pub mod spec;
@@ -44,6 +45,7 @@ pub use kinematics::{distance, forward_kinematics, inverse_kinematics, jacobian,
 pub use lanes::Lanes;
 pub use model::LaneModel;
 pub use plan::{ChainTask, Endpoints, Plan, PlanError};
+pub use scheme::{Controller, Integrator, Scheme};
 pub use simulate::{
     simulate, simulate_eight, simulate_observed, simulate_runs, simulate_runs_on, simulate_with, FdAlgorithm, Outcome,
     RunNoise, SimulationError, KERNEL_FD, LANES,

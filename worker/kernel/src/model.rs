@@ -42,6 +42,11 @@ pub struct JointModel<const W: usize> {
     pub parent_alpha: AxisRotation<W>,
     /// B_i, N·m·s/rad.
     pub friction: Lanes<W>,
+    /// The PD gains Kp_i (N·m/rad) and Kd_i (N·m·s/rad) of each run.
+    pub kp: Lanes<W>,
+    pub kd: Lanes<W>,
+    /// |u_i| ≤ this, N·m (+∞: no limit).
+    pub torque_limit: Lanes<W>,
     /// Link i about the origin of frame i′, in its axes.
     pub body: RigidInertia<W>,
 }
@@ -58,6 +63,8 @@ pub struct LaneModel<const W: usize, const N: usize> {
     pub tool: Vec3<W>,
     /// n, the chains' joint count.
     joint_count: usize,
+    /// Whether some run has a finite torque limit on some joint.
+    pub limited: bool,
 }
 
 impl<const W: usize, const N: usize> LaneModel<W, N> {
@@ -71,6 +78,7 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
             gravity: Default::default(),
             tool: Default::default(),
             joint_count,
+            limited: false,
         };
         for lane in 0..W {
             let chain = chain(lane);
@@ -91,6 +99,10 @@ impl<const W: usize, const N: usize> LaneModel<W, N> {
                 joint.d.0[lane] = link.d;
                 joint.theta.0[lane] = link.theta;
                 joint.friction.0[lane] = link.friction;
+                joint.kp.0[lane] = link.kp;
+                joint.kd.0[lane] = link.kd;
+                joint.torque_limit.0[lane] = link.torque_limit;
+                model.limited |= link.torque_limit.is_finite();
                 if i > 0 {
                     let parent = &chain.links()[i - 1];
                     let (sin_p, cos_p) = crate::trig::sincos(parent.alpha);

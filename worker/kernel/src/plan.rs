@@ -1,7 +1,9 @@
-//! What the controller commands for one nominal chain (docs/model.md §7 "Task", §2
-//! "One simulation"): the end configurations, the desired point, and the
-//! commanded torque along the trajectory, built once per nominal design and
-//! shared by all its runs.
+//! What the controller commands for one nominal chain (docs/model.md §7
+//! "Task", §2 "One simulation", §8 "Time grid"): the end configurations,
+//! the desired point, the feed-forward torque at every period (the motion's
+//! N, then the hold's M), and what the scheme needs beside it (the desired
+//! state for a PD loop, the desired path for the path measures); built once
+//! per nominal design and shared by all its runs.
 
 use crate::time_law::TimeLaw;
 
@@ -11,6 +13,7 @@ use crate::kinematics::{forward_kinematics, inverse_kinematics, IkError};
 use crate::lanes::Lanes;
 use crate::model::LaneModel;
 use crate::rnea::inverse_dynamics;
+use crate::scheme::{Controller, Scheme};
 use crate::spec::{Chain, ChainError};
 use crate::time_law::time_law;
 use crate::unroll::ANY;
@@ -53,6 +56,10 @@ pub enum PlanError {
     },
     #[error("{field} = {value}: must be a positive number of seconds")]
     Time { field: &'static str, value: f64 },
+    #[error("settle = {0}: must be a number of seconds >= 0")]
+    Settle(f64),
+    #[error("substeps = 0: a period needs at least one integration step")]
+    Substeps,
 }
 
 /// The command for one nominal chain.
@@ -65,32 +72,59 @@ pub struct Plan {
     pub destination_q: Vec<f64>,
     /// The task's destination, or FK(nominal; destination_q), m.
     pub desired_point: [f64; 3],
-    /// Euler step, s.
+    /// The controller's period, s.
     pub dt: f64,
     pub trajectory: TimeLaw,
     /// Tg, s.
     pub duration_s: f64,
     /// IK updates to q_s and q_f (Cartesian tasks).
     pub ik_iterations: Option<[usize; 2]>,
-    /// τc(k)_j at entry `k·n + j`, N·m.
+    /// How the runs are simulated.
+    pub scheme: Scheme,
+    /// N = round(Tg/dt).
+    motion_steps: usize,
+    /// τ_ff,k of joint j at entry `k·n + j`, k = 0 … N+M−1, N·m: the
+    /// nominal inverse dynamics at the desired state (the holding torque at
+    /// q_f for k ≥ N).
     commanded_torque: Vec<f64>,
+    /// For a PD loop: q_d,k of joint j at `2k·n + j`, q̇_d,k at `(2k+1)·n + j`
+    /// (rad, rad/s); empty otherwise.
+    desired_state: Vec<f64>,
+    /// With `scheme.track_path`: p_d,k (m, frame 0) at `3(k−1) + c`,
+    /// k = 1 … N+M; empty otherwise.
+    desired_path: Vec<f64>,
 }
 
 impl Plan {
-    /// `N = round(Tg/dt)`; `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))` at
-    /// `t = k·dt`, k = 0 … N−1, along `q(t) = qs + (qf − qs) r(t/Tg)`.
+    /// The study's plan (open loop, Euler, no hold): `N = round(Tg/dt)`;
+    /// `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))` at `t = k·dt`, k = 0 … N−1,
+    /// along `q(t) = qs + (qf − qs) r(t/Tg)`.
     pub fn new(nominal: &Chain, task: &ChainTask, dt: f64) -> Result<Plan, PlanError> {
-        Plan::new_on(Isa::detect(), nominal, task, dt)
+        Plan::with_scheme(nominal, task, dt, Scheme::default())
     }
 
-    /// [`Plan::new`] computing the torque with the code for `isa` (the same
-    /// bits on every one); the baseline when this processor lacks it.
-    pub fn new_on(isa: Isa, nominal: &Chain, task: &ChainTask, dt: f64) -> Result<Plan, PlanError> {
+    /// The plan of `scheme`: as [`Plan::new`] for the motion's N periods,
+    /// then `M = round(settle/dt)` hold periods at q_f with the nominal
+    /// holding torque `ID(nominal; q_f, 0, 0)`.
+    pub fn with_scheme(nominal: &Chain, task: &ChainTask, dt: f64, scheme: Scheme) -> Result<Plan, PlanError> {
+        Plan::new_on(Isa::detect(), nominal, task, dt, scheme)
+    }
+
+    /// [`Plan::with_scheme`] computing the torque with the code for `isa`
+    /// (the same bits on every one); the baseline when this processor lacks
+    /// it.
+    pub fn new_on(isa: Isa, nominal: &Chain, task: &ChainTask, dt: f64, scheme: Scheme) -> Result<Plan, PlanError> {
         nominal.validate()?;
         for (field, value) in [("dt", dt), ("duration", task.duration_s)] {
             if !(value > 0.0 && value.is_finite()) {
                 return Err(PlanError::Time { field, value });
             }
+        }
+        if !(scheme.settle_s >= 0.0 && scheme.settle_s.is_finite()) {
+            return Err(PlanError::Settle(scheme.settle_s));
+        }
+        if scheme.substeps == 0 {
+            return Err(PlanError::Substeps);
         }
         let n = nominal.joints();
         let (start_q, destination_q, desired_point, ik_iterations) = match &task.endpoints {
@@ -121,7 +155,8 @@ impl Plan {
                 (qs.q, qf.q, *destination, Some([qs.iterations, qf.iterations]))
             }
         };
-        let steps = (task.duration_s / dt).round() as usize;
+        let motion_steps = (task.duration_s / dt).round() as usize;
+        let hold_steps = (scheme.settle_s / dt).round() as usize;
         let mut plan = Plan {
             joints: n,
             start_q,
@@ -131,12 +166,46 @@ impl Plan {
             trajectory: task.trajectory,
             duration_s: task.duration_s,
             ik_iterations,
-            commanded_torque: vec![0.0; steps * n],
+            scheme,
+            motion_steps,
+            commanded_torque: vec![0.0; (motion_steps + hold_steps) * n],
+            desired_state: Vec::new(),
+            desired_path: Vec::new(),
         };
         let isa = if isa.is_supported() { isa } else { Isa::Baseline };
         let mut torque = std::mem::take(&mut plan.commanded_torque);
-        with_joints!(n, N => fill_torque::<N>(isa, &plan, nominal, &mut torque)).ok_or(ChainError::JointCount(n))?;
+        let (motion, hold) = torque.split_at_mut(motion_steps * n);
+        with_joints!(n, N => fill_torque::<N>(isa, &plan, nominal, motion)).ok_or(ChainError::JointCount(n))?;
+        if hold_steps > 0 {
+            let rest = vec![0.0; n];
+            let holding = crate::dynamics::inverse_dynamics(nominal, &plan.destination_q, &rest, &rest)?;
+            for step in hold.chunks_exact_mut(n) {
+                step.copy_from_slice(&holding);
+            }
+        }
         plan.commanded_torque = torque;
+        if scheme.controller == Controller::Pd {
+            plan.desired_state = (0..plan.steps())
+                .flat_map(|k| {
+                    let state: Vec<[f64; 3]> = (0..n).map(|j| plan.desired(k, j)).collect();
+                    let (q, qd): (Vec<f64>, Vec<f64>) = state.iter().map(|s| (s[0], s[1])).unzip();
+                    q.into_iter().chain(qd)
+                })
+                .collect();
+        }
+        if scheme.track_path {
+            let mut path = Vec::with_capacity(plan.steps() * 3);
+            for k in 1..=plan.steps() {
+                let point = if k < motion_steps {
+                    let q: Vec<f64> = (0..n).map(|j| plan.desired(k, j)[0]).collect();
+                    forward_kinematics(nominal, &q)?
+                } else {
+                    plan.desired_point
+                };
+                path.extend(point);
+            }
+            plan.desired_path = path;
+        }
         Ok(plan)
     }
 
@@ -145,14 +214,41 @@ impl Plan {
         self.joints
     }
 
-    /// N = round(Tg/dt).
+    /// N + M: the periods simulated, the motion's then the hold's (the
+    /// disturbance has one entry per period and joint).
     pub fn steps(&self) -> usize {
         self.commanded_torque.len() / self.joints
     }
 
-    /// τc(k)_j at entry `k·n + j`, N·m.
+    /// N = round(Tg/dt), the motion's periods.
+    pub fn motion_steps(&self) -> usize {
+        self.motion_steps
+    }
+
+    /// τ_ff,k of joint j at entry `k·n + j`, k = 0 … N+M−1, N·m.
     pub fn commanded_torque(&self) -> &[f64] {
         &self.commanded_torque
+    }
+
+    /// For a PD plan: (q_d,k, q̇_d,k), each n values, at `2k·n` and
+    /// `(2k+1)·n`; empty otherwise.
+    pub fn desired_state(&self) -> &[f64] {
+        &self.desired_state
+    }
+
+    /// With `track_path`: p_d,k at `3(k−1)`, k = 1 … N+M; empty otherwise.
+    pub fn desired_path(&self) -> &[f64] {
+        &self.desired_path
+    }
+
+    /// The desired (q, q̇, q̈) of joint j at period k: the time law at
+    /// `t_k = k·dt` for k < N, `(q_f, 0, 0)` after.
+    pub fn desired(&self, k: usize, j: usize) -> [f64; 3] {
+        if k < self.motion_steps {
+            self.sample(k as f64 * self.dt, j)
+        } else {
+            [self.destination_q[j], 0.0, 0.0]
+        }
     }
 
     /// (q, q̇, q̈) of joint j at time t: `q = qs + Δ r(s)`, `q̇ = Δ (r'(s)/Tg)`,
@@ -170,10 +266,10 @@ impl Plan {
         ]
     }
 
-    /// q(t_k) at `t_k = k·dt` for k = 0 … N (both ends), rad: the
-    /// configurations the pre-work checks look at.
+    /// q(t_k) at `t_k = k·dt` for k = 0 … N (both ends of the motion),
+    /// rad: the configurations the pre-work checks look at.
     pub fn configurations(&self) -> impl Iterator<Item = Vec<f64>> + '_ {
-        (0..=self.steps()).map(move |k| {
+        (0..=self.motion_steps).map(move |k| {
             (0..self.joints)
                 .map(|j| self.sample(k as f64 * self.dt, j)[0])
                 .collect()

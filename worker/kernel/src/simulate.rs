@@ -18,6 +18,7 @@ use crate::kinematics::{distance_lanes, tool_position_lanes};
 use crate::lanes::Lanes;
 use crate::model::LaneModel;
 use crate::plan::Plan;
+use crate::scheme::{Controller, Integrator};
 use crate::spatial::Vec3;
 use crate::spec::{Chain, ChainError, MAX_JOINTS};
 use crate::unroll::{for_joints, ANY};
@@ -64,6 +65,11 @@ pub struct Outcome {
     pub final_position: [f64; 3],
     /// ‖final_position − desired point‖, m.
     pub final_error_m: f64,
+    /// With the plan's `track_path` (None otherwise):
+    /// `sqrt(mean_{k=1…N+M} ‖FK(actual; q_k) − p_d,k‖²)` and the largest of
+    /// those distances, m.
+    pub path_rms_m: Option<f64>,
+    pub path_max_m: Option<f64>,
 }
 
 impl Outcome {
@@ -86,6 +92,8 @@ impl Default for Outcome {
             final_qd: [0.0; MAX_JOINTS],
             final_position: [0.0; 3],
             final_error_m: f64::NAN,
+            path_rms_m: None,
+            path_max_m: None,
         }
     }
 }
@@ -257,34 +265,40 @@ pub fn simulate_observed(
             });
         }
     }
-    let chain_error = |source| SimulationError::Chain { run: 0, source };
-    let mut q = plan.start_q.clone();
-    let mut qd = vec![0.0; n];
-    let mut tau = vec![0.0; n];
-    for (k, commanded) in plan.commanded_torque().chunks_exact(n).enumerate() {
-        for j in 0..n {
-            tau[j] = match noise {
-                Some(noise) => commanded[j] + noise[k * n + j],
-                None => commanded[j],
-            };
-        }
-        observe(k, &q, &qd, &tau);
-        let qdd = crate::dynamics::forward_dynamics(actual, KERNEL_FD, &q, &qd, &tau).map_err(chain_error)?;
-        for j in 0..n {
-            q[j] = plan.dt.mul_add(qd[j], q[j]);
-            qd[j] = plan.dt.mul_add(qdd[j], qd[j]);
-        }
-    }
-    let position = crate::kinematics::forward_kinematics(actual, &q).map_err(chain_error)?;
-    let mut outcome = Outcome {
-        joints: n,
-        final_position: position,
-        final_error_m: crate::kinematics::distance(position, plan.desired_point),
-        ..Outcome::default()
+    let model = LaneModel::<1, ANY>::new(|_| actual);
+    // One instance of the loop for every caller's closure.
+    let mut shown = Shown {
+        observe: &mut observe as &mut dyn FnMut(usize, &[f64], &[f64], &[f64]),
+        n,
     };
-    outcome.final_q[..n].copy_from_slice(&q);
-    outcome.final_qd[..n].copy_from_slice(&qd);
-    Ok(outcome)
+    let noise = noise.map(|values| (values, 1, 0));
+    Ok(time_loop::<1, ANY, false, _>(plan, &model, noise, &mut shown).outcome(0))
+}
+
+/// What the time loop shows of each period before it is taken: `step(k,
+/// q_k, q̇_k, τa_k)` (lane 0 of a one-lane loop; nothing for the kernel's
+/// 8-lane loops, where `()` compiles away).
+trait Observer<const W: usize, const N: usize> {
+    fn step(&mut self, k: usize, q: &[Lanes<W>; N], qd: &[Lanes<W>; N], tau: &[Lanes<W>; N]);
+}
+
+impl<const W: usize, const N: usize> Observer<W, N> for () {
+    #[inline(always)]
+    fn step(&mut self, _: usize, _: &[Lanes<W>; N], _: &[Lanes<W>; N], _: &[Lanes<W>; N]) {}
+}
+
+/// [`simulate_observed`]'s caller's view: the first n joints as slices.
+struct Shown<'a> {
+    observe: &'a mut dyn FnMut(usize, &[f64], &[f64], &[f64]),
+    n: usize,
+}
+
+impl<const N: usize> Observer<1, N> for Shown<'_> {
+    fn step(&mut self, k: usize, q: &[Lanes<1>; N], qd: &[Lanes<1>; N], tau: &[Lanes<1>; N]) {
+        let n = self.n;
+        let flat = |x: &[Lanes<1>; N]| -> [f64; ANY] { std::array::from_fn(|j| if j < n { x[j].0[0] } else { 0.0 }) };
+        (self.observe)(k, &flat(q)[..n], &flat(qd)[..n], &flat(tau)[..n]);
+    }
 }
 
 /// Runs every chain of `runs` (one candidate's runs) in batches of 8 lanes
@@ -371,7 +385,7 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
 #[inline(never)]
 fn scalar_run<const ABA: bool>(plan: &Plan, actual: &Chain, noise: Option<(&[f64], usize, usize)>) -> Outcome {
     let model = LaneModel::<1, ANY>::new(|_| actual);
-    time_loop::<1, ANY, ABA>(plan, &model, noise).outcome(0)
+    time_loop::<1, ANY, ABA, _>(plan, &model, noise, &mut ()).outcome(0)
 }
 
 /// Each batch of up to 8 runs is one pass of 8 lanes with AVX-512 (a
@@ -437,7 +451,7 @@ unsafe fn loop_avx512<const N: usize, const ABA: bool>(
     model: &LaneModel<LANES, N>,
     noise: Option<(&[f64], usize, usize)>,
 ) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA>(plan, model, noise)
+    time_loop::<LANES, N, ABA, _>(plan, model, noise, &mut ())
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -447,16 +461,19 @@ unsafe fn loop_avx2<const N: usize, const ABA: bool>(
     model: &LaneModel<LANES, N>,
     noise: Option<(&[f64], usize, usize)>,
 ) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA>(plan, model, noise)
+    time_loop::<LANES, N, ABA, _>(plan, model, noise, &mut ())
 }
 
-/// The final state of W runs of n joints.
+/// The final state of W runs of n joints, and their path measures.
 struct LaneEnd<const W: usize, const N: usize> {
     joints: usize,
     q: [Lanes<W>; N],
     qd: [Lanes<W>; N],
     position: Vec3<W>,
     error: Lanes<W>,
+    tracked: bool,
+    path_rms: Lanes<W>,
+    path_max: Lanes<W>,
 }
 
 impl<const W: usize, const N: usize> LaneEnd<W, N> {
@@ -465,6 +482,8 @@ impl<const W: usize, const N: usize> LaneEnd<W, N> {
             joints: self.joints,
             final_position: self.position.map(|x| x.0[lane]),
             final_error_m: self.error.0[lane],
+            path_rms_m: self.tracked.then_some(self.path_rms.0[lane]),
+            path_max_m: self.tracked.then_some(self.path_max.0[lane]),
             ..Outcome::default()
         };
         for j in 0..self.joints {
@@ -475,15 +494,23 @@ impl<const W: usize, const N: usize> LaneEnd<W, N> {
     }
 }
 
-/// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
+/// For each period k = 0 … N+M−1 (docs/model.md §8), in every lane: the
+/// control `u_k = τ_ff,k` (open loop) or `τ_ff,k + Kp ∘ (q_d,k − q_k) +
+/// Kd ∘ (q̇_d,k − q̇_k)` (PD, each product one fused multiply-add), clamped
+/// to ±torque_limit where a run has one; `τa = u_k + n_k` held over the
+/// period; the arm integrated over it in s steps of `h = dt/s`, each
+/// evaluating `f = FD(actual; q, q̇, τa)` once (Euler, semi-implicit) or four
+/// times (RK4); with `track_path`, `‖FK(actual; q_{k+1}) − p_d,k+1‖` summed
+/// in squares and maximised. Open loop, Euler, s = 1 is the study's
 /// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈` (each one fused
-/// multiply-add), in every lane; `noise` is `(values, stride, first)`:
-/// n_k of joint j in lane l at `(k·N + j)·stride + first + l`.
+/// multiply-add). `noise` is `(values, stride, first)`: n_k of joint j in
+/// lane l at `(k·n + j)·stride + first + l`.
 #[inline(always)]
-fn time_loop<const W: usize, const N: usize, const ABA: bool>(
+fn time_loop<const W: usize, const N: usize, const ABA: bool, O: Observer<W, N>>(
     plan: &Plan,
     model: &LaneModel<W, N>,
     noise: Option<(&[f64], usize, usize)>,
+    observer: &mut O,
 ) -> LaneEnd<W, N> {
     let algorithm = if ABA {
         FdAlgorithm::Aba
@@ -491,17 +518,41 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
         FdAlgorithm::CrbaCholesky
     };
     let n = model.count();
-    let dt = Lanes::splat(plan.dt);
+    let scheme = plan.scheme;
+    let pd = scheme.controller == Controller::Pd;
+    let integrator = scheme.integrator;
+    let stages = integrator.stages();
+    let substeps = scheme.substeps.max(1);
+    let h = Lanes::splat(plan.dt / f64::from(substeps));
+    let half_h = Lanes::splat(0.5 * (plan.dt / f64::from(substeps)));
+    let sixth_h = Lanes::splat((plan.dt / f64::from(substeps)) / 6.0);
+    let two = Lanes::splat(2.0);
+    let track = scheme.track_path && plan.desired_path().len() == plan.steps() * 3;
     let mut q = [Lanes::ZERO; N];
     for (qj, start) in q.iter_mut().zip(&plan.start_q) {
         *qj = Lanes::splat(*start);
     }
     let mut qd = [Lanes::ZERO; N];
+    let (mut path_squares, mut path_max) = (Lanes::ZERO, Lanes::ZERO);
     for (k, commanded) in plan.commanded_torque().chunks_exact(n).enumerate() {
-        let mut tau = [Lanes::ZERO; N];
+        let mut u = [Lanes::ZERO; N];
         for_joints!(N, n, j => {
-            tau[j] = Lanes::splat(commanded[j]);
+            u[j] = Lanes::splat(commanded[j]);
         });
+        if pd {
+            let desired = &plan.desired_state()[2 * k * n..2 * (k + 1) * n];
+            for_joints!(N, n, j => {
+                let joint = &model.joints[j];
+                u[j] = joint.kp.mul_add(Lanes::splat(desired[j]) - q[j], u[j]);
+                u[j] = joint.kd.mul_add(Lanes::splat(desired[n + j]) - qd[j], u[j]);
+            });
+        }
+        if model.limited {
+            for_joints!(N, n, j => {
+                u[j] = u[j].clamp_magnitude(model.joints[j].torque_limit);
+            });
+        }
+        let mut tau = u;
         if let Some((values, stride, first)) = noise {
             let step = &values[k * n * stride..(k + 1) * n * stride];
             for_joints!(N, n, j => {
@@ -509,25 +560,86 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool>(
                 let lanes = &step[j * stride + first..j * stride + first + W];
                 #[allow(clippy::needless_range_loop)]
                 for l in 0..W {
-                    tau[j].0[l] = commanded[j] + lanes[l];
+                    tau[j].0[l] = u[j].0[l] + lanes[l];
                 }
             });
         }
-        let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
-        for_joints!(N, n, j => {
-            q[j] = dt.mul_add(qd[j], q[j]);
-            qd[j] = dt.mul_add(qdd[j], qd[j]);
-        });
+        observer.step(k, &q, &qd, &tau);
+        for _ in 0..substeps {
+            let (q0, v0) = (q, qd);
+            // RK4's slopes of the stage before, and their weighted sum.
+            let (mut slope_q, mut slope_v) = (v0, [Lanes::ZERO; N]);
+            let (mut sum_q, mut sum_v) = ([Lanes::ZERO; N], [Lanes::ZERO; N]);
+            for stage in 0..stages {
+                // Where this stage evaluates f: x, then x + h/2·k1,
+                // x + h/2·k2, x + h·k3.
+                let (mut at_q, mut at_v) = (q0, v0);
+                if stage > 0 {
+                    let c = if stage == 3 { h } else { half_h };
+                    for_joints!(N, n, j => {
+                        at_q[j] = c.mul_add(slope_q[j], q0[j]);
+                        at_v[j] = c.mul_add(slope_v[j], v0[j]);
+                    });
+                }
+                let qdd = forward_dynamics(algorithm, model, &at_q, &at_v, &tau);
+                match integrator {
+                    Integrator::Euler => for_joints!(N, n, j => {
+                        q[j] = h.mul_add(v0[j], q0[j]);
+                        qd[j] = h.mul_add(qdd[j], v0[j]);
+                    }),
+                    Integrator::SemiImplicit => for_joints!(N, n, j => {
+                        qd[j] = h.mul_add(qdd[j], v0[j]);
+                        q[j] = h.mul_add(qd[j], q0[j]);
+                    }),
+                    Integrator::Rk4 => {
+                        // k = (q̇ at the stage's point, f there); the sum
+                        // k1 + 2 k2 + 2 k3 + k4.
+                        for_joints!(N, n, j => {
+                            slope_q[j] = at_v[j];
+                            slope_v[j] = qdd[j];
+                            if stage == 0 {
+                                sum_q[j] = at_v[j];
+                                sum_v[j] = qdd[j];
+                            } else if stage < 3 {
+                                sum_q[j] = two.mul_add(at_v[j], sum_q[j]);
+                                sum_v[j] = two.mul_add(qdd[j], sum_v[j]);
+                            } else {
+                                sum_q[j] += at_v[j];
+                                sum_v[j] += qdd[j];
+                                q[j] = sixth_h.mul_add(sum_q[j], q0[j]);
+                                qd[j] = sixth_h.mul_add(sum_v[j], v0[j]);
+                            }
+                        });
+                    }
+                }
+            }
+        }
+        if track {
+            let at = tool_position_lanes(&model.links[..n], model.tool, &q[..n]);
+            let p = &plan.desired_path()[3 * k..3 * k + 3];
+            let e = distance_lanes(at, [Lanes::splat(p[0]), Lanes::splat(p[1]), Lanes::splat(p[2])]);
+            path_squares = e.mul_add(e, path_squares);
+            path_max = path_max.max_or_nan(e);
+        }
     }
     let position = tool_position_lanes(&model.links[..n], model.tool, &q[..n]);
     let [x, y, z] = plan.desired_point;
     let error = distance_lanes(position, [Lanes::splat(x), Lanes::splat(y), Lanes::splat(z)]);
+    let (path_rms, path_max) = if track {
+        let periods = Lanes::splat(plan.steps() as f64);
+        ((path_squares / periods).sqrt(), path_max)
+    } else {
+        (Lanes::splat(f64::NAN), Lanes::splat(f64::NAN))
+    };
     LaneEnd {
         joints: n,
         q,
         qd,
         position,
         error,
+        tracked: track,
+        path_rms,
+        path_max,
     }
 }
 

@@ -8,6 +8,15 @@ use rand::{RngExt, SeedableRng};
 use robopt_kernel::kinematics::IK_TOLERANCE;
 use robopt_kernel::*;
 
+/// Every number of an outcome, as bits (NaN included).
+fn bits(o: &Outcome) -> Vec<u64> {
+    let mut b: Vec<u64> = o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
+    b.extend(o.final_position.map(f64::to_bits));
+    b.push(o.final_error_m.to_bits());
+    b.extend([o.path_rms_m, o.path_max_m].map(|x| x.map_or(u64::MAX, f64::to_bits)));
+    b
+}
+
 #[path = "../src/testing.rs"]
 mod testing;
 use testing::random_chain;
@@ -243,7 +252,11 @@ fn the_commanded_torque_is_the_nominal_inverse_dynamics_at_each_step_on_every_is
             );
         }
         for isa in Isa::available() {
-            assert_eq!(Plan::new_on(isa, &nominal, &task(n), 0.001).unwrap(), plan, "{isa:?}");
+            assert_eq!(
+                Plan::new_on(isa, &nominal, &task(n), 0.001, Scheme::default()).unwrap(),
+                plan,
+                "{isa:?}"
+            );
         }
     }
 }
@@ -348,12 +361,6 @@ fn every_lane_has_the_bits_of_the_scalar_path_on_every_isa() {
                     let noise = with_noise.then_some(&lanes_noise);
                     simulate_runs_on(isa, algorithm, &plan, &runs, noise, &mut out).unwrap();
                     for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
-                        let bits = |o: &Outcome| {
-                            let mut b: Vec<u64> = o.final_q().iter().chain(o.final_qd()).map(|x| x.to_bits()).collect();
-                            b.extend(o.final_position.map(f64::to_bits));
-                            b.push(o.final_error_m.to_bits());
-                            b
-                        };
                         assert_eq!(
                             bits(lane),
                             bits(one),
@@ -377,7 +384,7 @@ fn the_observed_simulation_has_the_bits_of_the_kernel_and_shows_every_step() {
         })
         .unwrap();
         let plain = simulate(&plan, &runs[1], Some(&noise[1])).unwrap();
-        assert_eq!(observed, plain, "n {n}");
+        assert_eq!(bits(&observed), bits(&plain), "n {n}");
         assert_eq!(seen.len(), plan.steps());
         assert_eq!(seen[0].1, plan.start_q[0]);
         let last = plan.steps() - 1;

@@ -3,6 +3,8 @@
 //! disturbance over all n joints, simulated eight at a time in the chain's
 //! lane kernel; the cost is the mean of the runs' final errors.
 
+use robopt_kernel::Scheme;
+use robopt_protocol::control::ErrorMeasure;
 use robopt_protocol::dh::{DhProblem, Key, LinkBody, Param, TaskPoints};
 use robopt_protocol::{Estimator, Redraw};
 
@@ -75,6 +77,20 @@ pub fn try_nominal_chain(problem: &DhProblem, design: &[f64]) -> Result<Chain, C
             .with_friction(link.friction)
             .with_joint_limits(link.joint_limits),
         );
+    }
+    // The controller's fixed gains and limits (its variables come below).
+    let control = &problem.control;
+    let fixed = |list: &[Param], j: usize| match list.get(j) {
+        Some(Param::Fixed { value, .. }) => *value,
+        Some(Param::Design { bounds, .. }) => bounds[0],
+        None => 0.0,
+    };
+    for (j, link) in links.iter_mut().enumerate() {
+        link.kp = fixed(&control.kp, j);
+        link.kd = fixed(&control.kd, j);
+        if let Some(limits) = &control.torque_limit {
+            link.torque_limit = limits[j];
+        }
     }
     for (variable, &x) in problem.variables().iter().zip(design) {
         let link = &mut links[variable.link];
@@ -154,6 +170,20 @@ struct CachedPlan {
     design: Vec<u64>,
     nominal: Chain,
     plan: Result<Plan, PlanError>,
+    /// The nominal chain's own run under the plan, once asked for.
+    run: Option<NominalRun>,
+}
+
+/// The nominal run of a design (every factor nominal, no disturbance, the
+/// problem's controller, integrator and hold): the end point `spread`
+/// measures from and its error in each measure (+∞ where it diverged; the
+/// path measures NaN unless the plan tracks the path).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalRun {
+    pub end: [f64; 3],
+    pub final_error_m: f64,
+    pub path_rms_m: f64,
+    pub path_max_m: f64,
 }
 
 /// The simulations of a cost of `problem` under `seed`: its estimator's
@@ -194,13 +224,15 @@ pub struct ChainCost {
     noise: RunNoise,
     outcomes: Vec<Outcome>,
     plan: Option<CachedPlan>,
+    /// How the runs are simulated (docs/model.md §8).
+    scheme: Scheme,
 }
 
 impl ChainCost {
     /// `problem` must have passed its validation.
     pub fn new(problem: &DhProblem, seed: u64) -> ChainCost {
         let simulations = simulations(problem, seed);
-        let bytes = simulations.count() * problem.steps() * problem.joints() * 8;
+        let bytes = simulations.count() * problem.total_steps() * problem.joints() * 8;
         ChainCost {
             problem: problem.clone(),
             variables: problem.variables().len(),
@@ -212,6 +244,14 @@ impl ChainCost {
             noise: RunNoise::default(),
             outcomes: Vec::new(),
             plan: None,
+            scheme: crate::scheme::scheme(
+                problem.control.kind,
+                problem.integrator,
+                problem.substeps,
+                problem.task.settle,
+                problem.task.error,
+                false,
+            ),
         }
     }
 
@@ -230,7 +270,7 @@ impl ChainCost {
     /// Simulation `s`'s realisation of draw `draw` (stream
     /// [`Simulations::noise_stream`]).
     fn realisation(simulations: &Simulations, problem: &DhProblem, draw: u32, s: usize) -> Vec<f64> {
-        let mut out = vec![0.0; problem.steps() * problem.joints()];
+        let mut out = vec![0.0; problem.total_steps() * problem.joints()];
         let mut rng = simulations.noise_stream(draw, s);
         fill_ar1_joints(&mut rng, &problem.torque_sigma, problem.phi, &mut out);
         out
@@ -274,11 +314,12 @@ impl ChainCost {
         let bits: Vec<u64> = design.iter().map(|x| x.to_bits()).collect();
         if self.plan.as_ref().map(|c| c.design != bits).unwrap_or(true) {
             let nominal = try_nominal_chain(&self.problem, design).map_err(|e| CannotSimulate(e.to_string()))?;
-            let plan = Plan::new(&nominal, &chain_task(&self.problem), self.problem.dt);
+            let plan = Plan::with_scheme(&nominal, &chain_task(&self.problem), self.problem.dt, self.scheme);
             self.plan = Some(CachedPlan {
                 design: bits,
                 nominal,
                 plan,
+                run: None,
             });
         }
         match &self.plan {
@@ -364,6 +405,9 @@ impl ChainCost {
         for &run in runs {
             assert!(run < self.runs(), "simulation {run} of {}", self.runs());
         }
+        if self.problem.task.error == ErrorMeasure::Spread {
+            self.nominal_run(design)?;
+        }
         let (nominal, _) = self.prepare(design)?;
         let nominal = *nominal;
         let draw = self.draw(replicate);
@@ -386,7 +430,7 @@ impl ChainCost {
         if self.chains.is_empty() {
             return Ok(());
         }
-        let (steps, joints) = (self.problem.steps(), self.problem.joints());
+        let (steps, joints) = (self.problem.total_steps(), self.problem.joints());
         let noise = if self.disturbed() {
             // Every run of the batch is set below.
             self.noise.reshape(self.chains.len(), steps, joints);
@@ -412,16 +456,85 @@ impl ChainCost {
         };
         chain::simulate_runs(plan, &self.chains, noise, &mut self.outcomes)
             .map_err(|e| CannotSimulate(e.to_string()))?;
+        let measure = self.problem.task.error;
+        let nominal_end = match (measure, self.plan.as_ref().and_then(|c| c.run)) {
+            (ErrorMeasure::Spread, Some(run)) => run.final_error_m.is_finite().then_some(run.end),
+            _ => None,
+        };
+        let plan = match &self.plan {
+            Some(CachedPlan { plan: Ok(plan), .. }) => plan,
+            _ => return Err(CannotSimulate("no plan".into())),
+        };
         for (outcome, &i) in self.outcomes.iter().zip(&simulated) {
-            out[i] = if diverged(&plan.start_q, outcome.final_q(), outcome.final_qd())
-                || !outcome.final_error_m.is_finite()
-            {
-                f64::INFINITY
-            } else {
-                outcome.final_error_m
-            };
+            out[i] = measured(plan, outcome, measure, nominal_end);
         }
         Ok(())
+    }
+
+    /// The nominal run of `design` under its plan, computed once per design
+    /// (one 8-lane batch of the one chain).
+    pub fn nominal_run(&mut self, design: &[f64]) -> Result<NominalRun, CannotSimulate> {
+        self.prepare(design)?;
+        let Some(CachedPlan {
+            nominal,
+            plan: Ok(plan),
+            run,
+            ..
+        }) = &mut self.plan
+        else {
+            return Err(CannotSimulate("no plan".into()));
+        };
+        if let Some(run) = run {
+            return Ok(*run);
+        }
+        let mut outcome = [Outcome::default()];
+        chain::simulate_runs(plan, std::slice::from_ref(nominal), None, &mut outcome)
+            .map_err(|e| CannotSimulate(e.to_string()))?;
+        let [outcome] = outcome;
+        let finite = measured(plan, &outcome, ErrorMeasure::Final, None).is_finite();
+        let or_infinite = |x: f64| if finite { x } else { f64::INFINITY };
+        let nominal_run = NominalRun {
+            end: outcome.final_position,
+            final_error_m: or_infinite(outcome.final_error_m),
+            path_rms_m: or_infinite(outcome.path_rms_m.unwrap_or(f64::NAN)),
+            path_max_m: or_infinite(outcome.path_max_m.unwrap_or(f64::NAN)),
+        };
+        *run = Some(nominal_run);
+        Ok(nominal_run)
+    }
+
+    /// The nominal error of `design` (docs/model.md §8): the error of its
+    /// nominal run in the problem's measure (`final` under `spread`).
+    pub fn nominal_error(&mut self, design: &[f64]) -> Result<f64, CannotSimulate> {
+        let run = self.nominal_run(design)?;
+        Ok(match self.problem.task.error {
+            ErrorMeasure::Final | ErrorMeasure::Spread => run.final_error_m,
+            ErrorMeasure::PathRms => run.path_rms_m,
+            ErrorMeasure::PathMax => run.path_max_m,
+        })
+    }
+}
+
+/// A run's error in `measure` (docs/model.md §8): +∞ where it diverged;
+/// `spread` measures from the nominal run's end (+∞ without one: the
+/// nominal run diverged).
+pub(crate) fn measured(plan: &Plan, outcome: &Outcome, measure: ErrorMeasure, nominal_end: Option<[f64; 3]>) -> f64 {
+    if diverged(&plan.start_q, outcome.final_q(), outcome.final_qd()) || !outcome.final_error_m.is_finite() {
+        return f64::INFINITY;
+    }
+    let error = match measure {
+        ErrorMeasure::Final => outcome.final_error_m,
+        ErrorMeasure::PathRms => outcome.path_rms_m.unwrap_or(f64::NAN),
+        ErrorMeasure::PathMax => outcome.path_max_m.unwrap_or(f64::NAN),
+        ErrorMeasure::Spread => match nominal_end {
+            Some(end) => chain::distance(outcome.final_position, end),
+            None => f64::INFINITY,
+        },
+    };
+    if error.is_finite() {
+        error
+    } else {
+        f64::INFINITY
     }
 }
 

@@ -50,6 +50,10 @@ pub struct Arm {
     gravity: f64,
     m1: f64,
     m2: f64,
+    /// The PD gains of its drives (docs/model.md §8), per joint: Kp in
+    /// N·m/rad, Kd in N·m·s/rad; 0 unless given.
+    pub kp: [f64; 2],
+    pub kd: [f64; 2],
 }
 
 impl Arm {
@@ -69,7 +73,16 @@ impl Arm {
             gravity: g,
             m1,
             m2,
+            kp: [0.0; 2],
+            kd: [0.0; 2],
         }
+    }
+
+    /// The arm with these PD gains.
+    pub fn with_gains(mut self, kp: [f64; 2], kd: [f64; 2]) -> Arm {
+        self.kp = kp;
+        self.kd = kd;
+        self
     }
 
     /// `M11 = m1 l1²/3 + m2 l1² + m2 l2²/3 + m2 l1 l2 cos θ2`,

@@ -6,7 +6,7 @@ use nalgebra::Vector2;
 /// `x = l1 cos θ1 + l2 cos(θ1+θ2)`, `y = l1 sin θ1 + l2 sin(θ1+θ2)`, with
 /// `cos(θ1+θ2) = c1 c2 − s1 s2` and `sin(θ1+θ2) = s1 c2 + c1 s2` (as the
 /// kernel computes them).
-#[inline]
+#[inline(always)]
 pub fn forward_kinematics(l1: f64, l2: f64, q: Vector2<f64>) -> [f64; 2] {
     let (s1, c1) = crate::trig::sincos(q[0]);
     let (s2, c2) = crate::trig::sincos(q[1]);
@@ -17,7 +17,7 @@ pub fn forward_kinematics(l1: f64, l2: f64, q: Vector2<f64>) -> [f64; 2] {
 
 /// ‖point − target‖ as `sqrt(dx² + dy²)` (IEEE square root: the same bits
 /// everywhere, unlike a libm `hypot`).
-#[inline]
+#[inline(always)]
 pub fn distance(point: [f64; 2], target: [f64; 2]) -> f64 {
     let (dx, dy) = (point[0] - target[0], point[1] - target[1]);
     (dx * dx + dy * dy).sqrt()

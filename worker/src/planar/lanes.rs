@@ -1,9 +1,10 @@
-//! The corner-simulation kernel: the simulation of `simulation.rs` for N
-//! arms at once (the 8 L8 corners of one candidate), one arm per lane, so
-//! the compiler keeps each state variable in one SIMD register.
+//! The planar arm's simulation (docs/model.md §2, §8) for N arms at once
+//! (the corners of one candidate), one arm per lane, so the compiler keeps
+//! each state variable in one SIMD register; `simulation.rs`'s one run is
+//! its one-lane instance.
 //!
-//! Every lane evaluates the expressions of `Arm::forward_dynamics` and
-//! `simulate` in the same order with the same [`sincos`], using only IEEE
+//! Every lane evaluates the expressions of `Arm::forward_dynamics` in the
+//! same order with the same [`sincos`], using only IEEE
 //! additions, multiplications, divisions, bit operations and the fused
 //! multiply-adds written out as `mul_add` (Rust fuses nothing by itself; a
 //! `mul_add` rounds once, whether the processor's FMA or libm's `fma` does
@@ -16,7 +17,10 @@ use robopt_protocol::{Design, SimulationSettings};
 
 pub use robopt_kernel::isa::{Isa, ISA_VARIABLE};
 
+use robopt_kernel::scheme::{Controller, Integrator};
+
 use crate::planar::dynamics::Arm;
+use crate::planar::kinematics::{distance, forward_kinematics};
 use crate::planar::simulation::CommandPlan;
 use crate::planar::trajectory::JointTrajectory;
 use crate::trig::sincos;
@@ -33,13 +37,22 @@ pub struct LaneArms<const N: usize> {
     gravity_1: [f64; N],
     gravity_2: [f64; N],
     friction: [f64; 2],
+    /// Each lane's PD gains per joint: Kp (N·m/rad), Kd (N·m·s/rad).
+    kp: [[f64; N]; 2],
+    kd: [[f64; N]; 2],
 }
 
 impl<const N: usize> LaneArms<N> {
-    /// Lane l is `designs[l]`.
+    /// Lane l is `designs[l]`, without gains.
     pub fn new(designs: &[Design; N], settings: &SimulationSettings) -> Self {
-        let arms = designs.map(|d| Arm::new(d, settings));
+        LaneArms::of(&designs.map(|d| Arm::new(d, settings)))
+    }
+
+    /// Lane l is `arms[l]`, its gains included.
+    pub fn of(arms: &[Arm; N]) -> Self {
         LaneArms {
+            kp: [arms.map(|a| a.kp[0]), arms.map(|a| a.kp[1])],
+            kd: [arms.map(|a| a.kd[0]), arms.map(|a| a.kd[1])],
             l1: arms.map(|a| a.l1),
             l2: arms.map(|a| a.l2),
             inertia_11: arms.map(|a| a.inertia_11),
@@ -48,7 +61,7 @@ impl<const N: usize> LaneArms<N> {
             inertia_22: arms.map(|a| a.inertia_22),
             gravity_1: arms.map(|a| a.gravity_1),
             gravity_2: arms.map(|a| a.gravity_2),
-            friction: settings.friction,
+            friction: arms[0].friction,
         }
     }
 }
@@ -64,6 +77,11 @@ pub struct LaneOutcome<const N: usize> {
     pub final_position: [[f64; N]; 2],
     /// Final positional error per lane, m.
     pub final_error_m: [f64; N],
+    /// With the plan's `track_path` (NaN otherwise), per lane:
+    /// `sqrt(mean_{k=1…N+M} ‖FK(actual; q_k) − p_d,k‖²)` and the largest of
+    /// those distances, m.
+    pub path_rms_m: [f64; N],
+    pub path_max_m: [f64; N],
 }
 
 impl<const N: usize> LaneOutcome<N> {
@@ -160,7 +178,38 @@ pub fn simulate_lanes_on<const N: usize>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the processor supports AVX2 and FMA (asserted above).
         Isa::Avx2 => unsafe { lanes_avx2(plan, arms, noise) },
-        _ => lanes(plan, arms, noise),
+        _ => lanes(plan, arms, noise, &mut ()),
+    }
+}
+
+/// What the time loop shows of each period before it is taken (lane 0 of a
+/// one-lane loop, for `simulation::simulate_observed`; nothing in the
+/// kernel's loops, where `()` compiles away): the step, q_k, q̇_k and τa_k.
+pub(crate) trait Observer {
+    fn step(&mut self, k: usize, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]);
+}
+
+impl Observer for () {
+    #[inline(always)]
+    fn step(&mut self, _: usize, _: [f64; 2], _: [f64; 2], _: [f64; 2]) {}
+}
+
+/// One run through the one-lane instance, shown to `observer`; `noise` is
+/// n_k of joint j at `2k + j` (the one-lane layout of [`LaneNoise`]).
+pub(crate) fn observed_lane(
+    plan: &CommandPlan,
+    arm: &LaneArms<1>,
+    noise: Option<&[f64]>,
+    observer: &mut dyn Observer,
+) -> LaneOutcome<1> {
+    lanes(plan, arm, noise, &mut Dyn(observer))
+}
+
+struct Dyn<'a>(&'a mut dyn Observer);
+
+impl Observer for Dyn<'_> {
+    fn step(&mut self, k: usize, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]) {
+        self.0.step(k, q, qd, tau)
     }
 }
 
@@ -203,61 +252,173 @@ unsafe fn lanes_avx512<const N: usize>(
     arms: &LaneArms<N>,
     noise: Option<&[f64]>,
 ) -> LaneOutcome<N> {
-    lanes(plan, arms, noise)
+    lanes(plan, arms, noise, &mut ())
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn lanes_avx2<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&[f64]>) -> LaneOutcome<N> {
-    lanes(plan, arms, noise)
+    lanes(plan, arms, noise, &mut ())
 }
 
-/// For k = 0 … N−1: `τa = τc(k) + n_k`; `q̈ = FD(arm; q_k, q̇_k, τa)`;
-/// `q_{k+1} = q_k + dt·q̇_k`; `q̇_{k+1} = q̇_k + dt·q̈` — in every lane.
+/// `q̈ = FD(arm of lane l; q, q̇, τ)`: `Arm::forward_dynamics`'s
+/// expressions in its order (the mass matrix, the bias torque, Cramer's
+/// rule).
 #[inline(always)]
-fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&[f64]>) -> LaneOutcome<N> {
-    let dt = plan.dt;
+#[allow(clippy::too_many_arguments)]
+fn forward_dynamics<const N: usize>(
+    arms: &LaneArms<N>,
+    l: usize,
+    q: [f64; 2],
+    qd: [f64; 2],
+    tau: [f64; 2],
+) -> [f64; 2] {
     let [b1, b2] = arms.friction;
+    let (s1, c1) = sincos(q[0]);
+    let (s2, c2) = sincos(q[1]);
+    // Arm::mass_matrix
+    let m11 = arms.coupling[l].mul_add(c2, arms.inertia_11[l]);
+    let m12 = arms.half_coupling[l].mul_add(c2, arms.inertia_22[l]);
+    let m22 = arms.inertia_22[l];
+    // Arm::bias_torque
+    let h = arms.half_coupling[l] * s2;
+    let c12 = c1.mul_add(c2, -(s1 * s2));
+    let g2 = arms.gravity_2[l] * c12;
+    let g1 = arms.gravity_1[l].mul_add(c1, g2);
+    let coriolis = (-2.0 * h * qd[0]).mul_add(qd[1], -(h * qd[1]) * qd[1]);
+    let bias1 = b1.mul_add(qd[0], coriolis + g1);
+    let bias2 = b2.mul_add(qd[1], (h * qd[0]).mul_add(qd[0], g2));
+    // Arm::forward_dynamics (Cramer's rule)
+    let rhs1 = tau[0] - bias1;
+    let rhs2 = tau[1] - bias2;
+    let det = m11.mul_add(m22, -(m12 * m12));
+    [
+        m22.mul_add(rhs1, -(m12 * rhs2)) / det,
+        m11.mul_add(rhs2, -(m12 * rhs1)) / det,
+    ]
+}
+
+/// For each period k = 0 … N+M−1 (docs/model.md §8), in every lane: the
+/// control `u = τ_ff,k` (open loop) or `τ_ff,k + Kp ∘ (q_d,k − q_k) +
+/// Kd ∘ (q̇_d,k − q̇_k)` (PD, each product one fused multiply-add), clamped
+/// to ±torque_limit; `τa = u + n_k` held over the period; the arm
+/// integrated over it in s steps of `h = dt/s`, each evaluating
+/// `FD(arm; q, q̇, τa)` once (Euler, semi-implicit) or four times (RK4);
+/// with `track_path`, `‖FK(arm; q_{k+1}) − p_d,k+1‖` summed in squares and
+/// maximised. Open loop, Euler, s = 1 is the study's
+/// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈`.
+#[inline(always)]
+fn lanes<const N: usize, O: Observer>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&[f64]>,
+    observer: &mut O,
+) -> LaneOutcome<N> {
+    let scheme = plan.scheme;
+    let pd = scheme.controller == Controller::Pd;
+    let integrator = scheme.integrator;
+    let stages = integrator.stages();
+    let substeps = scheme.substeps.max(1);
+    let h = plan.dt / f64::from(substeps);
+    let (half_h, sixth_h) = (0.5 * h, h / 6.0);
+    let track = scheme.track_path && plan.desired_path.len() == plan.steps();
     let mut q1 = [plan.start_q[0]; N];
     let mut q2 = [plan.start_q[1]; N];
     let mut qd1 = [0.0; N];
     let mut qd2 = [0.0; N];
+    let (mut path_squares, mut path_max) = ([0.0; N], [0.0; N]);
     for (k, commanded) in plan.commanded_torque.iter().enumerate() {
-        let mut tau1 = [commanded[0]; N];
-        let mut tau2 = [commanded[1]; N];
+        let mut u1 = [commanded[0]; N];
+        let mut u2 = [commanded[1]; N];
+        if pd {
+            let [d1, d2, dd1, dd2] = plan.desired_state[k];
+            for l in 0..N {
+                u1[l] = arms.kp[0][l].mul_add(d1 - q1[l], u1[l]);
+                u1[l] = arms.kd[0][l].mul_add(dd1 - qd1[l], u1[l]);
+                u2[l] = arms.kp[1][l].mul_add(d2 - q2[l], u2[l]);
+                u2[l] = arms.kd[1][l].mul_add(dd2 - qd2[l], u2[l]);
+            }
+        }
+        if let Some([limit1, limit2]) = plan.torque_limit {
+            for l in 0..N {
+                u1[l] = clamp_magnitude(u1[l], limit1);
+                u2[l] = clamp_magnitude(u2[l], limit2);
+            }
+        }
+        let (mut tau1, mut tau2) = (u1, u2);
         if let Some(noise) = noise {
             let step = &noise[k * 2 * N..(k + 1) * 2 * N];
             for l in 0..N {
-                tau1[l] = commanded[0] + step[l];
-                tau2[l] = commanded[1] + step[N + l];
+                tau1[l] = u1[l] + step[l];
+                tau2[l] = u2[l] + step[N + l];
             }
         }
-        for l in 0..N {
-            let (s1, c1) = sincos(q1[l]);
-            let (s2, c2) = sincos(q2[l]);
-            // Arm::mass_matrix
-            let m11 = arms.coupling[l].mul_add(c2, arms.inertia_11[l]);
-            let m12 = arms.half_coupling[l].mul_add(c2, arms.inertia_22[l]);
-            let m22 = arms.inertia_22[l];
-            // Arm::bias_torque
-            let h = arms.half_coupling[l] * s2;
-            let c12 = c1.mul_add(c2, -(s1 * s2));
-            let g2 = arms.gravity_2[l] * c12;
-            let g1 = arms.gravity_1[l].mul_add(c1, g2);
-            let coriolis = (-2.0 * h * qd1[l]).mul_add(qd2[l], -(h * qd2[l]) * qd2[l]);
-            let bias1 = b1.mul_add(qd1[l], coriolis + g1);
-            let bias2 = b2.mul_add(qd2[l], (h * qd1[l]).mul_add(qd1[l], g2));
-            // Arm::forward_dynamics (Cramer's rule)
-            let rhs1 = tau1[l] - bias1;
-            let rhs2 = tau2[l] - bias2;
-            let det = m11.mul_add(m22, -(m12 * m12));
-            let qdd1 = m22.mul_add(rhs1, -(m12 * rhs2)) / det;
-            let qdd2 = m11.mul_add(rhs2, -(m12 * rhs1)) / det;
-            // Explicit Euler
-            q1[l] = dt.mul_add(qd1[l], q1[l]);
-            q2[l] = dt.mul_add(qd2[l], q2[l]);
-            qd1[l] = dt.mul_add(qdd1, qd1[l]);
-            qd2[l] = dt.mul_add(qdd2, qd2[l]);
+        observer.step(k, [q1[0], q2[0]], [qd1[0], qd2[0]], [tau1[0], tau2[0]]);
+        for _ in 0..substeps {
+            let (q10, q20, v10, v20) = (q1, q2, qd1, qd2);
+            // RK4's slopes of the stage before (q̇ and q̈ per joint), and
+            // their weighted sum k1 + 2 k2 + 2 k3 + k4.
+            let mut slope = [v10, v20, [0.0; N], [0.0; N]];
+            let mut sum = [[0.0; N]; 4];
+            for stage in 0..stages {
+                let c = if stage == 3 { h } else { half_h };
+                for l in 0..N {
+                    // Where this stage evaluates FD: x, then x + h/2·k1,
+                    // x + h/2·k2, x + h·k3.
+                    let at = if stage == 0 {
+                        [q10[l], q20[l], v10[l], v20[l]]
+                    } else {
+                        [
+                            c.mul_add(slope[0][l], q10[l]),
+                            c.mul_add(slope[1][l], q20[l]),
+                            c.mul_add(slope[2][l], v10[l]),
+                            c.mul_add(slope[3][l], v20[l]),
+                        ]
+                    };
+                    let [qdd1, qdd2] = forward_dynamics(arms, l, [at[0], at[1]], [at[2], at[3]], [tau1[l], tau2[l]]);
+                    match integrator {
+                        Integrator::Euler => {
+                            q1[l] = h.mul_add(v10[l], q10[l]);
+                            q2[l] = h.mul_add(v20[l], q20[l]);
+                            qd1[l] = h.mul_add(qdd1, v10[l]);
+                            qd2[l] = h.mul_add(qdd2, v20[l]);
+                        }
+                        Integrator::SemiImplicit => {
+                            qd1[l] = h.mul_add(qdd1, v10[l]);
+                            qd2[l] = h.mul_add(qdd2, v20[l]);
+                            q1[l] = h.mul_add(qd1[l], q10[l]);
+                            q2[l] = h.mul_add(qd2[l], q20[l]);
+                        }
+                        Integrator::Rk4 => {
+                            let k_stage = [at[2], at[3], qdd1, qdd2];
+                            for (i, value) in k_stage.into_iter().enumerate() {
+                                slope[i][l] = value;
+                                sum[i][l] = match stage {
+                                    0 => value,
+                                    1 | 2 => 2.0f64.mul_add(value, sum[i][l]),
+                                    _ => sum[i][l] + value,
+                                };
+                            }
+                            if stage == 3 {
+                                q1[l] = sixth_h.mul_add(sum[0][l], q10[l]);
+                                q2[l] = sixth_h.mul_add(sum[1][l], q20[l]);
+                                qd1[l] = sixth_h.mul_add(sum[2][l], v10[l]);
+                                qd2[l] = sixth_h.mul_add(sum[3][l], v20[l]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if track {
+            for l in 0..N {
+                let at = forward_kinematics(arms.l1[l], arms.l2[l], Vector2::new(q1[l], q2[l]));
+                let e = distance(at, plan.desired_path[k]);
+                path_squares[l] = e.mul_add(e, path_squares[l]);
+                if e > path_max[l] || e.is_nan() {
+                    path_max[l] = e;
+                }
+            }
         }
     }
     let mut outcome = LaneOutcome {
@@ -265,15 +426,32 @@ fn lanes<const N: usize>(plan: &CommandPlan, arms: &LaneArms<N>, noise: Option<&
         final_qd: [qd1, qd2],
         final_position: [[0.0; N]; 2],
         final_error_m: [0.0; N],
+        path_rms_m: [f64::NAN; N],
+        path_max_m: [f64::NAN; N],
     };
     for l in 0..N {
-        let position =
-            crate::planar::kinematics::forward_kinematics(arms.l1[l], arms.l2[l], nalgebra::Vector2::new(q1[l], q2[l]));
+        let position = forward_kinematics(arms.l1[l], arms.l2[l], Vector2::new(q1[l], q2[l]));
         outcome.final_position[0][l] = position[0];
         outcome.final_position[1][l] = position[1];
-        outcome.final_error_m[l] = crate::planar::kinematics::distance(position, plan.destination);
+        outcome.final_error_m[l] = distance(position, plan.destination);
+        if track {
+            outcome.path_rms_m[l] = (path_squares[l] / plan.steps() as f64).sqrt();
+            outcome.path_max_m[l] = path_max[l];
+        }
     }
     outcome
+}
+
+/// `x` clamped to `[−limit, limit]` (a NaN stays NaN).
+#[inline(always)]
+fn clamp_magnitude(x: f64, limit: f64) -> f64 {
+    if x > limit {
+        limit
+    } else if x < -limit {
+        -limit
+    } else {
+        x
+    }
 }
 
 #[cfg(test)]

@@ -1,12 +1,16 @@
-//! One experiment (docs/model.md §2 "One simulation"): the commanded torque of the
-//! nominal design along the nominal trajectory, plus the disturbance, drives
-//! the arm as actually built; explicit Euler with step dt.
+//! One experiment (docs/model.md §2 "One simulation", §8): the feed-forward
+//! torque of the nominal design along the nominal trajectory (and, with a
+//! PD loop, the correction toward the desired state), plus the disturbance,
+//! drives the arm as actually built, integrated over each period dt; the
+//! one-lane instance of the lane kernel (`lanes.rs`).
 
 use nalgebra::Vector2;
+use robopt_kernel::scheme::{Controller, Scheme};
 use robopt_protocol::{Design, PlanarProblem};
 
 use crate::planar::dynamics::Arm;
-use crate::planar::kinematics::{distance, forward_kinematics, inverse_kinematics};
+use crate::planar::kinematics::{forward_kinematics, inverse_kinematics};
+use crate::planar::lanes::{observed_lane, LaneArms, Observer};
 use crate::planar::trajectory::JointTrajectory;
 
 /// What the controller commands for one nominal design: computed once per
@@ -17,10 +21,23 @@ pub struct CommandPlan {
     pub start_q: Vector2<f64>,
     /// The task's destination, m.
     pub destination: [f64; 2],
-    /// Euler step, s.
+    /// The controller's period, s.
     pub dt: f64,
-    /// τc at t = k·dt for k = 0 … N−1, N·m.
+    /// How the runs are simulated.
+    pub scheme: Scheme,
+    /// N = round(Tg/dt).
+    pub motion_steps: usize,
+    /// τ_ff,k for k = 0 … N+M−1, N·m: the nominal inverse dynamics at the
+    /// desired state, the holding torque at q_f for k ≥ N.
     pub commanded_torque: Vec<Vector2<f64>>,
+    /// For a PD loop, per period: (q_d1, q_d2, q̇_d1, q̇_d2), rad and rad/s.
+    pub desired_state: Vec<[f64; 4]>,
+    /// With `scheme.track_path`: p_d,k for k = 1 … N+M, m.
+    pub desired_path: Vec<[f64; 2]>,
+    /// |u_j| ≤ this per joint, N·m; None: no limit.
+    pub torque_limit: Option<[f64; 2]>,
+    /// The nominal trajectory, for the desired states.
+    pub trajectory: JointTrajectory,
 }
 
 /// A task point the nominal design cannot reach, so no trajectory exists.
@@ -35,16 +52,31 @@ pub struct Unreachable {
 }
 
 impl CommandPlan {
+    /// The plan of the problem's scheme (the path tracked where its error
+    /// measure asks for it).
     pub fn new(problem: &PlanarProblem, nominal: Design) -> Result<CommandPlan, Unreachable> {
         let mut plan = CommandPlan::default();
         plan.prepare(problem, nominal)?;
         Ok(plan)
     }
 
-    /// Refills this plan for another nominal design, reusing its buffer.
+    /// [`CommandPlan::new`] tracking the path whatever the error measure
+    /// (for `robopt simulate`, which reports every measure).
+    pub fn tracking(problem: &PlanarProblem, nominal: Design) -> Result<CommandPlan, Unreachable> {
+        let mut plan = CommandPlan::default();
+        plan.prepare_scheme(problem, nominal, crate::scheme::scheme_of_planar(problem, true))?;
+        Ok(plan)
+    }
+
+    /// Refills this plan for another nominal design, reusing its buffers.
     /// `τc(k) = ID(nominal; q(t), q̇(t), q̈(t))`, `t = k·dt`, along
-    /// `q(t) = qs + (qf − qs) r(t/Tg)`, qs and qf by IK with nominal lengths.
+    /// `q(t) = qs + (qf − qs) r(t/Tg)`, qs and qf by IK with nominal
+    /// lengths, for k < N; `ID(nominal; q_f, 0, 0)` for the M hold periods.
     pub fn prepare(&mut self, problem: &PlanarProblem, nominal: Design) -> Result<(), Unreachable> {
+        self.prepare_scheme(problem, nominal, crate::scheme::scheme_of_planar(problem, false))
+    }
+
+    fn prepare_scheme(&mut self, problem: &PlanarProblem, nominal: Design, scheme: Scheme) -> Result<(), Unreachable> {
         let task = &problem.task;
         let ik = |label, point: [f64; 2]| {
             inverse_kinematics(nominal.l1, nominal.l2, point, task.elbow_sign).ok_or(Unreachable {
@@ -63,17 +95,57 @@ impl CommandPlan {
         };
         let arm = Arm::new(nominal, &problem.simulation);
         let dt = problem.simulation.dt;
+        let (motion, hold) = (problem.steps(), problem.hold_steps());
         self.start_q = trajectory.start;
         self.destination = task.destination;
         self.dt = dt;
-        self.commanded_torque.resize(problem.steps(), Vector2::zeros());
-        crate::planar::lanes::commanded_torque(&trajectory, &arm, dt, &mut self.commanded_torque);
+        self.scheme = scheme;
+        self.motion_steps = motion;
+        self.trajectory = trajectory;
+        self.commanded_torque.resize(motion + hold, Vector2::zeros());
+        let (moving, holding) = self.commanded_torque.split_at_mut(motion);
+        crate::planar::lanes::commanded_torque(&trajectory, &arm, dt, moving);
+        let holding_torque = arm.inverse_dynamics(trajectory.end, Vector2::zeros(), Vector2::zeros());
+        holding.fill(holding_torque);
+        self.torque_limit = problem.control.torque_limit.as_ref().map(|limit| [limit[0], limit[1]]);
+        self.desired_state.clear();
+        if scheme.controller == Controller::Pd {
+            let mut desired = std::mem::take(&mut self.desired_state);
+            desired.extend((0..self.steps()).map(|k| self.desired(k)));
+            self.desired_state = desired;
+        }
+        self.desired_path.clear();
+        if scheme.track_path {
+            let mut path = std::mem::take(&mut self.desired_path);
+            for k in 1..=self.steps() {
+                let point = if k < motion {
+                    let [q1, q2, ..] = self.desired(k);
+                    forward_kinematics(nominal.l1, nominal.l2, Vector2::new(q1, q2))
+                } else {
+                    task.destination
+                };
+                path.push(point);
+            }
+            self.desired_path = path;
+        }
         Ok(())
     }
 
-    /// N = round(Tg/dt).
+    /// N + M: the periods simulated (the disturbance has one entry each).
     pub fn steps(&self) -> usize {
         self.commanded_torque.len()
+    }
+
+    /// The desired (q_d1, q_d2, q̇_d1, q̇_d2) of period k: the trajectory at
+    /// `t_k = k·dt` for k < N, `(q_f, 0)` after.
+    pub fn desired(&self, k: usize) -> [f64; 4] {
+        if k < self.motion_steps {
+            let (q, qd, _) = self.trajectory.sample(k as f64 * self.dt);
+            [q[0], q[1], qd[0], qd[1]]
+        } else {
+            let q = self.trajectory.end;
+            [q[0], q[1], 0.0, 0.0]
+        }
     }
 }
 
@@ -88,6 +160,10 @@ pub struct Outcome {
     pub final_position: [f64; 2],
     /// ‖final_position − destination‖, m.
     pub final_error_m: f64,
+    /// With the plan's `track_path` (None otherwise): the path's RMS and
+    /// largest distance from the desired path, m.
+    pub path_rms_m: Option<f64>,
+    pub path_max_m: Option<f64>,
 }
 
 impl Outcome {
@@ -112,61 +188,51 @@ pub struct StepRecord {
 }
 
 /// Runs one experiment. `noise` is the torque disturbance n_k, one entry per
-/// step, or None for none.
+/// period, or None for none.
 ///
 /// # Panics
 /// If `noise` is given and is not `plan.steps()` long (a caller's bug: user
 /// files are checked on load).
-#[inline]
 pub fn simulate(plan: &CommandPlan, actual: &Arm, noise: Option<&[[f64; 2]]>) -> Outcome {
     simulate_observed(plan, actual, noise, |_| {})
 }
 
-/// [`simulate`], calling `observe` before every step.
-/// For k = 0 … N−1: `τa = τc(k) + n_k`, `q̈ = FD(actual; q_k, q̇_k, τa)`,
-/// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈`.
-#[inline]
+/// [`simulate`], calling `observe` before every period: the lane kernel's
+/// one-lane instance, so its bits are every lane's.
 pub fn simulate_observed(
     plan: &CommandPlan,
     actual: &Arm,
     noise: Option<&[[f64; 2]]>,
-    mut observe: impl FnMut(StepRecord),
+    observe: impl FnMut(StepRecord),
 ) -> Outcome {
-    let dt = plan.dt;
-    let mut q = plan.start_q;
-    let mut qd = Vector2::zeros();
-    let mut step = |k: usize, applied_torque: Vector2<f64>| {
-        observe(StepRecord {
-            step: k,
-            q,
-            qd,
-            applied_torque,
-        });
-        let qdd = actual.forward_dynamics(q, qd, applied_torque);
-        // One rounding per update (fused), as in the lane kernel.
-        q = Vector2::new(dt.mul_add(qd[0], q[0]), dt.mul_add(qd[1], q[1]));
-        qd = Vector2::new(dt.mul_add(qdd[0], qd[0]), dt.mul_add(qdd[1], qd[1]));
-    };
-    match noise {
-        Some(noise) => {
-            assert_eq!(noise.len(), plan.steps(), "a disturbance must have one entry per step");
-            for (k, (tau, n)) in plan.commanded_torque.iter().zip(noise).enumerate() {
-                step(k, tau + Vector2::new(n[0], n[1]));
-            }
-        }
-        None => {
-            for (k, tau) in plan.commanded_torque.iter().enumerate() {
-                step(k, *tau);
-            }
+    if let Some(noise) = noise {
+        assert_eq!(
+            noise.len(),
+            plan.steps(),
+            "a disturbance must have one entry per period"
+        );
+    }
+    struct Records<F>(F);
+    impl<F: FnMut(StepRecord)> Observer for Records<F> {
+        fn step(&mut self, k: usize, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]) {
+            (self.0)(StepRecord {
+                step: k,
+                q: Vector2::new(q[0], q[1]),
+                qd: Vector2::new(qd[0], qd[1]),
+                applied_torque: Vector2::new(tau[0], tau[1]),
+            })
         }
     }
-    let final_position = forward_kinematics(actual.l1, actual.l2, q);
-    let final_error_m = distance(final_position, plan.destination);
+    // One lane's layout is the periods' pairs one after the other.
+    let noise = noise.map(|n| n.as_flattened());
+    let end = observed_lane(plan, &LaneArms::of(&[*actual]), noise, &mut Records(observe));
     Outcome {
-        final_q: q,
-        final_qd: qd,
-        final_position,
-        final_error_m,
+        final_q: Vector2::new(end.final_q[0][0], end.final_q[1][0]),
+        final_qd: Vector2::new(end.final_qd[0][0], end.final_qd[1][0]),
+        final_position: [end.final_position[0][0], end.final_position[1][0]],
+        final_error_m: end.final_error_m[0],
+        path_rms_m: plan.scheme.track_path.then_some(end.path_rms_m[0]),
+        path_max_m: plan.scheme.track_path.then_some(end.path_max_m[0]),
     }
 }
 

@@ -25,6 +25,18 @@ pub struct JointTrajectory {
     pub law: Trajectory,
 }
 
+impl Default for JointTrajectory {
+    /// A motion of one second that stays at 0.
+    fn default() -> Self {
+        JointTrajectory {
+            start: Vector2::zeros(),
+            end: Vector2::zeros(),
+            duration_s: 1.0,
+            law: Trajectory::Cubic,
+        }
+    }
+}
+
 impl JointTrajectory {
     /// (q, q̇, q̈) at time t: `q̇ = (qf − qs) r'(s)/Tg`, `q̈ = (qf − qs) r''(s)/Tg²`.
     #[inline(always)]
