@@ -85,6 +85,11 @@ pub struct RunReport {
     /// What the worker pool did (absent with --workers 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pool: Option<crate::pool::PoolReport>,
+    /// The best design's nominal error (docs/model.md §8; [`nominal_json`]).
+    #[serde(flatten)]
+    pub nominal: serde_json::Value,
+    /// The best design's mean error over its runs, m (the share's base).
+    pub best_mean_error_m: Option<f64>,
 }
 
 /// How a candidate of `problem` is costed, for result.json and `cost
@@ -108,6 +113,61 @@ pub fn robust_json(problem: &Problem, cost: Option<f64>) -> serde_json::Value {
         map.insert("sn_db".into(), serde_json::json!(robopt_worker::sn_db(cost)));
     }
     value
+}
+
+/// The nominal error beside a cost (docs/model.md §8), for every report:
+/// `nominal_error_m` (the design's own error: every noise factor nominal,
+/// no disturbance; null where it cannot be simulated or diverged), its
+/// share of the mean error, the error measure, and under `spread` what the
+/// bias and the variation are.
+pub fn nominal_json(problem: &Problem, nominal_error_m: Option<f64>, mean_error_m: Option<f64>) -> serde_json::Value {
+    let nominal = nominal_error_m.filter(|e| e.is_finite());
+    let share = match (nominal, mean_error_m) {
+        (Some(n), Some(mean)) if mean > 0.0 && mean.is_finite() => Some(n / mean),
+        _ => None,
+    };
+    serde_json::json!({
+        "nominal_error_m": nominal,
+        "nominal_share_of_mean_error": share,
+        "error_measure": problem.error_measure(),
+    })
+}
+
+/// The one line said on standard error where the nominal error is more
+/// than half of the mean error: then the cost measures mostly the arm
+/// itself (the drift of an uncorrected feed-forward, a controller's lag, or
+/// the integrator's error), not what the tolerances and the disturbance do;
+/// with what would separate the parts. None under `spread` (the parts are
+/// apart already) and below half.
+pub fn nominal_warning(problem: &Problem, nominal_error_m: Option<f64>, mean_error_m: Option<f64>) -> Option<String> {
+    if problem.error_measure() == robopt_protocol::ErrorMeasure::Spread {
+        return None;
+    }
+    let (nominal, mean) = (nominal_error_m?, mean_error_m?);
+    if !(nominal.is_finite() && mean.is_finite() && mean > 0.0 && nominal > 0.5 * mean) {
+        return None;
+    }
+    let cause = if problem.control().is_open_loop() {
+        "an open-loop arm's own drift: the feed-forward torque, held over each period, integrated without correction"
+    } else {
+        "the controlled arm's own tracking error and the integration error"
+    };
+    let integrator = match problem.integrator() {
+        robopt_protocol::Integrator::Rk4 => String::new(),
+        other => format!(", [simulation] integrator = \"rk4\" (now \"{}\")", other.name()),
+    };
+    let controller = if problem.control().is_open_loop() {
+        "[control] kind = \"pd\" with gains, "
+    } else {
+        ""
+    };
+    Some(format!(
+        "the nominal error {nominal:.4e} m (the design itself: no tolerance, no disturbance) is {:.0} % of the mean \
+         error {mean:.4e} m, so the cost measures mostly {cause}, not the tolerances and the disturbance. To separate \
+         the parts: {controller}[task] error = \"spread\" (the variation about the design's own end point; its bias is \
+         nominal_error_m), [simulation] substeps or a smaller dt{integrator}",
+        100.0 * nominal / mean
+    ))
 }
 
 /// Whether an output rests on the reconstructed defaults of docs/model.md §3.
@@ -162,6 +222,11 @@ impl RunReport {
         let (peak_rss_kb, worker_peak_rss_kb) = peak_rss_kb();
         let flags = at_bounds(problem, &outcome.best_design);
         let outcome_cost = outcome.best_cost_m;
+        // The best design once more, in-process: its nominal error and the
+        // mean error it is a share of (one cost; the same bits as the
+        // pool's).
+        let best = robopt_worker::CostModel::new(problem, settings.seed)
+            .evaluate(&outcome.best_design, outcome.best_replicate);
         RunReport {
             version: env!("CARGO_PKG_VERSION"),
             task: label.to_string(),
@@ -182,6 +247,8 @@ impl RunReport {
             note: reconstructed_note(problem),
             resumed: false,
             pool: None,
+            nominal: nominal_json(problem, best.nominal_error_m, best.mean_error_m),
+            best_mean_error_m: best.mean_error_m,
         }
     }
 }

@@ -130,9 +130,12 @@ struct Costed {
     feasible: bool,
     diverged: bool,
     violation: f64,
-    /// Each run's final error (NaN where nothing was simulated); empty
-    /// unless details were asked for.
+    /// Each run's error (NaN where nothing was simulated); empty unless
+    /// details were asked for.
     errors: Vec<f64>,
+    /// The design's nominal error (NaN unless details were asked for and
+    /// it was simulated).
+    nominal_error_m: f64,
 }
 
 /// Refuses `count` results of 8 bytes that would not fit in half the memory
@@ -296,6 +299,14 @@ impl NativeProblem {
             let design = &values[i * d..(i + 1) * d];
             let feasibility = model.feasibility(design);
             let not_simulated = || if details { vec![f64::NAN; runs] } else { Vec::new() };
+            // The design's own error, for the details (docs/model.md §8).
+            let nominal = |model: &mut CostModel| {
+                if details {
+                    model.nominal_error(design).unwrap_or(f64::NAN)
+                } else {
+                    f64::NAN
+                }
+            };
             if !feasibility.is_feasible() {
                 return Costed {
                     cost: f64::INFINITY,
@@ -303,6 +314,7 @@ impl NativeProblem {
                     diverged: false,
                     violation: feasibility.violation,
                     errors: not_simulated(),
+                    nominal_error_m: f64::NAN,
                 };
             }
             let mut errors = vec![0.0; runs];
@@ -319,6 +331,7 @@ impl NativeProblem {
                         diverged,
                         violation: 0.0,
                         errors: if details { errors } else { Vec::new() },
+                        nominal_error_m: nominal(model),
                     }
                 }
                 // Feasible yet not simulated: ranked as a diverged design is.
@@ -328,6 +341,7 @@ impl NativeProblem {
                     diverged: false,
                     violation: robopt_coordinator::run::DIVERGED_VIOLATION,
                     errors: not_simulated(),
+                    nominal_error_m: f64::NAN,
                 },
             }
         };
@@ -370,6 +384,7 @@ impl NativeProblem {
                 array(diverged),
                 array(bytes_of(costed.iter().map(|c| c.violation))),
                 array(bytes_of(costed.iter().flat_map(|c| c.errors.iter().copied()))),
+                array(bytes_of(costed.iter().map(|c| c.nominal_error_m))),
             ],
         )
     }

@@ -16,6 +16,10 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
     crate::prework::check_and_warn(problem, Some(&design))?;
     let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
     let feasible = evaluation.feasibility.is_feasible();
+    if let Some(warning) = crate::report::nominal_warning(problem, evaluation.nominal_error_m, evaluation.mean_error_m)
+    {
+        eprintln!("warning: {warning}");
+    }
     if args.json {
         let fields = json!({
             "feasible": feasible,
@@ -33,6 +37,11 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
             "robust": crate::report::robust_json(problem, evaluation.cost),
             "deterministic": problem.is_deterministic(),
         });
+        let mut fields = fields;
+        merge(
+            &mut fields,
+            crate::report::nominal_json(problem, evaluation.nominal_error_m, evaluation.mean_error_m),
+        );
         return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
@@ -118,5 +127,41 @@ pub fn cost(args: &CostArgs) -> Result<String, RunError> {
         ),
         _ => text.line("cost", "none: the design cannot reach the task"),
     }
+    text.line(
+        "nominal error",
+        nominal_line(problem, evaluation.nominal_error_m, evaluation.mean_error_m),
+    );
     Ok(text.finish())
+}
+
+/// The nominal error for people: its value and share, or why there is none.
+pub(crate) fn nominal_line(
+    problem: &robopt_protocol::Problem,
+    nominal_error_m: Option<f64>,
+    mean_error_m: Option<f64>,
+) -> String {
+    let measure = problem.error_measure();
+    let what = if measure == robopt_protocol::ErrorMeasure::Spread {
+        "the design itself, no tolerance and no disturbance: its final error, the bias the spread leaves out"
+            .to_string()
+    } else {
+        format!("the design itself, no tolerance and no disturbance ({measure} error)")
+    };
+    match nominal_error_m {
+        None => "none: the design cannot be simulated".to_string(),
+        Some(e) if !e.is_finite() => format!("diverged: {what}"),
+        Some(e) => match mean_error_m {
+            Some(mean) if mean > 0.0 && mean.is_finite() && measure != robopt_protocol::ErrorMeasure::Spread => {
+                format!("{e:.6e} m = {:.0} % of the mean error: {what}", 100.0 * e / mean)
+            }
+            _ => format!("{e:.6e} m: {what}"),
+        },
+    }
+}
+
+/// `extra`'s fields added to the object `fields`.
+pub(crate) fn merge(fields: &mut serde_json::Value, extra: serde_json::Value) {
+    if let (Some(map), serde_json::Value::Object(more)) = (fields.as_object_mut(), extra) {
+        map.extend(more);
+    }
 }

@@ -143,6 +143,15 @@ pub fn run(args: &RunArgs) -> Result<String, RunError> {
         for flag in &report.at_bounds {
             let _ = writeln!(out, "at a bound   {flag}: the optimum may lie outside the box");
         }
+        let nominal = report.nominal["nominal_error_m"].as_f64();
+        let _ = writeln!(
+            out,
+            "nominal      {}",
+            super::cost::nominal_line(problem, nominal.or(Some(f64::INFINITY)), report.best_mean_error_m)
+        );
+        if let Some(warning) = report::nominal_warning(problem, nominal, report.best_mean_error_m) {
+            eprintln!("warning: {warning}");
+        }
         let _ = writeln!(out, "wrote        {} (and history.csv, history.svg)", path.display());
         if let Some(note) = report.note {
             let _ = writeln!(out, "note         {note}");

@@ -3,7 +3,8 @@
 
 use std::fmt::Write as _;
 
-use robopt_worker::{disturbance, simulate_observed, Arm, CommandPlan};
+use robopt_worker::planar::cost::{arm_of, nominal_build};
+use robopt_worker::{disturbance, simulate_observed, CommandPlan};
 use serde_json::json;
 
 use robopt_protocol::{Design, PlanarProblem, Problem};
@@ -41,7 +42,20 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
         None => design.clone(),
     };
     let (design_vector, design, actual) = (design.clone(), planar(&design), planar(&actual_vector));
-    let steps = problem.steps();
+    let build_of = |vector: &[f64], flag: &str| {
+        nominal_build(problem, vector).ok_or_else(|| {
+            RunError::bad_input(format!(
+                "{flag}: {} values; the problem has {} variables",
+                vector.len(),
+                loaded.problem.variables().len()
+            ))
+        })
+    };
+    let (nominal_arm, actual_arm) = (
+        arm_of(&build_of(&design_vector, "--design")?, problem),
+        arm_of(&build_of(&actual_vector, "--actual")?, problem),
+    );
+    let steps = problem.total_steps();
     let (noise, noise_source) = match &args.torque_noise_file {
         Some(path) => (
             Some(
@@ -64,20 +78,22 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
             )
         }
     };
-    let plan = CommandPlan::new(problem, design).map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
-    let arm = Arm::new(actual, &problem.simulation);
+    let plan = CommandPlan::tracking(problem, design).map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
 
-    let mut trajectory_rows = args.trajectory_csv.as_ref().map(|_| String::with_capacity(steps * 120));
+    let mut trajectory_rows = args.trajectory_csv.as_ref().map(|_| String::with_capacity(steps * 160));
     if let Some(csv) = trajectory_rows.as_mut() {
-        csv.push_str("t_s,theta1_rad,theta2_rad,theta1_dot_rad_s,theta2_dot_rad_s,tau1_nm,tau2_nm,x_m,y_m\n");
+        csv.push_str(
+            "t_s,theta1_rad,theta2_rad,theta1_dot_rad_s,theta2_dot_rad_s,tau1_nm,tau2_nm,x_m,y_m,theta1_desired_rad,theta2_desired_rad\n",
+        );
     }
     let dt = problem.simulation.dt;
-    let outcome = simulate_observed(&plan, &arm, noise.as_deref(), |record| {
+    let outcome = simulate_observed(&plan, &actual_arm, noise.as_deref(), |record| {
         if let Some(csv) = trajectory_rows.as_mut() {
             let [x, y] = robopt_worker::planar::kinematics::forward_kinematics(actual.l1, actual.l2, record.q);
+            let [d1, d2, ..] = plan.desired(record.step);
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 record.step as f64 * dt,
                 record.q[0],
                 record.q[1],
@@ -86,23 +102,30 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
                 record.applied_torque[0],
                 record.applied_torque[1],
                 x,
-                y
+                y,
+                d1,
+                d2
             );
         }
     });
+    let nominal_end = robopt_worker::simulate(&plan, &nominal_arm, None).final_position;
+    let spread_m = robopt_worker::planar::kinematics::distance(outcome.final_position, nominal_end);
     if let (Some(path), Some(mut csv)) = (&args.trajectory_csv, trajectory_rows) {
         // The final state has no torque: the motion is over.
         let [x, y] = outcome.final_position;
+        let [d1, d2, ..] = plan.desired(steps);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},,,{},{}",
+            "{},{},{},{},{},,,{},{},{},{}",
             steps as f64 * dt,
             outcome.final_q[0],
             outcome.final_q[1],
             outcome.final_qd[0],
             outcome.final_qd[1],
             x,
-            y
+            y,
+            d1,
+            d2
         );
         write_atomically(path, csv.as_bytes()).map_err(RunError::io(format!(
             "cannot write --trajectory-csv {}",
@@ -110,8 +133,14 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
         )))?;
     }
 
+    let measures = Measures {
+        final_error_m: outcome.final_error_m,
+        path_rms_m: outcome.path_rms_m.unwrap_or(f64::NAN),
+        path_max_m: outcome.path_max_m.unwrap_or(f64::NAN),
+        spread_m,
+    };
     if args.json {
-        let fields = json!({
+        let mut fields = json!({
             "final_error_m": outcome.final_error_m,
             "final_q": [outcome.final_q[0], outcome.final_q[1]],
             "final_qd": [outcome.final_qd[0], outcome.final_qd[1]],
@@ -121,11 +150,12 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
             "steps": steps,
             "disturbance": noise_source,
         });
+        super::cost::merge(&mut fields, measures.json(&loaded.problem));
         return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
-    text.line("commanded", design);
-    text.line("as built", actual);
+    text.line("commanded", super::common::show_design(&loaded.problem, &design_vector));
+    text.line("as built", super::common::show_design(&loaded.problem, &actual_vector));
     text.line("disturbance", &noise_source);
     text.line(
         "final angles",
@@ -142,6 +172,72 @@ fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subjec
         "final point",
         format_args!("({:.9}, {:.9}) m", outcome.final_position[0], outcome.final_position[1]),
     );
-    text.line("final error", format_args!("{:.6e} m", outcome.final_error_m));
+    measures.lines(&loaded.problem, &mut text);
     Ok(text.finish())
+}
+
+/// A run's error in every measure (docs/model.md §8), whatever the
+/// problem's: to its end point, along its path, and from the nominal
+/// design's own undisturbed end point.
+pub(crate) struct Measures {
+    pub final_error_m: f64,
+    pub path_rms_m: f64,
+    pub path_max_m: f64,
+    pub spread_m: f64,
+}
+
+impl Measures {
+    /// Each in m (null where not finite), and `error_m`, the one the
+    /// problem's measure names.
+    pub fn json(&self, problem: &Problem) -> serde_json::Value {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        json!({
+            "final_error_m": finite(self.final_error_m),
+            "path_rms_m": finite(self.path_rms_m),
+            "path_max_m": finite(self.path_max_m),
+            "spread_m": finite(self.spread_m),
+            "error_measure": problem.error_measure(),
+            "error_m": finite(self.of(problem.error_measure())),
+        })
+    }
+
+    pub fn of(&self, measure: robopt_protocol::ErrorMeasure) -> f64 {
+        match measure {
+            robopt_protocol::ErrorMeasure::Final => self.final_error_m,
+            robopt_protocol::ErrorMeasure::PathRms => self.path_rms_m,
+            robopt_protocol::ErrorMeasure::PathMax => self.path_max_m,
+            robopt_protocol::ErrorMeasure::Spread => self.spread_m,
+        }
+    }
+
+    pub fn lines(&self, problem: &Problem, text: &mut TextReport) {
+        let measure = problem.error_measure();
+        let mark = |m: robopt_protocol::ErrorMeasure| if m == measure { "  (the problem's measure)" } else { "" };
+        text.line(
+            "final error",
+            format_args!(
+                "{:.6e} m{}",
+                self.final_error_m,
+                mark(robopt_protocol::ErrorMeasure::Final)
+            ),
+        );
+        text.line(
+            "path error",
+            format_args!(
+                "RMS {:.6e} m{}, max {:.6e} m{}",
+                self.path_rms_m,
+                mark(robopt_protocol::ErrorMeasure::PathRms),
+                self.path_max_m,
+                mark(robopt_protocol::ErrorMeasure::PathMax)
+            ),
+        );
+        text.line(
+            "spread",
+            format_args!(
+                "{:.6e} m from the nominal design's own end point{}",
+                self.spread_m,
+                mark(robopt_protocol::ErrorMeasure::Spread)
+            ),
+        );
+    }
 }

@@ -101,7 +101,8 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
     };
     let actual_chain = actual.chain(problem)?;
     let nominal = nominal_chain(problem, &design);
-    let plan = Plan::new(&nominal, &chain_task(problem), problem.dt)
+    let scheme = robopt_worker::scheme::scheme_of(&loaded.problem, true);
+    let plan = Plan::with_scheme(&nominal, &chain_task(problem), problem.dt, scheme)
         .map_err(|e| RunError::bad_input(format!("{e} (in --design)")))?;
     let (steps, n) = (plan.steps(), plan.joints());
     let (noise, noise_source) = match &args.torque_noise_file {
@@ -136,12 +137,16 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
                 let _ = write!(header, ",{prefix}{j}_{unit}");
             }
         }
-        header.push_str(",x_m,y_m,z_m\n");
+        header.push_str(",x_m,y_m,z_m");
+        for j in 1..=n {
+            let _ = write!(header, ",q{j}_desired_rad");
+        }
+        header.push('\n');
         header
     });
     let dt = problem.dt;
-    let row = |csv: &mut String, t: f64, q: &[f64], qd: &[f64], tau: Option<&[f64]>| {
-        let _ = write!(csv, "{t}");
+    let row = |csv: &mut String, k: usize, q: &[f64], qd: &[f64], tau: Option<&[f64]>| {
+        let _ = write!(csv, "{}", k as f64 * dt);
         for v in q.iter().chain(qd) {
             let _ = write!(csv, ",{v}");
         }
@@ -154,23 +159,36 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             }
         }
         let p = robopt_worker::chain::forward_kinematics(&actual_chain, q).unwrap_or([f64::NAN; 3]);
-        let _ = writeln!(csv, ",{},{},{}", p[0], p[1], p[2]);
+        let _ = write!(csv, ",{},{},{}", p[0], p[1], p[2]);
+        for j in 0..n {
+            let _ = write!(csv, ",{}", plan.desired(k, j)[0]);
+        }
+        csv.push('\n');
     };
     let outcome = simulate_observed(&plan, &actual_chain, noise.as_deref(), |k, q, qd, tau| {
         if let Some(csv) = rows.as_mut() {
-            row(csv, k as f64 * dt, q, qd, Some(tau));
+            row(csv, k, q, qd, Some(tau));
         }
     })
     .map_err(|e| RunError::bad_input(e.to_string()))?;
     if let (Some(path), Some(mut csv)) = (&args.trajectory_csv, rows) {
         // The final state has no torque: the motion is over.
-        row(&mut csv, steps as f64 * dt, outcome.final_q(), outcome.final_qd(), None);
+        row(&mut csv, steps, outcome.final_q(), outcome.final_qd(), None);
         write_atomically(path, csv.as_bytes()).map_err(RunError::io(format!(
             "cannot write --trajectory-csv {}",
             path.display()
         )))?;
     }
     let diverged = robopt_worker::kernel::diverged(&plan.start_q, outcome.final_q(), outcome.final_qd());
+    let nominal_end = robopt_worker::chain::simulate(&plan, &nominal, None)
+        .map_err(|e| RunError::bad_input(e.to_string()))?
+        .final_position;
+    let measures = super::simulate::Measures {
+        final_error_m: outcome.final_error_m,
+        path_rms_m: outcome.path_rms_m.unwrap_or(f64::NAN),
+        path_max_m: outcome.path_max_m.unwrap_or(f64::NAN),
+        spread_m: robopt_worker::chain::distance(outcome.final_position, nominal_end),
+    };
 
     let overrides: serde_json::Map<String, serde_json::Value> = actual
         .overrides
@@ -178,7 +196,7 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
         .map(|(p, v)| (p.to_string(), json!(v)))
         .collect();
     if args.json {
-        let fields = json!({
+        let mut fields = json!({
             "final_error_m": outcome.final_error_m,
             "diverged": diverged,
             "final_q": outcome.final_q(),
@@ -193,6 +211,10 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             "steps": steps,
             "disturbance": noise_source,
         });
+        super::cost::merge(&mut fields, measures.json(&loaded.problem));
+        if diverged {
+            super::cost::merge(&mut fields, json!({ "final_error_m": null, "error_m": null }));
+        }
         return Ok(json_report(fields, &loaded, seed));
     }
     let list = |v: &[f64], digits: usize| v.iter().map(|x| format!("{x:.digits$}")).collect::<Vec<_>>().join(", ");
@@ -226,7 +248,7 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             "the simulation diverged (explicit Euler unstable at this dt, or the arm spun away)",
         );
     } else {
-        text.line("final error", format_args!("{:.6e} m", outcome.final_error_m));
+        measures.lines(&loaded.problem, &mut text);
     }
     Ok(text.finish())
 }

@@ -43,8 +43,12 @@ pub fn verify_subject(args: &crate::cli::VerifyArgs, subject: Subject) -> Result
     let evaluation = CostModel::new(problem, seed).evaluate(&design, 0);
     let corners = evaluation.mean_error_m;
     let estimates = estimator_costs(problem, &design, seed)?;
+    let nominal = evaluation.nominal_error_m;
+    if let Some(warning) = crate::report::nominal_warning(problem, nominal, Some(stats.mean_m)) {
+        eprintln!("warning: {warning}");
+    }
     if args.json {
-        let fields = json!({
+        let mut fields = json!({
             "design": design_object(problem, &design),
             "mc": stats,
             "corner_cost_m": corners,
@@ -53,6 +57,10 @@ pub fn verify_subject(args: &crate::cli::VerifyArgs, subject: Subject) -> Result
             "truth": truth,
             "estimators": estimates,
         });
+        super::cost::merge(
+            &mut fields,
+            crate::report::nominal_json(problem, nominal, Some(stats.mean_m)),
+        );
         return Ok(json_report(fields, &loaded, seed));
     }
     let mut text = TextReport::new(&loaded);
@@ -86,6 +94,10 @@ pub fn verify_subject(args: &crate::cli::VerifyArgs, subject: Subject) -> Result
             ),
         );
     }
+    text.line(
+        "nominal error",
+        super::cost::nominal_line(problem, nominal, Some(stats.mean_m)),
+    );
     let unit = objective.unit();
     let interval = match (truth.low, truth.high) {
         (Some(low), Some(high)) => format!(", 95 % CI [{low:.4e}, {high:.4e}] {unit}"),

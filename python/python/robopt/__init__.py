@@ -267,8 +267,11 @@ class Problem:
 
         With ``return_details=True`` returns ``(costs, details)``, details a
         dict of arrays: ``feasible`` (P,), ``diverged`` (P,), ``violation``
-        (P,) (0 when feasible) and ``errors`` (P, simulations), each run's
-        final error in m (NaN where nothing was simulated).
+        (P,) (0 when feasible), ``errors`` (P, simulations), each run's
+        error in the problem's measure, m (NaN where nothing was simulated),
+        and ``nominal_error_m`` (P,), the design's own error with every
+        noise factor nominal and no disturbance (docs/model.md §8; inf
+        where it diverged, NaN where it was not simulated).
 
         The costing runs without the GIL on ``workers`` threads (default
         every core); the numbers do not depend on how many.
@@ -305,6 +308,7 @@ class Problem:
             "diverged": np.frombuffer(out[2], dtype=np.uint8).astype(bool),
             "violation": np.frombuffer(out[3], dtype=np.float64),
             "errors": np.frombuffer(out[4], dtype=np.float64).reshape(-1, runs),
+            "nominal_error_m": np.frombuffer(out[5], dtype=np.float64),
         }
         if single:
             return float(costs[0]), {k: v[0] for k, v in details.items()}

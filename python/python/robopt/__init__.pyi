@@ -83,7 +83,7 @@ class Problem:
     ) -> Any:
         """The robust cost of each design (P, D) → (P,), or of one design (D,) → float;
         `inf` where infeasible or diverged. With `return_details=True`,
-        `(costs, {"feasible", "diverged", "violation", "errors" (P, simulations)})`."""
+        `(costs, {"feasible", "diverged", "violation", "errors" (P, simulations), "nominal_error_m"})`."""
     @overload
     def cost(
         self,

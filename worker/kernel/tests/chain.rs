@@ -448,3 +448,142 @@ fn inconsistent_calls_are_refused_not_run() {
     let wrong = RunNoise::new(runs.len(), plan.steps() + 1, 3);
     assert!(simulate_runs(&plan, &runs, Some(&wrong), &mut out).is_err());
 }
+
+/// The schemes of docs/model.md §8 beside the study's: PD with each
+/// integrator and substeps, a hold, torque limits, the path tracked.
+fn schemes() -> Vec<Scheme> {
+    let pd = |integrator, substeps, settle_s, track_path| Scheme {
+        controller: Controller::Pd,
+        integrator,
+        substeps,
+        settle_s,
+        track_path,
+    };
+    vec![
+        pd(Integrator::Euler, 1, 0.0, false),
+        pd(Integrator::SemiImplicit, 2, 0.02, true),
+        pd(Integrator::Rk4, 3, 0.01, true),
+        Scheme {
+            integrator: Integrator::Rk4,
+            track_path: true,
+            ..Scheme::default()
+        },
+    ]
+}
+
+/// Every lane has the one-lane path's bits under every scheme, with each
+/// run's own gains and a torque limit that binds, on every instruction set.
+#[test]
+fn every_lane_has_the_bits_of_the_scalar_path_under_every_scheme() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(36);
+    for n in [1, 2, 3, 6, 7] {
+        let (motion_plan, mut runs, _) = setup(&mut rng, n);
+        for run in runs.iter_mut() {
+            for link in run.links_mut() {
+                link.kp = rng.random_range(5.0..40.0);
+                link.kd = rng.random_range(0.1..1.0);
+                link.torque_limit = rng.random_range(0.5..20.0);
+            }
+        }
+        let nominal = runs[0];
+        let task = ChainTask {
+            trajectory: motion_plan.trajectory,
+            duration_s: motion_plan.duration_s,
+            endpoints: Endpoints::Joint {
+                start_q: motion_plan.start_q.clone(),
+                destination_q: motion_plan.destination_q.clone(),
+            },
+        };
+        for scheme in schemes() {
+            let plan = Plan::with_scheme(&nominal, &task, 0.001, scheme).unwrap();
+            assert_eq!(
+                plan.steps(),
+                plan.motion_steps() + (scheme.settle_s / 0.001).round() as usize
+            );
+            let noise: Vec<Vec<f64>> = (0..runs.len())
+                .map(|_| (0..plan.steps() * n).map(|_| rng.random_range(-0.02..0.02)).collect())
+                .collect();
+            let mut lanes_noise = RunNoise::new(runs.len(), plan.steps(), n);
+            for (r, realisation) in noise.iter().enumerate() {
+                lanes_noise.set_run(r, realisation).unwrap();
+            }
+            let scalar: Vec<Outcome> = runs
+                .iter()
+                .zip(&noise)
+                .map(|(run, noise)| simulate(&plan, run, Some(noise)).unwrap())
+                .collect();
+            for one in &scalar {
+                assert_eq!(one.path_rms_m.is_some(), scheme.track_path, "{scheme:?}");
+                assert!(one.final_error_m.is_finite(), "n {n} {scheme:?}");
+            }
+            for isa in Isa::available() {
+                let mut out = vec![Outcome::default(); runs.len()];
+                simulate_runs_on(isa, KERNEL_FD, &plan, &runs, Some(&lanes_noise), &mut out).unwrap();
+                for (r, (lane, one)) in out.iter().zip(&scalar).enumerate() {
+                    assert_eq!(bits(lane), bits(one), "n {n} {scheme:?} {isa:?} run {r}");
+                }
+            }
+        }
+    }
+}
+
+/// With dt fixed, the end state converges as the substeps grow: the error
+/// against s = 64 falls by about 2 per doubling of s for the two Euler
+/// steps (order 1) and about 16 for RK4 (order 4). The study's 2R as a
+/// chain on its cubic task i (the commanded joint motion from its
+/// closed-form inverse kinematics), dt = 4 ms, open loop.
+#[test]
+fn the_end_state_converges_at_the_integrators_orders_as_substeps_grow() {
+    let rod = |l: f64, m: f64, b: f64| Link::new(l, 0.0, 0.0, 0.0, m).with_friction(b);
+    let chain = Chain::new(&[rod(0.4, 2.0, 2.0), rod(0.4, 2.0, 3.5)])
+        .unwrap()
+        .with_gravity([0.0, -9.81, 0.0]);
+    // The study's task i: (0.45, 0.15) → (0.15, 0.45), elbow +1, l = 0.4.
+    let ik = |x: f64, y: f64| {
+        let c2: f64 = (x * x + y * y - 0.32) / 0.32;
+        let q2 = c2.acos();
+        [y.atan2(x) - (0.4 * q2.sin()).atan2(0.4 + 0.4 * q2.cos()), q2]
+    };
+    let task = ChainTask {
+        trajectory: TimeLaw::Cubic,
+        duration_s: 1.0,
+        endpoints: Endpoints::Joint {
+            start_q: ik(0.45, 0.15).to_vec(),
+            destination_q: ik(0.15, 0.45).to_vec(),
+        },
+    };
+    for (integrator, low, high) in [
+        (Integrator::Euler, 1.8, 2.2),
+        (Integrator::SemiImplicit, 1.8, 2.2),
+        (Integrator::Rk4, 13.0, 19.0),
+    ] {
+        let end = |substeps: u32| {
+            let scheme = Scheme {
+                integrator,
+                substeps,
+                ..Scheme::default()
+            };
+            let plan = Plan::with_scheme(&chain, &task, 0.004, scheme).unwrap();
+            let out = simulate(&plan, &chain, None).unwrap();
+            [out.final_q(), out.final_qd()].concat()
+        };
+        let reference = end(64);
+        let error = |s: u32| {
+            end(s)
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let errors: Vec<f64> = [1, 2, 4].into_iter().map(error).collect();
+        println!("{integrator:?}: errors against s = 64 at s = 1, 2, 4: {errors:?}");
+        for pair in errors.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!(
+                (low..=high).contains(&ratio),
+                "{integrator:?}: errors {errors:?} against s = 64, ratio {ratio}"
+            );
+        }
+    }
+}

@@ -1,9 +1,11 @@
-//! The two checks of docs/model.md §7 "Checks before any work", along given
-//! configurations (normally the nominal trajectory q(t_k), k = 0 … N):
-//! the mass matrix must be positive definite, and explicit Euler is stable
-//! only while `dt · λmax(M⁻¹B) < 2`.
+//! The checks of docs/model.md §7 "Checks before any work" and §8
+//! "Stability check", along given configurations (normally the nominal
+//! trajectory q(t_k), k = 0 … N): the mass matrix must be positive
+//! definite; explicit Euler is stable only while `dt · λmax(M⁻¹B) < 2`;
+//! and with a PD loop, the discrete loop of one period must not grow.
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::{DMatrix, Schur, SymmetricEigen};
+use robopt_kernel::Integrator;
 
 use super::dynamics::{articulated_pivots, mass_matrix};
 use super::spec::{Chain, ChainError};
@@ -144,6 +146,203 @@ pub fn euler_check<Q: AsRef<[f64]>>(
     Ok(check)
 }
 
+/// A loop whose period matrix has a spectral radius above this grows.
+pub const STABLE_RADIUS: f64 = 1.0 + 1e-9;
+
+/// The discrete control loop along the configurations (docs/model.md §8).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityCheck {
+    /// The largest spectral radius of one period's matrix.
+    pub radius: f64,
+    /// The configuration where it is largest.
+    pub at: usize,
+    /// The joint (1-based) whose own loop (its gains against its diagonal
+    /// of M⁻¹) grows fastest there.
+    pub joint: usize,
+}
+
+impl StabilityCheck {
+    pub fn is_stable(&self) -> bool {
+        self.radius <= STABLE_RADIUS
+    }
+}
+
+/// One period of the loop linearised about the desired state, gravity's
+/// and the velocity terms' gradients left out:
+/// `ẍ = −M⁻¹(Kp e + (B + Kd) ė)`, i.e. `x' = A x` with
+/// `A = [[0, I], [−M⁻¹Kp, −M⁻¹(B + Kd)]]`, integrated over `dt` in s steps
+/// of `h = dt/s`: Euler `(I + hA)^s`; semi-implicit `S^s` with
+/// `S = [[I + h²A₂₁, hI + h²A₂₂], [hA₂₁, I + hA₂₂]]`; RK4
+/// `(I + hA + (hA)²/2 + (hA)³/6 + (hA)⁴/24)^s`. Its spectral radius (+∞
+/// where M is not positive definite or the eigenvalues do not converge).
+pub fn period_radius(
+    m: &DMatrix<f64>,
+    kp: &[f64],
+    damping: &[f64],
+    integrator: Integrator,
+    substeps: u32,
+    dt: f64,
+) -> f64 {
+    let n = m.nrows();
+    let Some(inverse) = m.clone().cholesky().map(|c| c.inverse()) else {
+        return f64::INFINITY;
+    };
+    let a21 = DMatrix::from_fn(n, n, |r, c| -inverse[(r, c)] * kp[c]);
+    let a22 = DMatrix::from_fn(n, n, |r, c| -inverse[(r, c)] * damping[c]);
+    let h = dt / f64::from(substeps.max(1));
+    let identity = DMatrix::<f64>::identity(n, n);
+    let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    a.view_mut((0, n), (n, n)).copy_from(&identity);
+    a.view_mut((n, 0), (n, n)).copy_from(&a21);
+    a.view_mut((n, n), (n, n)).copy_from(&a22);
+    let big = DMatrix::<f64>::identity(2 * n, 2 * n);
+    let step = match integrator {
+        Integrator::Euler => &big + &a * h,
+        Integrator::SemiImplicit => {
+            let mut s = DMatrix::<f64>::zeros(2 * n, 2 * n);
+            s.view_mut((0, 0), (n, n)).copy_from(&(&identity + &a21 * (h * h)));
+            s.view_mut((0, n), (n, n)).copy_from(&(&identity * h + &a22 * (h * h)));
+            s.view_mut((n, 0), (n, n)).copy_from(&(&a21 * h));
+            s.view_mut((n, n), (n, n)).copy_from(&(&identity + &a22 * h));
+            s
+        }
+        Integrator::Rk4 => {
+            let ha = &a * h;
+            let ha2 = &ha * &ha;
+            let ha3 = &ha2 * &ha;
+            let ha4 = &ha3 * &ha;
+            &big + &ha + ha2 / 2.0 + ha3 / 6.0 + ha4 / 24.0
+        }
+    };
+    let mut period = big.clone();
+    for _ in 0..substeps.max(1) {
+        period = &period * &step;
+    }
+    if period.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    match Schur::try_new(period, f64::EPSILON, 10_000) {
+        Some(schur) => schur.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max),
+        None => f64::INFINITY,
+    }
+}
+
+/// The gains and damping of a chain: Kp and B + Kd per joint.
+fn loop_gains(chain: &Chain) -> (Vec<f64>, Vec<f64>) {
+    let links = chain.links();
+    (
+        links.iter().map(|l| l.kp).collect(),
+        links.iter().map(|l| l.friction + l.kd).collect(),
+    )
+}
+
+/// The loop's largest spectral radius along the configurations, with the
+/// chain's gains (its links' `kp`, `kd`) and friction. `None` for no
+/// configurations.
+pub fn stability_check<Q: AsRef<[f64]>>(
+    chain: &Chain,
+    integrator: Integrator,
+    substeps: u32,
+    dt: f64,
+    configurations: impl IntoIterator<Item = Q>,
+) -> Result<Option<StabilityCheck>, ChainError> {
+    let (kp, damping) = loop_gains(chain);
+    let mut check: Option<StabilityCheck> = None;
+    for (at, q) in configurations.into_iter().enumerate() {
+        let m = mass_matrix(chain, q.as_ref())?;
+        let radius = period_radius(&m, &kp, &damping, integrator, substeps, dt);
+        if check.as_ref().is_none_or(|c| radius.is_nan() || radius > c.radius) {
+            // The joint: its own loop about its diagonal of M⁻¹.
+            let inverse = m.clone().cholesky().map(|c| c.inverse());
+            let joint = (0..chain.joints())
+                .map(|j| {
+                    let inertia = inverse.as_ref().map_or(f64::INFINITY, |i| 1.0 / i[(j, j)]);
+                    let one = DMatrix::from_element(1, 1, inertia);
+                    (
+                        j,
+                        period_radius(&one, &kp[j..=j], &damping[j..=j], integrator, substeps, dt),
+                    )
+                })
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |best, (j, r)| if r > best.1 { (j, r) } else { best },
+                )
+                .0;
+            check = Some(StabilityCheck {
+                radius,
+                at,
+                joint: joint + 1,
+            });
+        }
+    }
+    Ok(check)
+}
+
+/// The largest period `dt' ≤ dt` (to 3 significant digits) at which the
+/// loop at configuration `q` is stable, or None if even dt/10⁶ is not.
+pub fn stable_period(chain: &Chain, integrator: Integrator, substeps: u32, dt: f64, q: &[f64]) -> Option<f64> {
+    let (kp, damping) = loop_gains(chain);
+    let m = mass_matrix(chain, q).ok()?;
+    let stable = |period: f64| period_radius(&m, &kp, &damping, integrator, substeps, period) <= STABLE_RADIUS;
+    let (mut low, mut high) = (dt * 1e-6, dt);
+    if !stable(low) {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = (low * high).sqrt();
+        if stable(mid) {
+            low = mid;
+        } else {
+            high = mid;
+        }
+    }
+    Some(round_down(low, 3))
+}
+
+/// The largest factor c ≤ 1 (to 3 significant digits) by which joint
+/// `joint`'s (1-based) Kp and Kd can be scaled for the loop at `q` to be
+/// stable, or None if no scale of that joint's gains is.
+pub fn stable_gain_scale(
+    chain: &Chain,
+    joint: usize,
+    integrator: Integrator,
+    substeps: u32,
+    dt: f64,
+    q: &[f64],
+) -> Option<f64> {
+    let m = mass_matrix(chain, q).ok()?;
+    let (kp, damping) = loop_gains(chain);
+    let link = chain.links()[joint - 1];
+    let stable = |c: f64| {
+        let (mut kp, mut damping) = (kp.clone(), damping.clone());
+        kp[joint - 1] = c * link.kp;
+        damping[joint - 1] = link.friction + c * link.kd;
+        period_radius(&m, &kp, &damping, integrator, substeps, dt) <= STABLE_RADIUS
+    };
+    let (mut low, mut high) = (1e-9, 1.0);
+    if !stable(low) {
+        return None;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (low + high);
+        if stable(mid) {
+            low = mid;
+        } else {
+            high = mid;
+        }
+    }
+    Some(round_down(low, 3))
+}
+
+/// `x` rounded down to `digits` significant digits.
+fn round_down(x: f64, digits: i32) -> f64 {
+    if x <= 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.log10().floor() as i32);
+    (x * scale).floor() / scale
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,6 +373,70 @@ mod tests {
             (check.weakest_pivot - 1.0 * 0.02 * 0.02 / 2.0).abs() < 1e-12,
             "{check:?}"
         );
+    }
+
+    /// One joint of inertia I under Euler: the period matrix
+    /// `[[1, h], [−h kp/I, 1 − h (b + kd)/I]]` has the determinant
+    /// `1 − h(b + kd)/I + h² kp/I`, the product of its eigenvalues; without
+    /// damping it is `1 + h² kp/I` > 1 (Euler grows an undamped spring).
+    #[test]
+    fn the_period_radius_is_the_one_joint_loops_and_grows_without_damping() {
+        let inertia = DMatrix::from_element(1, 1, 0.02);
+        let (h, kp) = (1e-3, 400.0);
+        let undamped = period_radius(&inertia, &[kp], &[0.0], Integrator::Euler, 1, h);
+        assert!(
+            (undamped - (1.0 + h * h * kp / 0.02).sqrt()).abs() < 1e-12,
+            "{undamped}"
+        );
+        assert!(undamped > STABLE_RADIUS);
+        // Damped well inside the step's range: stable.
+        let damped = period_radius(&inertia, &[kp], &[4.0], Integrator::Euler, 1, h);
+        assert!(damped < 1.0, "{damped}");
+        // Damping beyond 2I/h makes Euler's eigenvalue 1 − h d/I < −1.
+        let over = period_radius(&inertia, &[kp], &[2.0 * 0.02 / h * 1.05], Integrator::Euler, 1, h);
+        assert!(over > STABLE_RADIUS, "{over}");
+        // RK4 with substeps converges to the exact flow, whose radius is
+        // exp(−ζ ω dt) < 1 for any damping.
+        let exact = period_radius(&inertia, &[kp], &[0.5], Integrator::Rk4, 16, h);
+        let omega2 = kp / 0.02;
+        let decay = (-0.5 / 0.02 / 2.0 * h).exp();
+        assert!((exact - decay).abs() < 1e-9, "{exact} vs {decay} (ω² = {omega2})");
+    }
+
+    #[test]
+    fn an_unstable_loop_is_named_with_a_stable_period_and_gain() {
+        let chain = Chain::new(&[
+            Link::new(0.4, 0.0, 0.0, 0.0, 2.0)
+                .with_friction(1.0)
+                .with_gains(300.0, 10.0),
+            Link::new(0.3, 0.0, 0.0, 0.0, 0.5)
+                .with_friction(0.5)
+                .with_gains(100.0, 6.0),
+        ])
+        .unwrap();
+        let q = [[0.3, 0.8], [0.5, 1.2]];
+        let check = stability_check(&chain, Integrator::Euler, 1, 0.01, q).unwrap().unwrap();
+        assert!(!check.is_stable(), "{check:?}");
+        assert_eq!(check.joint, 2, "the light distal joint's loop grows: {check:?}");
+        let worst = q[check.at];
+        let period = stable_period(&chain, Integrator::Euler, 1, 0.01, &worst).unwrap();
+        assert!(period < 0.01);
+        let at = stability_check(&chain, Integrator::Euler, 1, period, [worst])
+            .unwrap()
+            .unwrap();
+        assert!(at.is_stable(), "{period} s: {at:?}");
+        let scale = stable_gain_scale(&chain, 2, Integrator::Euler, 1, 0.01, &worst).unwrap();
+        assert!(scale < 1.0);
+        let mut softer = chain;
+        let link = &mut softer.links_mut()[1];
+        (link.kp, link.kd) = (scale * link.kp, scale * link.kd);
+        let at = stability_check(&softer, Integrator::Euler, 1, 0.01, [worst])
+            .unwrap()
+            .unwrap();
+        assert!(at.is_stable() || at.joint != 2, "scale {scale}: {at:?}");
+        // RK4 with substeps steadies the same gains at the same period.
+        let rk4 = stability_check(&chain, Integrator::Rk4, 4, 0.01, q).unwrap().unwrap();
+        assert!(rk4.is_stable(), "{rk4:?}");
     }
 
     #[test]

@@ -12,7 +12,10 @@ pub mod cost;
 pub use robopt_kernel::{aba, body, crba, dynamics, kinematics, lanes, model, plan, rnea, simulate, spatial, spec};
 
 pub use array::OrthogonalArray;
-pub use checks::{euler_check, mass_matrix_check, EulerCheck, MassMatrixCheck};
+pub use checks::{
+    euler_check, mass_matrix_check, stability_check, stable_gain_scale, stable_period, EulerCheck, MassMatrixCheck,
+    StabilityCheck,
+};
 pub use corners::{run_chain, run_chains, CornerError, NoiseFactor};
 pub use robopt_kernel::{
     articulated_pivots, distance, energy, forward_dynamics, forward_kinematics, inverse_dynamics, inverse_kinematics,

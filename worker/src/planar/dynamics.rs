@@ -78,6 +78,21 @@ impl Arm {
         }
     }
 
+    /// The same arm as a DH chain (docs/model.md §7: n = 2, a = (l1, l2),
+    /// d = α = θ = 0, thin rods, gravity [0, −g, 0]), its friction and
+    /// gains: for the checks the chain has (its dynamics agree with this
+    /// arm's to rounding, not bit for bit).
+    pub fn chain(&self) -> Result<robopt_kernel::Chain, robopt_kernel::ChainError> {
+        use robopt_kernel::Link;
+        let link = |l: f64, m: f64, j: usize| {
+            Link::new(l, 0.0, 0.0, 0.0, m)
+                .with_friction(self.friction[j])
+                .with_gains(self.kp[j], self.kd[j])
+        };
+        robopt_kernel::Chain::new(&[link(self.l1, self.m1, 0), link(self.l2, self.m2, 1)])
+            .map(|chain| chain.with_gravity([0.0, -self.gravity, 0.0]))
+    }
+
     /// The arm with these PD gains.
     pub fn with_gains(mut self, kp: [f64; 2], kd: [f64; 2]) -> Arm {
         self.kp = kp;
