@@ -322,6 +322,129 @@ fn optimizer_benchmark(seeds: u64, as_json: bool) -> Result<String, RunError> {
     Ok(out)
 }
 
+/// One scheme's throughput on one arm: the whole cost of a candidate (its
+/// runs, plan included, disturbance on), in corner-steps (a run's period).
+#[derive(Debug, Clone, Serialize)]
+pub struct SchemeFigures {
+    pub arm: &'static str,
+    pub scheme: &'static str,
+    pub runs: usize,
+    pub periods: usize,
+    pub corner_steps_per_s: f64,
+    pub min_corner_steps_per_s: f64,
+    pub max_corner_steps_per_s: f64,
+    /// The median over rounds of this scheme's time over open-loop Euler's
+    /// in the same round (1 for open-loop Euler itself).
+    pub time_over_open_loop_euler: f64,
+}
+
+/// The schemes [`scheme_kernel`] times: open-loop Euler (the study's), PD
+/// with Euler, PD with RK4, each one substep a period.
+const SCHEMES: [&str; 3] = ["open-loop euler", "pd euler", "pd rk4"];
+
+/// `problem` with one of [`SCHEMES`]; `kp`, `kd` per joint for PD.
+fn with_scheme(problem: &robopt_protocol::Problem, scheme: &str, kp: &[f64], kd: &[f64]) -> robopt_protocol::Problem {
+    use robopt_protocol::dh::Param;
+    use robopt_protocol::{Control, ControlKind, Integrator, Problem};
+    let fixed = |v: &[f64]| v.iter().map(|&value| Param::Fixed { value, tolerance: 0.0 }).collect();
+    let control = match scheme {
+        "open-loop euler" => Control::default(),
+        _ => Control {
+            kind: ControlKind::Pd,
+            kp: fixed(kp),
+            kd: fixed(kd),
+            torque_limit: None,
+        },
+    };
+    let integrator = if scheme == "pd rk4" {
+        Integrator::Rk4
+    } else {
+        Integrator::Euler
+    };
+    let mut problem = problem.clone();
+    match &mut problem {
+        Problem::Planar(p) => {
+            p.control = control;
+            p.simulation.integrator = integrator;
+        }
+        Problem::Dh(p) => {
+            p.control = control;
+            p.integrator = integrator;
+        }
+    }
+    problem
+}
+
+/// corner-steps/s of each of [`SCHEMES`] on paper:cubic-i (L8, 1000
+/// periods) and the UR5-like 6R (L64, 300 periods), `designs` random
+/// feasible designs a round, the schemes alternated within each round so
+/// that their ratios are taken side by side. PD gains from a 10 Hz
+/// bandwidth at critical damping over each joint's largest inertia along
+/// the nominal motion (kp = I ω², kd = 2 I ω − B, at least 0).
+pub fn scheme_kernel(designs: usize, rounds: usize) -> Result<Vec<SchemeFigures>, RunError> {
+    use robopt_protocol::Problem;
+    let planar = Problem::Planar(paper::planar_case("paper:cubic-i").map_err(RunError::failed)?);
+    let ur5 = Problem::from_toml(include_str!("../../examples/ur5-like-6r.toml")).map_err(RunError::failed)?;
+    let arms: [(&'static str, Problem, Vec<f64>, Vec<f64>); 2] = [
+        (
+            "planar-2r (paper:cubic-i, L8)",
+            planar,
+            vec![2600.0, 630.0],
+            vec![80.0, 16.6],
+        ),
+        (
+            "ur5-like-6r (L64)",
+            ur5,
+            vec![4900.0, 10000.0, 2300.0, 29.0, 5.8, 0.45],
+            vec![150.0, 320.0, 72.0, 0.6, 0.0, 0.0],
+        ),
+    ];
+    let mut figures = Vec::new();
+    for (arm, base, kp, kd) in arms {
+        let mut rng = optimizer_rng(2024);
+        let points = initial_population(&base, &search_box(&base), designs, &mut rng)?;
+        let problems: Vec<Problem> = SCHEMES.iter().map(|s| with_scheme(&base, s, &kp, &kd)).collect();
+        let mut models: Vec<CostModel> = problems.iter().map(|p| CostModel::new(p, 1)).collect();
+        let runs: Vec<usize> = (0..models[0].runs()).collect();
+        let mut errors = vec![0.0; runs.len()];
+        let work = (runs.len() * base.total_steps() * points.len()) as f64;
+        let mut rates = vec![Vec::new(); SCHEMES.len()];
+        let mut ratios = vec![Vec::new(); SCHEMES.len()];
+        let mut checksum = 0.0;
+        for _ in 0..rounds {
+            let mut times = Vec::new();
+            for model in models.iter_mut() {
+                let started = Instant::now();
+                for point in &points {
+                    model
+                        .corner_errors(point, 0, &runs, &mut errors)
+                        .map_err(RunError::failed)?;
+                    checksum += errors[0];
+                }
+                times.push(started.elapsed().as_secs_f64());
+            }
+            for (s, &t) in times.iter().enumerate() {
+                rates[s].push(work / t);
+                ratios[s].push(t / times[0]);
+            }
+        }
+        std::hint::black_box(checksum);
+        for (s, scheme) in SCHEMES.iter().enumerate() {
+            figures.push(SchemeFigures {
+                arm,
+                scheme,
+                runs: runs.len(),
+                periods: base.total_steps(),
+                min_corner_steps_per_s: rates[s].iter().copied().fold(f64::INFINITY, f64::min),
+                max_corner_steps_per_s: rates[s].iter().copied().fold(0.0, f64::max),
+                corner_steps_per_s: median(&mut rates[s]),
+                time_over_open_loop_euler: median(&mut ratios[s]),
+            });
+        }
+    }
+    Ok(figures)
+}
+
 /// `robopt bench`.
 pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
     if args.rounds == 0 {
@@ -329,6 +452,32 @@ pub fn bench(args: &BenchArgs) -> Result<String, RunError> {
     }
     if args.optimizers {
         return optimizer_benchmark(args.seeds, args.json);
+    }
+    if args.schemes {
+        let figures = scheme_kernel(16, args.rounds.max(3) * 3)?;
+        if args.json {
+            return Ok(serde_json::to_string_pretty(&json!({ "schemes": figures })).unwrap_or_default());
+        }
+        let mut out = format!(
+            "simulation schemes ({}, one core, the whole cost of a candidate with disturbance, plan included, 16 designs, \
+             schemes alternated each round; medians)\n",
+            Isa::detect().name()
+        );
+        for f in &figures {
+            let _ = writeln!(
+                out,
+                "  {:<30} {:<16} {} runs × {} periods: {:.2} M corner-steps/s (min {:.2}, max {:.2}), {:.2}× open-loop Euler's time",
+                f.arm,
+                f.scheme,
+                f.runs,
+                f.periods,
+                f.corner_steps_per_s / 1e6,
+                f.min_corner_steps_per_s / 1e6,
+                f.max_corner_steps_per_s / 1e6,
+                f.time_over_open_loop_euler
+            );
+        }
+        return Ok(out);
     }
     let kernel = kernel(64, args.rounds.max(3) * 3)?;
     let chains = chain_kernel(16, args.rounds.max(3) * 3)?;

@@ -283,6 +283,10 @@ pub struct BenchArgs {
     /// Seeds of the optimizers' benchmark.
     #[arg(long, default_value_t = 11, requires = "optimizers")]
     pub seeds: u64,
+    /// Only the simulation schemes' benchmark: corner-steps/s of open-loop Euler, PD Euler and PD RK4
+    /// on the planar 2R (paper:cubic-i) and the UR5-like 6R, alternated round by round.
+    #[arg(long, conflicts_with_all = ["kernel_only", "optimizers"])]
+    pub schemes: bool,
     /// Print machine-readable JSON on stdout.
     #[arg(long)]
     pub json: bool,

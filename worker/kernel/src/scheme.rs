@@ -52,6 +52,15 @@ pub struct Scheme {
     pub track_path: bool,
 }
 
+impl Scheme {
+    /// Anything beyond one Euler step a period without the path (the
+    /// kernel's loops of the study's integration run that alone; the
+    /// controller and the hold are in both).
+    pub fn is_general(&self) -> bool {
+        self.integrator != Integrator::Euler || self.substeps != 1 || self.track_path
+    }
+}
+
 impl Default for Scheme {
     fn default() -> Self {
         Scheme {

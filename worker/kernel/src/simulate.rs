@@ -268,11 +268,11 @@ pub fn simulate_observed(
     let model = LaneModel::<1, ANY>::new(|_| actual);
     // One instance of the loop for every caller's closure.
     let mut shown = Shown {
-        observe: &mut observe as &mut dyn FnMut(usize, &[f64], &[f64], &[f64]),
+        observe: &mut observe as Observe,
         n,
     };
     let noise = noise.map(|values| (values, 1, 0));
-    Ok(time_loop::<1, ANY, false, _>(plan, &model, noise, &mut shown).outcome(0))
+    Ok(time_loop::<1, ANY, false, true, _>(plan, &model, noise, &mut shown).outcome(0))
 }
 
 /// What the time loop shows of each period before it is taken: `step(k,
@@ -288,8 +288,11 @@ impl<const W: usize, const N: usize> Observer<W, N> for () {
 }
 
 /// [`simulate_observed`]'s caller's view: the first n joints as slices.
+/// What [`simulate_observed`]'s caller is shown each period: k, q, q̇, τa.
+type Observe<'a> = &'a mut dyn FnMut(usize, &[f64], &[f64], &[f64]);
+
 struct Shown<'a> {
-    observe: &'a mut dyn FnMut(usize, &[f64], &[f64], &[f64]),
+    observe: Observe<'a>,
     n: usize,
 }
 
@@ -385,7 +388,7 @@ fn check_run(plan: &Plan, run: usize, chain: &Chain) -> Result<(), SimulationErr
 #[inline(never)]
 fn scalar_run<const ABA: bool>(plan: &Plan, actual: &Chain, noise: Option<(&[f64], usize, usize)>) -> Outcome {
     let model = LaneModel::<1, ANY>::new(|_| actual);
-    time_loop::<1, ANY, ABA, _>(plan, &model, noise, &mut ()).outcome(0)
+    time_loop::<1, ANY, ABA, true, _>(plan, &model, noise, &mut ()).outcome(0)
 }
 
 /// Each batch of up to 8 runs is one pass of 8 lanes with AVX-512 (a
@@ -405,6 +408,7 @@ fn runs_of<const N: usize>(
     out: &mut [Outcome],
 ) {
     let aba = algorithm == FdAlgorithm::Aba;
+    let general = plan.scheme.is_general();
     for (b, (batch, out)) in runs.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
         let noise = noise.map(|n| n.batch(b));
         // ABA in 8 lanes is compiled for the benches only (the kernel uses
@@ -415,17 +419,22 @@ fn runs_of<const N: usize>(
             // Unused lanes repeat the batch's last run (and have no noise).
             let model = LaneModel::<LANES, N>::new(|l| &batch[l.min(batch.len() - 1)]);
             let noise = noise.map(|n| (n, LANES, 0));
+            // The study's integration (one Euler step a period, the end
+            // only) has loops of its own; the others share the AVX2 loop
+            // (an AVX-512 processor runs it too: the same bits, fewer
+            // instances to compile).
             let end = match isa {
                 // SAFETY: the caller checked that the processor runs `isa`.
                 #[cfg(feature = "aba-lanes")]
-                Isa::Avx512 if aba => unsafe { loop_avx512::<N, true>(plan, &model, noise) },
+                Isa::Avx512 if aba && !general => unsafe { loop_avx512::<N, true>(plan, &model, noise) },
                 // SAFETY: as above.
-                Isa::Avx512 => unsafe { loop_avx512::<N, false>(plan, &model, noise) },
-                // SAFETY: as above (AVX2 and FMA both checked).
+                Isa::Avx512 if !general => unsafe { loop_avx512::<N, false>(plan, &model, noise) },
+                // SAFETY: as above (AVX2 and FMA both checked); a processor
+                // with AVX-512F has AVX2 and FMA.
                 #[cfg(feature = "aba-lanes")]
-                _ if aba => unsafe { loop_avx2::<N, true>(plan, &model, noise) },
+                _ if aba => unsafe { loop_avx2::<N, true>(plan, &model, noise, general) },
                 // SAFETY: as above.
-                _ => unsafe { loop_avx2::<N, false>(plan, &model, noise) },
+                _ => unsafe { loop_avx2::<N, false>(plan, &model, noise, general) },
             };
             for (l, slot) in out.iter_mut().enumerate() {
                 *slot = end.outcome(l);
@@ -451,7 +460,7 @@ unsafe fn loop_avx512<const N: usize, const ABA: bool>(
     model: &LaneModel<LANES, N>,
     noise: Option<(&[f64], usize, usize)>,
 ) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA, _>(plan, model, noise, &mut ())
+    time_loop::<LANES, N, ABA, false, _>(plan, model, noise, &mut ())
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -460,8 +469,13 @@ unsafe fn loop_avx2<const N: usize, const ABA: bool>(
     plan: &Plan,
     model: &LaneModel<LANES, N>,
     noise: Option<(&[f64], usize, usize)>,
+    general: bool,
 ) -> LaneEnd<LANES, N> {
-    time_loop::<LANES, N, ABA, _>(plan, model, noise, &mut ())
+    if general {
+        time_loop::<LANES, N, ABA, true, _>(plan, model, noise, &mut ())
+    } else {
+        time_loop::<LANES, N, ABA, false, _>(plan, model, noise, &mut ())
+    }
 }
 
 /// The final state of W runs of n joints, and their path measures.
@@ -504,9 +518,12 @@ impl<const W: usize, const N: usize> LaneEnd<W, N> {
 /// in squares and maximised. Open loop, Euler, s = 1 is the study's
 /// `q_{k+1} = q_k + dt·q̇_k`, `q̇_{k+1} = q̇_k + dt·q̈` (each one fused
 /// multiply-add). `noise` is `(values, stride, first)`: n_k of joint j in
-/// lane l at `(k·n + j)·stride + first + l`.
+/// lane l at `(k·n + j)·stride + first + l`. `GENERAL` false: the plan's
+/// scheme is one Euler step a period without the path, the instance of
+/// that alone ([`crate::Scheme::is_general`]; the general one, with its
+/// substeps and stages around the dynamics, measured 3–10 % slower on it).
 #[inline(always)]
-fn time_loop<const W: usize, const N: usize, const ABA: bool, O: Observer<W, N>>(
+fn time_loop<const W: usize, const N: usize, const ABA: bool, const GENERAL: bool, O: Observer<W, N>>(
     plan: &Plan,
     model: &LaneModel<W, N>,
     noise: Option<(&[f64], usize, usize)>,
@@ -526,8 +543,8 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool, O: Observer<W, N>>
     let h = Lanes::splat(plan.dt / f64::from(substeps));
     let half_h = Lanes::splat(0.5 * (plan.dt / f64::from(substeps)));
     let sixth_h = Lanes::splat((plan.dt / f64::from(substeps)) / 6.0);
-    let two = Lanes::splat(2.0);
-    let track = scheme.track_path && plan.desired_path().len() == plan.steps() * 3;
+    let mut rk = Rk4Stages::<W, N>::default();
+    let track = GENERAL && scheme.track_path && plan.desired_path().len() == plan.steps() * 3;
     let mut q = [Lanes::ZERO; N];
     for (qj, start) in q.iter_mut().zip(&plan.start_q) {
         *qj = Lanes::splat(*start);
@@ -565,52 +582,32 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool, O: Observer<W, N>>
             });
         }
         observer.step(k, &q, &qd, &tau);
+        if !GENERAL {
+            // One Euler step of the period.
+            let qdd = forward_dynamics(algorithm, model, &q, &qd, &tau);
+            for_joints!(N, n, j => {
+                q[j] = h.mul_add(qd[j], q[j]);
+                qd[j] = h.mul_add(qdd[j], qd[j]);
+            });
+            continue;
+        }
         for _ in 0..substeps {
-            let (q0, v0) = (q, qd);
-            // RK4's slopes of the stage before, and their weighted sum.
-            let (mut slope_q, mut slope_v) = (v0, [Lanes::ZERO; N]);
-            let (mut sum_q, mut sum_v) = ([Lanes::ZERO; N], [Lanes::ZERO; N]);
             for stage in 0..stages {
-                // Where this stage evaluates f: x, then x + h/2·k1,
-                // x + h/2·k2, x + h·k3.
-                let (mut at_q, mut at_v) = (q0, v0);
-                if stage > 0 {
-                    let c = if stage == 3 { h } else { half_h };
-                    for_joints!(N, n, j => {
-                        at_q[j] = c.mul_add(slope_q[j], q0[j]);
-                        at_v[j] = c.mul_add(slope_v[j], v0[j]);
-                    });
-                }
-                let qdd = forward_dynamics(algorithm, model, &at_q, &at_v, &tau);
+                // One forward-dynamics site for every integrator: at the
+                // state itself (every Euler step, RK4's first stage), or
+                // at RK4's stage point.
+                let (at_q, at_v) = if stage == 0 { (&q, &qd) } else { (&rk.at_q, &rk.at_v) };
+                let qdd = forward_dynamics(algorithm, model, at_q, at_v, &tau);
                 match integrator {
                     Integrator::Euler => for_joints!(N, n, j => {
-                        q[j] = h.mul_add(v0[j], q0[j]);
-                        qd[j] = h.mul_add(qdd[j], v0[j]);
+                        q[j] = h.mul_add(qd[j], q[j]);
+                        qd[j] = h.mul_add(qdd[j], qd[j]);
                     }),
                     Integrator::SemiImplicit => for_joints!(N, n, j => {
-                        qd[j] = h.mul_add(qdd[j], v0[j]);
-                        q[j] = h.mul_add(qd[j], q0[j]);
+                        qd[j] = h.mul_add(qdd[j], qd[j]);
+                        q[j] = h.mul_add(qd[j], q[j]);
                     }),
-                    Integrator::Rk4 => {
-                        // k = (q̇ at the stage's point, f there); the sum
-                        // k1 + 2 k2 + 2 k3 + k4.
-                        for_joints!(N, n, j => {
-                            slope_q[j] = at_v[j];
-                            slope_v[j] = qdd[j];
-                            if stage == 0 {
-                                sum_q[j] = at_v[j];
-                                sum_v[j] = qdd[j];
-                            } else if stage < 3 {
-                                sum_q[j] = two.mul_add(at_v[j], sum_q[j]);
-                                sum_v[j] = two.mul_add(qdd[j], sum_v[j]);
-                            } else {
-                                sum_q[j] += at_v[j];
-                                sum_v[j] += qdd[j];
-                                q[j] = sixth_h.mul_add(sum_q[j], q0[j]);
-                                qd[j] = sixth_h.mul_add(sum_v[j], v0[j]);
-                            }
-                        });
-                    }
+                    Integrator::Rk4 => rk.stage(n, stage, &mut q, &mut qd, &qdd, [half_h, h, sixth_h]),
                 }
             }
         }
@@ -640,6 +637,83 @@ fn time_loop<const W: usize, const N: usize, const ABA: bool, O: Observer<W, N>>
         tracked: track,
         path_rms,
         path_max,
+    }
+}
+
+/// RK4's state within a step of `x = (q, q̇)`: where it started, the
+/// slopes of the stage before, their sum `k1 + 2 k2 + 2 k3 + k4`, and the
+/// next stage's point `x + h/2·k1`, `x + h/2·k2`, `x + h·k3`. Held across
+/// steps so that nothing is zeroed per step.
+struct Rk4Stages<const W: usize, const N: usize> {
+    q0: [Lanes<W>; N],
+    v0: [Lanes<W>; N],
+    sum_q: [Lanes<W>; N],
+    sum_v: [Lanes<W>; N],
+    at_q: [Lanes<W>; N],
+    at_v: [Lanes<W>; N],
+}
+
+impl<const W: usize, const N: usize> Default for Rk4Stages<W, N> {
+    fn default() -> Self {
+        let zero = [Lanes::ZERO; N];
+        Rk4Stages {
+            q0: zero,
+            v0: zero,
+            sum_q: zero,
+            sum_v: zero,
+            at_q: zero,
+            at_v: zero,
+        }
+    }
+}
+
+impl<const W: usize, const N: usize> Rk4Stages<W, N> {
+    /// After stage `stage` (0 … 3) evaluated `qdd` at its point (`q, q̇`
+    /// itself for stage 0): its slope `k = (q̇ there, q̈)` into the sum, the
+    /// next point, and after the last stage the new state
+    /// `x ← x + h/6·(k1 + 2k2 + 2k3 + k4)`. `[h/2, h, h/6]`.
+    #[inline(always)]
+    fn stage(
+        &mut self,
+        n: usize,
+        stage: usize,
+        q: &mut [Lanes<W>; N],
+        qd: &mut [Lanes<W>; N],
+        qdd: &[Lanes<W>; N],
+        [half_h, h, sixth_h]: [Lanes<W>; 3],
+    ) {
+        let two = Lanes::splat(2.0);
+        if stage == 0 {
+            self.q0 = *q;
+            self.v0 = *qd;
+        }
+        let c = if stage == 2 { h } else { half_h };
+        for_joints!(N, n, j => {
+            // The slope of this stage: q̇ at its point, and q̈.
+            let slope_q = if stage == 0 { self.v0[j] } else { self.at_v[j] };
+            let slope_v = qdd[j];
+            match stage {
+                0 => {
+                    self.sum_q[j] = slope_q;
+                    self.sum_v[j] = slope_v;
+                }
+                1 | 2 => {
+                    self.sum_q[j] = two.mul_add(slope_q, self.sum_q[j]);
+                    self.sum_v[j] = two.mul_add(slope_v, self.sum_v[j]);
+                }
+                _ => {
+                    self.sum_q[j] += slope_q;
+                    self.sum_v[j] += slope_v;
+                }
+            }
+            if stage < 3 {
+                self.at_q[j] = c.mul_add(slope_q, self.q0[j]);
+                self.at_v[j] = c.mul_add(slope_v, self.v0[j]);
+            } else {
+                q[j] = sixth_h.mul_add(self.sum_q[j], self.q0[j]);
+                qd[j] = sixth_h.mul_add(self.sum_v[j], self.v0[j]);
+            }
+        });
     }
 }
 

@@ -300,7 +300,8 @@ impl Chain {
                     return Err(bad(number, field, gain, "a controller gain cannot be negative"));
                 }
             }
-            if !(link.torque_limit > 0.0) {
+            // NaN is refused too.
+            if link.torque_limit.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return Err(bad(
                     number,
                     "torque_limit",

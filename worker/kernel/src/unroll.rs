@@ -51,6 +51,8 @@ macro_rules! for_joints {
     }};
     ($n:expr, $count:expr, $i:ident => $body:block) => {{
         if $n == $crate::unroll::ANY {
+            // Indexed, as the unrolled copies are.
+            #[allow(clippy::needless_range_loop)]
             for $i in 0..$count $body
         } else {
             $crate::unroll::for_joints!(@unrolled $n, $i => $body)
@@ -94,6 +96,7 @@ macro_rules! for_joints_rev {
     }};
     ($n:expr, $count:expr, $i:ident => $body:block) => {{
         if $n == $crate::unroll::ANY {
+            #[allow(clippy::needless_range_loop)]
             for $i in (0..$count).rev() $body
         } else {
             $crate::unroll::for_joints_rev!(@unrolled $n, $i => $body)

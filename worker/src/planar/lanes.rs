@@ -315,13 +315,33 @@ fn lanes<const N: usize, O: Observer>(
     observer: &mut O,
 ) -> LaneOutcome<N> {
     let scheme = plan.scheme;
+    // The study's integration (one Euler step a period, the end only) in
+    // a loop of its own: the general one, with its substeps and stages
+    // around the lanes, keeps the state out of registers (measured 10–20 %
+    // slower on it).
+    if scheme.integrator == Integrator::Euler && scheme.substeps == 1 && !scheme.track_path {
+        time_loop::<N, O, false>(plan, arms, noise, observer)
+    } else {
+        time_loop::<N, O, true>(plan, arms, noise, observer)
+    }
+}
+
+/// [`lanes`]' loop; `GENERAL` false for one Euler step a period without the
+/// path.
+#[inline(always)]
+fn time_loop<const N: usize, O: Observer, const GENERAL: bool>(
+    plan: &CommandPlan,
+    arms: &LaneArms<N>,
+    noise: Option<&[f64]>,
+    observer: &mut O,
+) -> LaneOutcome<N> {
+    let scheme = plan.scheme;
     let pd = scheme.controller == Controller::Pd;
     let integrator = scheme.integrator;
-    let stages = integrator.stages();
     let substeps = scheme.substeps.max(1);
     let h = plan.dt / f64::from(substeps);
     let (half_h, sixth_h) = (0.5 * h, h / 6.0);
-    let track = scheme.track_path && plan.desired_path.len() == plan.steps();
+    let track = GENERAL && scheme.track_path && plan.desired_path.len() == plan.steps();
     let mut q1 = [plan.start_q[0]; N];
     let mut q2 = [plan.start_q[1]; N];
     let mut qd1 = [0.0; N];
@@ -354,58 +374,68 @@ fn lanes<const N: usize, O: Observer>(
             }
         }
         observer.step(k, [q1[0], q2[0]], [qd1[0], qd2[0]], [tau1[0], tau2[0]]);
+        if !GENERAL {
+            for l in 0..N {
+                let [qdd1, qdd2] = forward_dynamics(arms, l, [q1[l], q2[l]], [qd1[l], qd2[l]], [tau1[l], tau2[l]]);
+                q1[l] = h.mul_add(qd1[l], q1[l]);
+                q2[l] = h.mul_add(qd2[l], q2[l]);
+                qd1[l] = h.mul_add(qdd1, qd1[l]);
+                qd2[l] = h.mul_add(qdd2, qd2[l]);
+            }
+            continue;
+        }
         for _ in 0..substeps {
-            let (q10, q20, v10, v20) = (q1, q2, qd1, qd2);
-            // RK4's slopes of the stage before (q̇ and q̈ per joint), and
-            // their weighted sum k1 + 2 k2 + 2 k3 + k4.
-            let mut slope = [v10, v20, [0.0; N], [0.0; N]];
-            let mut sum = [[0.0; N]; 4];
-            for stage in 0..stages {
-                let c = if stage == 3 { h } else { half_h };
-                for l in 0..N {
-                    // Where this stage evaluates FD: x, then x + h/2·k1,
-                    // x + h/2·k2, x + h·k3.
-                    let at = if stage == 0 {
-                        [q10[l], q20[l], v10[l], v20[l]]
-                    } else {
-                        [
-                            c.mul_add(slope[0][l], q10[l]),
-                            c.mul_add(slope[1][l], q20[l]),
-                            c.mul_add(slope[2][l], v10[l]),
-                            c.mul_add(slope[3][l], v20[l]),
-                        ]
-                    };
-                    let [qdd1, qdd2] = forward_dynamics(arms, l, [at[0], at[1]], [at[2], at[3]], [tau1[l], tau2[l]]);
-                    match integrator {
-                        Integrator::Euler => {
-                            q1[l] = h.mul_add(v10[l], q10[l]);
-                            q2[l] = h.mul_add(v20[l], q20[l]);
-                            qd1[l] = h.mul_add(qdd1, v10[l]);
-                            qd2[l] = h.mul_add(qdd2, v20[l]);
+            // Each integrator its own lane loop (the lane loop innermost,
+            // so each vectorises over the lanes).
+            match integrator {
+                Integrator::Euler => {
+                    for l in 0..N {
+                        let [qdd1, qdd2] =
+                            forward_dynamics(arms, l, [q1[l], q2[l]], [qd1[l], qd2[l]], [tau1[l], tau2[l]]);
+                        q1[l] = h.mul_add(qd1[l], q1[l]);
+                        q2[l] = h.mul_add(qd2[l], q2[l]);
+                        qd1[l] = h.mul_add(qdd1, qd1[l]);
+                        qd2[l] = h.mul_add(qdd2, qd2[l]);
+                    }
+                }
+                Integrator::SemiImplicit => {
+                    for l in 0..N {
+                        let [qdd1, qdd2] =
+                            forward_dynamics(arms, l, [q1[l], q2[l]], [qd1[l], qd2[l]], [tau1[l], tau2[l]]);
+                        qd1[l] = h.mul_add(qdd1, qd1[l]);
+                        qd2[l] = h.mul_add(qdd2, qd2[l]);
+                        q1[l] = h.mul_add(qd1[l], q1[l]);
+                        q2[l] = h.mul_add(qd2[l], q2[l]);
+                    }
+                }
+                Integrator::Rk4 => {
+                    // Branch-free stages, so the lane loop vectorises: the
+                    // point starts at x0, the sum at 0, and stage i adds
+                    // w_i·k_i (w = 1, 2, 2, 1) and moves the point to
+                    // x0 + c_i·k_i (c = h/2, h/2, h; unused after k4).
+                    let x0 = [q1, q2, qd1, qd2];
+                    let mut at = x0;
+                    let mut sum = [[0.0; N]; 4];
+                    for (c, w) in [(half_h, 1.0), (half_h, 2.0), (h, 2.0), (h, 1.0f64)] {
+                        for l in 0..N {
+                            let (v1, v2) = (at[2][l], at[3][l]);
+                            let [a1, a2] =
+                                forward_dynamics(arms, l, [at[0][l], at[1][l]], [v1, v2], [tau1[l], tau2[l]]);
+                            sum[0][l] = w.mul_add(v1, sum[0][l]);
+                            sum[1][l] = w.mul_add(v2, sum[1][l]);
+                            sum[2][l] = w.mul_add(a1, sum[2][l]);
+                            sum[3][l] = w.mul_add(a2, sum[3][l]);
+                            at[0][l] = c.mul_add(v1, x0[0][l]);
+                            at[1][l] = c.mul_add(v2, x0[1][l]);
+                            at[2][l] = c.mul_add(a1, x0[2][l]);
+                            at[3][l] = c.mul_add(a2, x0[3][l]);
                         }
-                        Integrator::SemiImplicit => {
-                            qd1[l] = h.mul_add(qdd1, v10[l]);
-                            qd2[l] = h.mul_add(qdd2, v20[l]);
-                            q1[l] = h.mul_add(qd1[l], q10[l]);
-                            q2[l] = h.mul_add(qd2[l], q20[l]);
-                        }
-                        Integrator::Rk4 => {
-                            let k_stage = [at[2], at[3], qdd1, qdd2];
-                            for (i, value) in k_stage.into_iter().enumerate() {
-                                slope[i][l] = value;
-                                sum[i][l] = match stage {
-                                    0 => value,
-                                    1 | 2 => 2.0f64.mul_add(value, sum[i][l]),
-                                    _ => sum[i][l] + value,
-                                };
-                            }
-                            if stage == 3 {
-                                q1[l] = sixth_h.mul_add(sum[0][l], q10[l]);
-                                q2[l] = sixth_h.mul_add(sum[1][l], q20[l]);
-                                qd1[l] = sixth_h.mul_add(sum[2][l], v10[l]);
-                                qd2[l] = sixth_h.mul_add(sum[3][l], v20[l]);
-                            }
-                        }
+                    }
+                    for l in 0..N {
+                        q1[l] = sixth_h.mul_add(sum[0][l], x0[0][l]);
+                        q2[l] = sixth_h.mul_add(sum[1][l], x0[1][l]);
+                        qd1[l] = sixth_h.mul_add(sum[2][l], x0[2][l]);
+                        qd2[l] = sixth_h.mul_add(sum[3][l], x0[3][l]);
                     }
                 }
             }
