@@ -34,15 +34,27 @@ fn check_loop(problem: &Problem, chain: &Chain, configurations: &[Vec<f64>], wha
     let period = stable_period(chain, integrator, substeps, dt, q)
         .map(|p| format!("[simulation] dt = {p:e} s"))
         .unwrap_or_else(|| "no smaller dt alone".to_string());
-    let gain = stable_gain_scale(chain, joint, integrator, substeps, dt, q)
-        .map(|c| {
-            format!(
-                "kp{joint} = {:.4e} N·m/rad with kd{joint} = {:.4e} N·m·s/rad (×{c})",
-                c * link.kp,
-                c * link.kd
-            )
-        })
-        .unwrap_or_else(|| format!("no smaller gains on joint {joint} alone"));
+    let list = |c: f64, gain: fn(&robopt_worker::chain::Link) -> f64| {
+        // Four significant digits, without trailing zeros.
+        let shown = |x: f64| format!("{}", format!("{x:.3e}").parse::<f64>().unwrap_or(x));
+        let values: Vec<String> = chain.links().iter().map(|l| shown(c * gain(l))).collect();
+        format!("[{}]", values.join(", "))
+    };
+    let gain = match stable_gain_scale(chain, joint, integrator, substeps, dt, q) {
+        Some(c) => format!(
+            "kp{joint} = {:.4e} N·m/rad with kd{joint} = {:.4e} N·m·s/rad (×{c})",
+            c * link.kp,
+            c * link.kd
+        ),
+        None => match stable_gain_scale(chain, 0, integrator, substeps, dt, q) {
+            Some(c) => format!(
+                "every gain ×{c}: kp = {}, kd = {} (joint {joint}'s alone is not enough)",
+                list(c, |l| l.kp),
+                list(c, |l| l.kd)
+            ),
+            None => "no smaller gains".to_string(),
+        },
+    };
     let rk4 = if scheme.integrator == robopt_worker::kernel::Integrator::Rk4 {
         String::new()
     } else {

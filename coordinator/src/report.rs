@@ -118,12 +118,16 @@ pub fn robust_json(problem: &Problem, cost: Option<f64>) -> serde_json::Value {
 /// The nominal error beside a cost (docs/model.md §8), for every report:
 /// `nominal_error_m` (the design's own error: every noise factor nominal,
 /// no disturbance; null where it cannot be simulated or diverged), its
-/// share of the mean error, the error measure, and under `spread` what the
-/// bias and the variation are.
+/// share of the mean error (null under `spread`, whose runs measure the
+/// variation about the design's own end point: the nominal error is then
+/// its bias, apart), and the error measure.
 pub fn nominal_json(problem: &Problem, nominal_error_m: Option<f64>, mean_error_m: Option<f64>) -> serde_json::Value {
     let nominal = nominal_error_m.filter(|e| e.is_finite());
+    // Under spread the mean is of another quantity (the variation, not the
+    // error): no share.
+    let spread = problem.error_measure() == robopt_protocol::ErrorMeasure::Spread;
     let share = match (nominal, mean_error_m) {
-        (Some(n), Some(mean)) if mean > 0.0 && mean.is_finite() => Some(n / mean),
+        (Some(n), Some(mean)) if mean > 0.0 && mean.is_finite() && !spread => Some(n / mean),
         _ => None,
     };
     serde_json::json!({
@@ -162,11 +166,11 @@ pub fn nominal_warning(problem: &Problem, nominal_error_m: Option<f64>, mean_err
         ""
     };
     Some(format!(
-        "the nominal error {nominal:.4e} m (the design itself: no tolerance, no disturbance) is {:.0} % of the mean \
+        "the nominal error {nominal:.4e} m (the design itself: no tolerance, no disturbance) is {} of the mean \
          error {mean:.4e} m, so the cost measures mostly {cause}, not the tolerances and the disturbance. To separate \
          the parts: {controller}[task] error = \"spread\" (the variation about the design's own end point; its bias is \
          nominal_error_m), [simulation] substeps or a smaller dt{integrator}",
-        100.0 * nominal / mean
+        crate::commands::cost::percent(nominal / mean)
     ))
 }
 

@@ -183,6 +183,36 @@ pub(crate) fn show_design(problem: &Problem, design: &[f64]) -> String {
         .join(", ")
 }
 
+/// How the runs are simulated, in a few words (docs/model.md §8): the
+/// controller, the integrator and its substeps, the hold, the error
+/// measure; "open loop, Euler" for the study's.
+pub(crate) fn describe_scheme(problem: &Problem) -> String {
+    let control = problem.control();
+    let mut parts = vec![match control.kind {
+        robopt_protocol::ControlKind::OpenLoop => "open loop".to_string(),
+        robopt_protocol::ControlKind::Pd => "PD".to_string(),
+    }];
+    if control.torque_limit.is_some() {
+        parts.push("torque limits".to_string());
+    }
+    let integrator = match problem.integrator() {
+        robopt_protocol::Integrator::Euler => "Euler",
+        robopt_protocol::Integrator::SemiImplicit => "semi-implicit Euler",
+        robopt_protocol::Integrator::Rk4 => "RK4",
+    };
+    parts.push(match problem.substeps() {
+        1 => integrator.to_string(),
+        s => format!("{integrator} ×{s} a period"),
+    });
+    if problem.settle() > 0.0 {
+        parts.push(format!("hold {} s", problem.settle()));
+    }
+    if problem.error_measure() != robopt_protocol::ErrorMeasure::Final {
+        parts.push(format!("{} error", problem.error_measure()));
+    }
+    parts.join(", ")
+}
+
 /// The task in one line: the kind of arm, the motion, the steps.
 pub(crate) fn describe_task(problem: &Problem) -> String {
     match problem {
@@ -280,7 +310,12 @@ impl<'a> TextReport<'a> {
         };
         report.line(
             "task",
-            format!("{} ({})", loaded.source, describe_task(&loaded.problem)),
+            format!(
+                "{} ({}; {})",
+                loaded.source,
+                describe_task(&loaded.problem),
+                describe_scheme(&loaded.problem)
+            ),
         );
         report
     }

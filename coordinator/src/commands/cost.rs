@@ -152,10 +152,23 @@ pub(crate) fn nominal_line(
         Some(e) if !e.is_finite() => format!("diverged: {what}"),
         Some(e) => match mean_error_m {
             Some(mean) if mean > 0.0 && mean.is_finite() && measure != robopt_protocol::ErrorMeasure::Spread => {
-                format!("{e:.6e} m = {:.0} % of the mean error: {what}", 100.0 * e / mean)
+                format!("{e:.6e} m = {} of the mean error: {what}", percent(e / mean))
             }
             _ => format!("{e:.6e} m: {what}"),
         },
+    }
+}
+
+/// A share as a percentage: whole above 10 %, one decimal above 0.1 %,
+/// two significant digits below.
+pub(crate) fn percent(share: f64) -> String {
+    let p = 100.0 * share;
+    if p >= 10.0 {
+        format!("{p:.0} %")
+    } else if p >= 0.1 {
+        format!("{p:.1} %")
+    } else {
+        format!("{p:.1e} %")
     }
 }
 

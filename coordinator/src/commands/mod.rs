@@ -5,7 +5,7 @@
 pub(crate) mod common;
 pub use common::{apply_robust_flags, Subject};
 mod certs;
-mod cost;
+pub(crate) mod cost;
 mod init;
 mod plot;
 mod run;

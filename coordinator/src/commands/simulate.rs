@@ -37,6 +37,7 @@ fn planar(design: &[f64]) -> Design {
 
 fn simulate_planar(args: &SimulateArgs, problem: &PlanarProblem, subject: Subject) -> Result<String, RunError> {
     let Subject { loaded, design, seed } = subject;
+    crate::prework::check_and_warn(&loaded.problem, Some(&design))?;
     let actual_vector = match &args.actual {
         Some(text) => parse_design(text, "--actual", &loaded.problem)?,
         None => design.clone(),

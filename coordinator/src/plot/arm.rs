@@ -34,9 +34,24 @@ pub struct DestinationSpread {
     pub corner_errors_m: Vec<f64>,
     /// The mean of `corner_errors_m`: the cost of the design, m.
     pub mean_error_m: f64,
-    /// Where the nominal arm ended without disturbance: the integration
-    /// error alone, m.
+    /// Where the nominal arm ended without disturbance: its own error
+    /// (the drift of open loop, a controller's lag, the integrator's), m.
     pub nominal_end: [f64; 2],
+    /// Its tip at every period of its run, and at its end, m.
+    pub nominal_path: Vec<[f64; 2]>,
+}
+
+/// The tail of `path` (figure coordinates) inside `chart`'s ranges: the
+/// points from the last one outside them on (so the line enters at the
+/// edge and runs on to the end).
+pub(super) fn path_tail(path: impl Iterator<Item = (f64, f64)>, x: Range<f64>, y: Range<f64>) -> Vec<(f64, f64)> {
+    let path: Vec<(f64, f64)> = path.collect();
+    let inside = |p: &(f64, f64)| x.contains(&p.0) && y.contains(&p.1);
+    let first = path.iter().rposition(|p| !inside(p)).map_or(0, |i| i + 1);
+    path[first.saturating_sub(1).min(path.len())..]
+        .iter()
+        .map(|&(px, py)| (px.clamp(x.start, x.end), py.clamp(y.start, y.end)))
+        .collect()
 }
 
 /// The simulations of `design`'s cost under `seed`, as the cost simulates
@@ -63,17 +78,19 @@ pub fn destination_spread(
         .collect();
     let corner_errors_m: Vec<f64> = outcomes.iter().map(|o| o.final_error_m).collect();
     let nominal_build = robopt_worker::planar::cost::nominal_build(problem, design).unwrap_or_default();
-    let nominal = simulate(
-        &plan,
-        &robopt_worker::planar::cost::arm_of(&nominal_build, problem),
-        None,
-    );
+    let nominal_arm = robopt_worker::planar::cost::arm_of(&nominal_build, problem);
+    let mut nominal_path = Vec::with_capacity(plan.steps() + 1);
+    let nominal = robopt_worker::simulate_observed(&plan, &nominal_arm, None, |record| {
+        nominal_path.push(forward_kinematics(nominal_arm.l1, nominal_arm.l2, record.q));
+    });
+    nominal_path.push(nominal.final_position);
     Ok(DestinationSpread {
         desired: problem.task.destination,
         corner_ends: outcomes.iter().map(|o| o.final_position).collect(),
         mean_error_m: mean_error(&corner_errors_m),
         corner_errors_m,
         nominal_end: nominal.final_position,
+        nominal_path,
     })
 }
 
@@ -262,8 +279,14 @@ fn planar_motion_svg(problem: &PlanarProblem, design_vector: &[f64], seed: u64) 
         format!(", seed {seed}")
     };
     let title = format!(
-        "arm l1 {:.3} m, l2 {:.3} m, m1 {:.2} kg, m2 {:.2} kg: {} motion in {} s{seeded}",
-        design.l1, design.l2, design.m1, design.m2, task.trajectory, task.duration
+        "arm l1 {:.3} m, l2 {:.3} m, m1 {:.2} kg, m2 {:.2} kg: {} motion in {} s, {}{seeded}",
+        design.l1,
+        design.l2,
+        design.m1,
+        design.m2,
+        task.trajectory,
+        task.duration,
+        crate::commands::common::describe_scheme(&Problem::Planar(problem.clone()))
     );
     let corners = spread.corner_ends.len();
     let mut entries = vec![
@@ -304,7 +327,7 @@ fn planar_motion_svg(problem: &PlanarProblem, design_vector: &[f64], seed: u64) 
             Mark::Dot { colour: CORNER },
         ));
         entries.push(LegendEntry::new(
-            "nominal arm, no disturbance",
+            "nominal arm, no disturbance: its end and its path in",
             Mark::Ring { colour: NOMINAL },
         ));
     }
@@ -367,6 +390,12 @@ fn planar_motion_svg(problem: &PlanarProblem, design_vector: &[f64], seed: u64) 
             .collect();
         inset.draw_series(DashedLineSeries::new(ring, 6, 4, COST.stroke_width(2)))?;
         let inset_frame = frame_of(inset.plotting_area().get_pixel_range());
+        let tail = path_tail(
+            spread.nominal_path.iter().map(|p| mm(*p, spread.desired)),
+            inset.x_range(),
+            inset.y_range(),
+        );
+        inset.draw_series(LineSeries::new(tail, NOMINAL.stroke_width(1)))?;
         if !deterministic {
             draw_mark(root, Mark::Ring { colour: NOMINAL }, inset.backend_coord(&nominal), 8)?;
         }

@@ -49,6 +49,9 @@ struct Ends {
     errors_m: Vec<f64>,
     mean_error_m: Option<f64>,
     nominal: [f64; 3],
+    /// The nominal arm's tool at every period of its run (no disturbance,
+    /// the problem's controller), and at its end.
+    nominal_path: Vec<[f64; 3]>,
 }
 
 fn ends(problem: &DhProblem, design: &[f64], seed: u64, plan: &Plan, nominal: &Chain) -> Result<Ends, RunError> {
@@ -67,12 +70,18 @@ fn ends(problem: &DhProblem, design: &[f64], seed: u64, plan: &Plan, nominal: &C
         runs.push(outcome.final_position);
         errors_m.push(outcome.final_error_m);
     }
-    let plain = simulate(plan, nominal, None).map_err(|e| RunError::failed(e.to_string()))?;
+    let mut nominal_path = Vec::with_capacity(plan.steps() + 1);
+    let plain = robopt_worker::chain::simulate_observed(plan, nominal, None, |_, q, _, _| {
+        nominal_path.push(forward_kinematics(nominal, q).unwrap_or([f64::NAN; 3]));
+    })
+    .map_err(|e| RunError::failed(e.to_string()))?;
+    nominal_path.push(plain.final_position);
     Ok(Ends {
         runs,
         errors_m,
         mean_error_m: evaluation.mean_error_m,
         nominal: plain.final_position,
+        nominal_path,
     })
 }
 
@@ -83,7 +92,8 @@ fn project(p: [f64; 3], axes: [usize; 2]) -> (f64, f64) {
 
 pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Result<String, RunError> {
     let nominal = nominal_chain(problem, design);
-    let plan = Plan::new(&nominal, &chain_task(problem), problem.dt)
+    let scheme = robopt_worker::scheme::scheme_of(&Problem::Dh(problem.clone()), false);
+    let plan = Plan::with_scheme(&nominal, &chain_task(problem), problem.dt, scheme)
         .map_err(|e| RunError::bad_input(format!("cannot draw the arm: {e}")))?;
     let ends = ends(problem, design, seed, &plan, &nominal)?;
     let duration = problem.task.duration;
@@ -103,10 +113,11 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
         format!(", seed {seed}")
     };
     let title = format!(
-        "{}-joint arm: {} motion in {} s{seeded}",
+        "{}-joint arm: {} motion in {} s, {}{seeded}",
         plan.joints(),
         problem.task.trajectory,
-        duration
+        duration,
+        crate::commands::common::describe_scheme(&Problem::Dh(problem.clone()))
     );
     // The inset shows the two axes along which the ends spread most.
     let spread = |axis: usize| {
@@ -167,7 +178,10 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
             },
             Mark::Dot { colour: CORNER },
         ),
-        LegendEntry::new("nominal arm, no disturbance", Mark::Ring { colour: NOMINAL }),
+        LegendEntry::new(
+            "nominal arm, no disturbance: its end and its path in",
+            Mark::Ring { colour: NOMINAL },
+        ),
     ];
     match ends.mean_error_m {
         Some(mean) => entries.push(LegendEntry::new(
@@ -267,6 +281,12 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
             inset.draw_series(DashedLineSeries::new(ring, 6, 4, COST.stroke_width(2)))?;
         }
         let frame = frame_of(inset.plotting_area().get_pixel_range());
+        let tail = super::arm::path_tail(
+            ends.nominal_path.iter().map(|p| mm(*p)),
+            inset.x_range(),
+            inset.y_range(),
+        );
+        inset.draw_series(LineSeries::new(tail, NOMINAL.stroke_width(1)))?;
         draw_mark(
             root,
             Mark::Ring { colour: NOMINAL },
@@ -320,6 +340,8 @@ mod tests {
         let nominal = nominal_chain(&problem, &design);
         let plan = Plan::new(&nominal, &chain_task(&problem), problem.dt).unwrap();
         let ends = ends(&problem, &design, 3, &plan, &nominal).unwrap();
+        assert_eq!(ends.nominal_path.len(), plan.steps() + 1);
+        assert_eq!(ends.nominal_path.last(), Some(&ends.nominal));
         let evaluation = CostModel::new(&Problem::Dh(problem.clone()), 3).evaluate(&design, 0);
         assert_eq!(ends.runs.len(), 8, "three factors (a1, m1, m2): L8");
         assert_eq!(ends.errors_m, evaluation.run_errors_m);

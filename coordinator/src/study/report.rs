@@ -51,6 +51,9 @@ pub struct StudyEntry {
     pub best_design: NamedDesign,
     /// The reported design's cost under its seed, m.
     pub best_cost_m: f64,
+    /// Its nominal error (docs/model.md §8: every noise factor nominal, no
+    /// disturbance), m; None where it diverged.
+    pub nominal_error_m: Option<f64>,
     /// Variables of the reported design at (within 1 % of the range of) a
     /// bound: the optimum may lie beyond the box.
     pub at_bounds: Vec<String>,

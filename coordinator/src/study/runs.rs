@@ -411,6 +411,10 @@ fn entry_of(
         median_seed,
         best_design: best.best_design.clone(),
         best_cost_m: best.best_cost_m,
+        nominal_error_m: robopt_worker::CostModel::new(problem, best.seed)
+            .nominal_error(&best.best_design.values)
+            .ok()
+            .filter(|e| e.is_finite()),
         at_bounds: report::at_bounds(problem, &best.best_design.values),
         nof: outcome.nof,
         corner_simulations: outcome.corner_simulations,

@@ -37,7 +37,8 @@ pub(crate) fn tables(study: &StudyReport) -> String {
         "A budget of {} function evaluations per run (initial population {}), {} seeds per case and optimizer. Costs are mean positional errors at the destination in m. \
          The design shown per case is chosen by Monte Carlo truth: of the seeds' optima, the one with the lowest mean error over \
          {} random builds and fresh disturbances (deterministic cases: the lowest cost, which is exact); the seed is named. \
-         A variable marked ↓ or ↑ ends within 1 % of the range of its lower or upper bound: the optimum may lie outside the box.{}\n",
+         A variable marked ↓ or ↑ ends within 1 % of the range of its lower or upper bound: the optimum may lie outside the box. \
+         The nominal error is the design's own error, without tolerance or disturbance (docs/model.md §8).{}\n",
         study.budget_nof,
         study
             .optimizers
@@ -66,9 +67,9 @@ pub(crate) fn tables(study: &StudyReport) -> String {
         let heads: String = columns.iter().map(|(n, u)| format!(" {n} ({u}) |")).collect();
         let _ = writeln!(
             md,
-            "| case |{heads} cost (m) | Monte Carlo mean (m) | NOF | CPU, all seeds (s) | seed (median seed) |"
+            "| case |{heads} cost (m) | nominal error (m) | Monte Carlo mean (m) | NOF | CPU, all seeds (s) | seed (median seed) |"
         );
-        let _ = writeln!(md, "|---|{}---|---|---|---|---|", "---|".repeat(columns.len()));
+        let _ = writeln!(md, "|---|{}---|---|---|---|---|---|", "---|".repeat(columns.len()));
         for e in study.entries.iter().filter(|e| &e.optimizer == optimizer) {
             let flag = |name: &str, value: f64| {
                 let mark = e
@@ -79,13 +80,14 @@ pub(crate) fn tables(study: &StudyReport) -> String {
                 format!("{value:.4}{mark}")
             };
             let mc = e.mc.map_or("–".to_string(), |m| format!("{:.4e}", m.mean_m));
+            let nominal = e.nominal_error_m.map_or("diverged".to_string(), |n| format!("{n:.4e}"));
             let values: String = columns
                 .iter()
                 .map(|(name, _)| format!(" {} |", flag(name, e.best_design.get(name).unwrap_or(f64::NAN))))
                 .collect();
             let _ = writeln!(
                 md,
-                "| {} |{values} {:.4e} | {mc} | {} | {:.3} | {} ({}) |",
+                "| {} |{values} {:.4e} | {nominal} | {mc} | {} | {:.3} | {} ({}) |",
                 e.case, e.best_cost_m, e.nof, e.cpu_s, e.seed, e.median_seed
             );
         }

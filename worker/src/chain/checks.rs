@@ -300,8 +300,8 @@ pub fn stable_period(chain: &Chain, integrator: Integrator, substeps: u32, dt: f
 }
 
 /// The largest factor c ≤ 1 (to 3 significant digits) by which joint
-/// `joint`'s (1-based) Kp and Kd can be scaled for the loop at `q` to be
-/// stable, or None if no scale of that joint's gains is.
+/// `joint`'s (1-based; 0 for every joint's) Kp and Kd can be scaled for the
+/// loop at `q` to be stable, or None if no scale of those gains is.
 pub fn stable_gain_scale(
     chain: &Chain,
     joint: usize,
@@ -312,11 +312,14 @@ pub fn stable_gain_scale(
 ) -> Option<f64> {
     let m = mass_matrix(chain, q).ok()?;
     let (kp, damping) = loop_gains(chain);
-    let link = chain.links()[joint - 1];
     let stable = |c: f64| {
         let (mut kp, mut damping) = (kp.clone(), damping.clone());
-        kp[joint - 1] = c * link.kp;
-        damping[joint - 1] = link.friction + c * link.kd;
+        for (j, link) in chain.links().iter().enumerate() {
+            if joint == 0 || j + 1 == joint {
+                kp[j] = c * link.kp;
+                damping[j] = link.friction + c * link.kd;
+            }
+        }
         period_radius(&m, &kp, &damping, integrator, substeps, dt) <= STABLE_RADIUS
     };
     let (mut low, mut high) = (1e-9, 1.0);
