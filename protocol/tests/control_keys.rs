@@ -660,7 +660,12 @@ fn a_file_without_the_new_keys_reads_to_the_defaults() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let problem = Problem::from_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            defaults(&problem);
+            // The examples written before the keys of §8 read to their
+            // defaults; those that set them (ur5-like-6r-pd.toml) round-trip.
+            let text = std::fs::read_to_string(&path).unwrap();
+            if !["[control]", "integrator", "settle", "error ="].iter().any(|k| text.contains(k)) {
+                defaults(&problem);
+            }
             assert_eq!(
                 Problem::from_toml(&problem.to_toml()).unwrap(),
                 problem,
