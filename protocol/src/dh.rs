@@ -161,7 +161,11 @@ impl DhLink {
 /// The arm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DhArm {
-    /// In frame 0, m/s²; default [0, 0, −9.81].
+    /// Where frame 0 is in the world (`[arm] base = { xyz, rpy }`); default
+    /// the world itself. Gravity, the task's points and every position
+    /// reported are in the world.
+    pub base: crate::Pose,
+    /// In the world, m/s²; default [0, 0, −9.81].
     pub gravity: [f64; 3],
     /// The end-effector point in frame n, m; default [0, 0, 0].
     pub tool: [f64; 3],
@@ -345,12 +349,18 @@ impl DhProblem {
         }
         let mut arm = Reader::section(root, "arm")?;
         let _kind = arm.text("kind")?;
+        let base = arm.pose("base")?.unwrap_or_default();
         let gravity = arm.vec3("gravity")?.unwrap_or([0.0, 0.0, -9.81]);
         let tool = arm.vec3("tool")?.unwrap_or([0.0; 3]);
         let links = arm.links()?;
         arm.finish()?;
         let n = links.len();
-        let arm = DhArm { gravity, tool, links };
+        let arm = DhArm {
+            base,
+            gravity,
+            tool,
+            links,
+        };
 
         let mut task = Reader::section(root, "task")?;
         let trajectory = match task.text("trajectory")?.as_deref() {
@@ -517,6 +527,14 @@ impl DhProblem {
     pub fn to_toml(&self) -> String {
         let mut t = String::new();
         let _ = writeln!(t, "[arm]\nkind = \"dh\"");
+        if !self.arm.base.is_identity() {
+            let _ = writeln!(
+                t,
+                "base = {{ xyz = {}, rpy = {} }}",
+                toml_list(&self.arm.base.xyz),
+                toml_list(&self.arm.base.rpy)
+            );
+        }
         let _ = writeln!(t, "gravity = {}", toml_list(&self.arm.gravity));
         let _ = writeln!(t, "tool = {}", toml_list(&self.arm.tool));
         for link in &self.arm.links {
@@ -738,6 +756,26 @@ impl<'a> Reader<'a> {
         <[f64; 3]>::try_from(list.as_slice())
             .map(Some)
             .map_err(|_| ProblemError::invalid(path, value, "must be three numbers [x, y, z]"))
+    }
+
+    /// `{ xyz = [x, y, z], rpy = [roll, pitch, yaw] }` (each optional, 0).
+    fn pose(&mut self, key: &str) -> Result<Option<crate::Pose>, ProblemError> {
+        let path = self.path(key);
+        let Some(value) = self.get(key) else {
+            return Ok(None);
+        };
+        let Some(table) = value.as_table() else {
+            return Err(ProblemError::invalid(
+                path,
+                value,
+                "a pose is { xyz = [x, y, z] (m), rpy = [roll, pitch, yaw] (rad, fixed axes, as in URDF) }",
+            ));
+        };
+        let mut pose = Reader::table(path, table);
+        let xyz = pose.vec3("xyz")?.unwrap_or([0.0; 3]);
+        let rpy = pose.vec3("rpy")?.unwrap_or([0.0; 3]);
+        pose.finish()?;
+        Ok(Some(crate::Pose { xyz, rpy }))
     }
 
     fn pair(&mut self, key: &str) -> Result<Option<[f64; 2]>, ProblemError> {

@@ -11,6 +11,7 @@ pub mod error;
 pub mod messages;
 pub mod paper;
 pub mod planar;
+pub mod pose;
 pub mod problem;
 #[cfg(feature = "transport")]
 pub mod remote;
@@ -25,6 +26,7 @@ pub use design::{Design, DesignError};
 pub use dh::DhProblem;
 pub use error::ProblemError;
 pub use planar::{Bounds, Disturbance, PlanarProblem, SimulationSettings, Task, Tolerance, Trajectory};
+pub use pose::Pose;
 pub use problem::Problem;
 pub use robust::{Estimator, Objective, Redraw, Robust};
 #[cfg(feature = "transport")]

@@ -663,7 +663,10 @@ fn a_file_without_the_new_keys_reads_to_the_defaults() {
             // The examples written before the keys of §8 read to their
             // defaults; those that set them (ur5-like-6r-pd.toml) round-trip.
             let text = std::fs::read_to_string(&path).unwrap();
-            if !["[control]", "integrator", "settle", "error ="].iter().any(|k| text.contains(k)) {
+            if !["[control]", "integrator", "settle", "error ="]
+                .iter()
+                .any(|k| text.contains(k))
+            {
                 defaults(&problem);
             }
             assert_eq!(

@@ -104,8 +104,10 @@ fn simulate_takes_any_parameter_of_the_arm_as_built_and_one_noise_column_per_joi
     let text = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 1 + 300 + 1, "header, 300 steps and the final state");
-    assert_eq!(lines[0].split(',').count(), 22, "{}", lines[0]);
-    assert!(lines[0].starts_with("t_s,q1_rad") && lines[0].ends_with("x_m,y_m,z_m"));
+    // t, q, q̇, τ, the tool point, and the desired q (docs/model.md §8).
+    assert_eq!(lines[0].split(',').count(), 28, "{}", lines[0]);
+    assert!(lines[0].starts_with("t_s,q1_rad") && lines[0].contains(",x_m,y_m,z_m,q1_desired_rad,"));
+    assert!(lines[0].ends_with("q6_desired_rad"));
     // A noise file of 6 columns drives the joints; 5 columns are refused.
     let noise = dir.join("noise.csv");
     let rows: String = (0..300)

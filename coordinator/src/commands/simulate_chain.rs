@@ -159,6 +159,7 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             }
         }
         let p = robopt_worker::chain::forward_kinematics(&actual_chain, q).unwrap_or([f64::NAN; 3]);
+        let p = robopt_worker::chain::cost::point_in_world(problem, p);
         let _ = write!(csv, ",{},{},{}", p[0], p[1], p[2]);
         for j in 0..n {
             let _ = write!(csv, ",{}", plan.desired(k, j)[0]);
@@ -180,6 +181,8 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
         )))?;
     }
     let diverged = robopt_worker::kernel::diverged(&plan.start_q, outcome.final_q(), outcome.final_qd());
+    // Positions are reported in the world ([arm] base places frame 0 in it).
+    let world = |p: [f64; 3]| robopt_worker::chain::cost::point_in_world(problem, p);
     let nominal_end = robopt_worker::chain::simulate(&plan, &nominal, None)
         .map_err(|e| RunError::bad_input(e.to_string()))?
         .final_position;
@@ -201,8 +204,8 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
             "diverged": diverged,
             "final_q": outcome.final_q(),
             "final_qd": outcome.final_qd(),
-            "final_position": outcome.final_position,
-            "desired_point": plan.desired_point,
+            "final_position": world(outcome.final_position),
+            "desired_point": world(plan.desired_point),
             "start_q": plan.start_q,
             "destination_q": plan.destination_q,
             "design": design_object(&loaded.problem, &design),
@@ -240,8 +243,11 @@ pub fn simulate(args: &SimulateArgs, subject: Subject) -> Result<String, RunErro
                 .join(", ")
         ),
     );
-    text.line("final point", format_args!("({}) m", list(&outcome.final_position, 9)));
-    text.line("desired", format_args!("({}) m", list(&plan.desired_point, 9)));
+    text.line(
+        "final point",
+        format_args!("({}) m", list(&world(outcome.final_position), 9)),
+    );
+    text.line("desired", format_args!("({}) m", list(&world(plan.desired_point), 9)));
     if diverged {
         text.line(
             "final error",

@@ -95,17 +95,27 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
     let scheme = robopt_worker::scheme::scheme_of(&Problem::Dh(problem.clone()), false);
     let plan = Plan::with_scheme(&nominal, &chain_task(problem), problem.dt, scheme)
         .map_err(|e| RunError::bad_input(format!("cannot draw the arm: {e}")))?;
-    let ends = ends(problem, design, seed, &plan, &nominal)?;
+    let mut ends = ends(problem, design, seed, &plan, &nominal)?;
+    // Everything drawn is in the world ([arm] base places frame 0 in it).
+    let world = |p: [f64; 3]| robopt_worker::chain::cost::point_in_world(problem, p);
+    for p in ends.runs.iter_mut().chain(ends.nominal_path.iter_mut()) {
+        *p = world(*p);
+    }
+    ends.nominal = world(ends.nominal);
+    let base = world([0.0; 3]);
     let duration = problem.task.duration;
     let at = |s: f64| -> Vec<f64> { (0..plan.joints()).map(|j| plan.sample(duration * s, j)[0]).collect() };
     let poses: Vec<Vec<[f64; 3]>> = (0..POSES)
-        .map(|i| joint_points(&nominal, &at(i as f64 / (POSES - 1) as f64)))
+        .map(|i| {
+            let points = joint_points(&nominal, &at(i as f64 / (POSES - 1) as f64));
+            points.into_iter().map(world).collect()
+        })
         .collect();
     let path: Vec<[f64; 3]> = (0..=PATH_SAMPLES)
-        .map(|i| forward_kinematics(&nominal, &at(i as f64 / PATH_SAMPLES as f64)).unwrap_or([f64::NAN; 3]))
+        .map(|i| world(forward_kinematics(&nominal, &at(i as f64 / PATH_SAMPLES as f64)).unwrap_or([f64::NAN; 3])))
         .collect();
-    let start = forward_kinematics(&nominal, &plan.start_q).unwrap_or([f64::NAN; 3]);
-    let desired = plan.desired_point;
+    let start = world(forward_kinematics(&nominal, &plan.start_q).unwrap_or([f64::NAN; 3]));
+    let desired = world(plan.desired_point);
     let runs = ends.runs.len();
     let seeded = if problem.torque_sigma.iter().all(|&s| s == 0.0) {
         String::new()
@@ -227,7 +237,7 @@ pub fn chain_motion_svg(problem: &DhProblem, design: &[f64], seed: u64) -> Resul
             draw_mark(
                 root,
                 Mark::Triangle { colour: BLACK },
-                chart.backend_coord(&(0.0, 0.0)),
+                chart.backend_coord(&project(base, axes)),
                 8,
             )?;
             draw_mark(

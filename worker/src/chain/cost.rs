@@ -107,8 +107,41 @@ pub fn try_nominal_chain(problem: &DhProblem, design: &[f64]) -> Result<Chain, C
     // The problem's validation bounded the link count to 1 … 7; the values
     // are checked by `Chain::validate`.
     Ok(Chain::new(&links)?
-        .with_gravity(problem.arm.gravity)
+        .with_gravity(gravity_in_frame_0(problem))
         .with_tool(problem.arm.tool))
+}
+
+/// The problem's gravity (in the world) in frame 0, where the chain's
+/// dynamics see it: `Rᵀ g` under the base pose (g itself without one, bit
+/// for bit).
+pub fn gravity_in_frame_0(problem: &DhProblem) -> [f64; 3] {
+    let base = &problem.arm.base;
+    if base.is_identity() {
+        problem.arm.gravity
+    } else {
+        base.vector_in(problem.arm.gravity)
+    }
+}
+
+/// A point of the world in frame 0 (itself without a base pose).
+pub fn point_in_frame_0(problem: &DhProblem, p: [f64; 3]) -> [f64; 3] {
+    let base = &problem.arm.base;
+    if base.is_identity() {
+        p
+    } else {
+        base.point_in(p)
+    }
+}
+
+/// A point of frame 0 in the world (itself without a base pose): every
+/// position robopt reports.
+pub fn point_in_world(problem: &DhProblem, p: [f64; 3]) -> [f64; 3] {
+    let base = &problem.arm.base;
+    if base.is_identity() {
+        p
+    } else {
+        base.point_out(p)
+    }
 }
 
 /// The task of a problem as the chain's planner takes it.
@@ -119,8 +152,8 @@ pub fn chain_task(problem: &DhProblem) -> ChainTask {
             destination,
             ik_seed,
         } => Endpoints::Cartesian {
-            start: *start,
-            destination: *destination,
+            start: point_in_frame_0(problem, *start),
+            destination: point_in_frame_0(problem, *destination),
             ik_seed: ik_seed.clone(),
         },
         TaskPoints::Joints { start_q, destination_q } => Endpoints::Joint {
