@@ -36,6 +36,8 @@ pub enum Command {
     Plot(crate::commands::PlotArgs),
     /// Make a certificate authority and certificates for TLS to remote workers (init, issue).
     Certs(crate::commands::CertsArgs),
+    /// Write a problem file of a robot described elsewhere: `import urdf FILE --tip LINK`.
+    Import(crate::commands::ImportArgs),
     /// Measure the kernel's throughput and the study's DE case end to end (medians).
     Bench(BenchArgs),
     /// Serve as a pool worker (what robopt-worker does; how robopt starts its workers).

@@ -7,6 +7,7 @@ pub mod cli;
 pub mod commands;
 pub mod error;
 pub mod evaluator;
+pub mod import;
 pub mod input;
 pub mod interrupt;
 pub mod optimizer;

@@ -34,6 +34,7 @@ fn main() -> ExitCode {
         Command::Verify(args) => commands::verify(args),
         Command::Plot(args) => commands::plot(args),
         Command::Certs(args) => commands::certs(args),
+        Command::Import(args) => commands::import(args),
         Command::Worker(args) => return ExitCode::from(robopt_worker::serve::run_cli(args)),
     };
     match result {

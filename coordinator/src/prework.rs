@@ -1,7 +1,7 @@
 //! docs/model.md §7 "Checks before any work" and §8 "Stability check",
 //! along the nominal trajectory of one design: a mass matrix that is not
-//! positive definite is refused (naming the link), an explicit-Euler figure
-//! above 1 is warned of, and a PD loop that is unstable over one period (its
+//! positive definite is refused (naming the link), a friction figure of the
+//! integrator above 1 is warned of, and a PD loop that is unstable over one period (its
 //! gains, the period, the integrator) is refused, naming the joint, the
 //! figure and a stable period or gain.
 
@@ -102,22 +102,91 @@ pub fn check(problem: &DhProblem, design: &[f64]) -> Result<Vec<String>, RunErro
         )));
     }
     let mut warnings = Vec::new();
-    if let Some(e) = euler_check(&nominal, dt, &configurations).map_err(|e| RunError::bad_input(e.to_string()))? {
-        if e.figure > 1.0 {
-            let joint = e.joint;
-            let friction = problem.arm.links[joint - 1].friction;
+    if let Some(friction) = friction_check(problem, &nominal, &configurations)? {
+        if friction.figure > 1.0 {
+            let joint = friction.joint;
+            let b = problem.arm.links[joint - 1].friction;
             warnings.push(format!(
-                "explicit Euler is near its limit: dt·λmax(M⁻¹B) reaches {:.3} at t = {:.4} s (joint {joint}, friction \
-                 {friction} N·m·s/rad); above 2 the simulation diverges. [simulation] dt = {:.2e} s (or about {:.3} \
-                 N·m·s/rad of friction on joint {joint}) would bring it to 1",
-                e.figure,
-                e.at as f64 * dt,
-                e.dt_for_figure_one,
-                friction / e.figure
+                "the friction is near the integrator's limit: h·λmax(M⁻¹B) reaches {:.3} at t = {:.4} s (joint \
+                 {joint}, friction {b} N·m·s/rad, substep h = {:.2e} s); above {} ({}) the simulation diverges. \
+                 [simulation] substeps = {} (or about {:.3} N·m·s/rad of friction on joint {joint}) would bring it to \
+                 1",
+                friction.figure,
+                friction.at as f64 * dt,
+                dt / f64::from(problem.substeps),
+                friction.limit,
+                problem.integrator,
+                friction.substeps_for_one,
+                b / friction.figure
             ));
         }
     }
     Ok(warnings)
+}
+
+/// How close the joints' viscous friction brings the integrator to its
+/// limit along the nominal trajectory (docs/model.md §7): the friction mode
+/// `q̈ = −M⁻¹B q̇` decays under a substep h only while `h·λmax(M⁻¹B)` is
+/// below 2 (Euler and semi-implicit Euler) or 2.785 (RK4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrictionCheck {
+    /// `h·λmax(M⁻¹B)` at its largest, with `h = dt / substeps`.
+    pub figure: f64,
+    /// The configuration where it is largest (a step of the trajectory).
+    pub at: usize,
+    /// The joint that drives that mode (1-based).
+    pub joint: usize,
+    /// Where the integrator diverges.
+    pub limit: f64,
+    /// The substeps at which the figure would be at most 1.
+    pub substeps_for_one: u32,
+}
+
+/// [`FrictionCheck`] of `chain` (the problem's nominal arm) along
+/// `configurations`; `None` without friction or configurations.
+pub fn friction_check(
+    problem: &DhProblem,
+    chain: &Chain,
+    configurations: &[Vec<f64>],
+) -> Result<Option<FrictionCheck>, RunError> {
+    let substeps = problem.substeps.max(1);
+    let h = problem.dt / f64::from(substeps);
+    let Some(e) = euler_check(chain, h, configurations).map_err(|e| RunError::bad_input(e.to_string()))? else {
+        return Ok(None);
+    };
+    if e.figure.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return Ok(None);
+    }
+    let limit = match problem.integrator {
+        robopt_protocol::Integrator::Rk4 => 2.785,
+        _ => 2.0,
+    };
+    let total = (e.figure * f64::from(substeps)).ceil();
+    Ok(Some(FrictionCheck {
+        figure: e.figure,
+        at: e.at,
+        joint: e.joint,
+        limit,
+        substeps_for_one: if total.is_finite() && total < f64::from(u32::MAX) {
+            total.max(1.0) as u32
+        } else {
+            u32::MAX
+        },
+    }))
+}
+
+/// [`friction_check`] of `design` of `problem` along its nominal
+/// trajectory; `None` where the task is out of reach or there is no friction.
+pub fn friction_of(problem: &DhProblem, design: &[f64]) -> Result<Option<FrictionCheck>, RunError> {
+    if design.len() != problem.variables().len() {
+        return Ok(None);
+    }
+    let nominal = nominal_chain(problem, design);
+    let Ok(plan) = Plan::new(&nominal, &chain_task(problem), problem.dt) else {
+        return Ok(None);
+    };
+    let configurations: Vec<Vec<f64>> = plan.configurations().collect();
+    friction_check(problem, &nominal, &configurations)
 }
 
 /// The planar arm's checks: its mass matrix is positive definite for

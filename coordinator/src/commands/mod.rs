@@ -6,6 +6,7 @@ pub(crate) mod common;
 pub use common::{apply_robust_flags, Subject};
 mod certs;
 pub(crate) mod cost;
+mod import;
 mod init;
 mod plot;
 mod run;
@@ -15,6 +16,7 @@ mod verify;
 
 pub use certs::{certs, CertsAction, CertsArgs};
 pub use cost::cost;
+pub use import::{import, ImportArgs};
 pub use init::{init, InitArgs, TEMPLATE};
 pub use plot::{plot, PlotArgs};
 pub use run::run;
